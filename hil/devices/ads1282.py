@@ -1,0 +1,201 @@
+"""TI ADS1282 model: an SPI device with registers, commands, mux settling and DRDY.
+
+Converts continuously at 8 kSPS (sinc filter, DR = 000) on its own clock
+phase.  Conversion n (instant t_n) carries the mean specific force over its
+125 us window through the inverse accelerometer SEM row, the temperature
+drift dA(tau) [V] and the error process, on channel 1; the temperature
+voltage on channel 2; as 32-bit codes of LSB = 2.328306439e-9 V.  Noise is
+band-limited: the error process is white at 1 kHz and held over each group
+of 8 conversions, so an RDATA read every 1 ms sees exactly the specified
+random walk whichever conversion it gets.
+
+Commands (first MOSI byte of a transfer): RESET, SDATAC, RDATAC, RDATA,
+RREG/WREG (second byte = count - 1), SYNC, STANDBY/WAKEUP.  After power-up
+or RESET the device is in RDATAC mode with the datasheet register values.
+A write to CONFIG0/CONFIG1 or SYNC restarts the filter: for 64 conversions
+(8 ms) the output moves linearly from the old input to the new one -- a
+driver that does not wait reads a blend.  RDATA latches the next
+conversion and pulls DRDY low at its instant; the next 4 clocked bytes
+shift it out MSB first.  Faults: ``dead`` (never answers: MISO stuck high),
+``stops_at_s`` (stops answering from then on).
+"""
+import math
+
+import numpy as np
+
+from mcu_twin.drivers import ads1282 as proto
+from hil import sensors
+from hil.clock import NS_PER_S
+
+CONV_NS = NS_PER_S // proto.DATA_RATE_HZ      # 125 000 ns
+GROUP = 8                                      # conversions per 1 ms noise sample
+
+
+class Ads1282:
+    """One ADC digitising one accelerometer (``axis`` 0, 1, 2)."""
+
+    def __init__(self, axis, acc, thermal, seed, noise=True, dead=False, stops_at_s=None, clock=None):
+        rng = sensors.rng_for(seed, f"adc{axis}")
+        self.axis, self.acc, self.thermal, self.clock = axis, acc, thermal, clock
+        self.phase_ns = int(rng.integers(0, CONV_NS))
+        self.row = np.linalg.inv(sensors.sem_ts(acc.sem))[axis]
+        self.bias_raw = acc.sem[1][axis]
+        self.poly = acc.temp_poly[axis]
+        self.err = None
+        self.temp_rng = None
+        if noise:
+            self.err = sensors.ErrorProcess(
+                rng, GROUP * CONV_NS / NS_PER_S, N=acc.vrw_mps_sqrt_h / 60.0 / sensors.G0,
+                B=acc.bias_instability_g, K=acc.rrw_g_sqrt_s, bias=rng.normal(0.0, acc.turn_on_bias_g))
+            self.temp_rng = sensors.rng_for(seed, f"adc{axis}-temp")
+        self.dead, self.stops_at_ns = dead, None if stops_at_s is None else int(stops_at_s * NS_PER_S)
+        self.n_next = 1            # next conversion index to compute
+        self.err_groups = np.zeros(0)
+        self.g_first = 0
+        self.n0 = 1
+        self.ch = (np.zeros(0, np.int64), np.zeros(0, np.int64))
+        self.drdy_cb = None
+        self.power_up()
+
+    # ---------------------------------------------------------------- signal
+    def conversion_time_ns(self, n):
+        return self.phase_ns + n * CONV_NS
+
+    def prepare(self, integ_f, t_end_s):
+        """Compute the conversions up to ``t_end_s`` (keeps the previous block for boundary reads)."""
+        n_end = (int(t_end_s * NS_PER_S) - self.phase_ns) // CONV_NS
+        if n_end < self.n_next:
+            return
+        n = np.arange(self.n_next, n_end + 1)
+        t = self.conversion_time_ns(n) / NS_PER_S
+        f = integ_f.mean(t, CONV_NS / NS_PER_S) / sensors.G0          # [g]
+        y = f @ self.row + self.bias_raw
+        T_k = self.thermal.temperature_c(t) + proto.KELVIN_OFFSET
+        if self.err is not None:
+            g_need = n[-1] // GROUP
+            have = self.g_first + len(self.err_groups)
+            if g_need >= have:
+                new = self.err.sample(g_need - have + 1)
+                keep = self.err_groups[-1:] if len(self.err_groups) else self.err_groups
+                self.g_first = have - len(keep)
+                self.err_groups = np.concatenate([keep, new])
+            y = y + self.err_groups[n // GROUP - self.g_first]
+            T_k = T_k + self.temp_rng.normal(0.0, self.acc.temp_noise_k, len(n))
+        tau = T_k * sensors.TEMP_V_PER_K
+        v_acc = y * sensors.ACC_V_PER_G + sensors.temp_drift_v(self.poly, self.acc.tau_ref_v, tau)
+        c1 = sensors.quantize(v_acc, proto.LSB_V, sensors.ADC_MIN, sensors.ADC_MAX)
+        c2 = sensors.quantize(tau, proto.LSB_V, sensors.ADC_MIN, sensors.ADC_MAX)
+        # keep the last block too: a read may refer to a conversion just before the boundary
+        k = min(len(self.ch[0]), 2 * GROUP * 8)
+        self.n0 = self.n_next - k
+        self.ch = (np.concatenate([self.ch[0][len(self.ch[0]) - k:], c1]),
+                   np.concatenate([self.ch[1][len(self.ch[1]) - k:], c2]))
+        self.n_next = n_end + 1
+
+    def code(self, n, channel):
+        """Prepared code of conversion ``n`` on input channel 1 or 2."""
+        return int(self.ch[channel - 1][n - self.n0])
+
+    def latest_conversion(self, t_ns):
+        return (t_ns - self.phase_ns) // CONV_NS
+
+    # ---------------------------------------------------------------- SPI device
+    def power_up(self):
+        self.regs = list(proto.RESET_VALUES)
+        self.regs[proto.REG_ID] |= 0x20          # factory ID nibble
+        self.continuous = True                   # RDATAC after reset
+        self.settle = (0, 1, 1)                  # (start conversion, old mux, new mux)
+        self.latched = None
+        self.out = b""
+
+    def _mux(self):
+        m = (self.regs[proto.REG_CONFIG1] & proto.CONFIG1_MUX_MASK) >> 4
+        return {0: 1, 1: 2}.get(m, 0)
+
+    def _input_code(self, n, mux):
+        return self.code(n, mux) if mux in (1, 2) else 0
+
+    def value_at(self, n):
+        """Output code of conversion n, with the 64-conversion settling after a change."""
+        start, old, new = self.settle
+        k = n - start
+        if k >= proto.SETTLE_CONVERSIONS:
+            return self._input_code(n, new)
+        a = max(0, k) / proto.SETTLE_CONVERSIONS
+        return int(round((1 - a) * self._input_code(n, old) + a * self._input_code(n, new)))
+
+    def _restart_filter(self, t_ns, old_mux):
+        n = self.latest_conversion(t_ns) + 1
+        self.settle = (n, old_mux, self._mux())
+
+    def answering(self, t_ns):
+        return not self.dead and (self.stops_at_ns is None or t_ns < self.stops_at_ns)
+
+    def reset_pulse(self, t_low_ns, t_high_ns):
+        """RESET pin held low from t_low to t_high: resets if >= 2 fCLK periods."""
+        if self.answering(t_high_ns) and (t_high_ns - t_low_ns) / NS_PER_S >= proto.RESET_LOW_MIN_S:
+            self.power_up()
+            self._restart_filter(t_high_ns, 1)
+
+    def transfer(self, t_ns, tx):
+        """One chip-select assertion: MOSI bytes ``tx`` at ``t_ns`` -> MISO bytes."""
+        n = len(tx)
+        if not self.answering(t_ns):
+            return b"\xff" * n
+        rx = bytearray(n)
+        i = 0
+        if self.out:                    # a latched word is being shifted out
+            m = min(n, len(self.out))
+            rx[:m] = self.out[:m]
+            self.out = self.out[m:]
+            i = m
+        elif self.continuous and n >= 4 and not any(tx[:4]):
+            rx[:4] = _word(self.value_at(self.latest_conversion(t_ns)))
+            i = 4
+        while i < n:
+            cmd = tx[i]
+            i += 1
+            if cmd in (proto.CMD_RESET, proto.CMD_RESET | 1):
+                self.power_up()
+                self._restart_filter(t_ns, 1)
+            elif cmd == proto.CMD_SDATAC:
+                self.continuous = False
+            elif cmd == proto.CMD_RDATAC:
+                self.continuous = True
+            elif cmd in (proto.CMD_SYNC, proto.CMD_SYNC | 1):
+                self._restart_filter(t_ns, self._mux())
+            elif cmd == proto.CMD_RDATA:
+                nxt = self.latest_conversion(t_ns) + 1
+                self.latched = nxt
+                t_drdy = self.conversion_time_ns(nxt)
+                if self.clock is not None and self.drdy_cb is not None:
+                    self.clock.at(t_drdy, self._drdy_fall, nxt)
+                else:
+                    self.out = _word(self.value_at(nxt))
+            elif cmd & 0xE0 in (proto.CMD_RREG, proto.CMD_WREG) and i < n:
+                addr, count = cmd & 0x1F, (tx[i] & 0x1F) + 1
+                i += 1
+                if self.continuous:
+                    continue            # register access needs SDATAC first
+                for j in range(count):
+                    a = addr + j
+                    if cmd & 0xE0 == proto.CMD_RREG:
+                        if i < n:
+                            rx[i] = self.regs[a] if a < proto.NUM_REGS else 0
+                            i += 1
+                    elif i < n:
+                        if 0 < a < proto.NUM_REGS:
+                            old_mux = self._mux()
+                            self.regs[a] = tx[i]
+                            if a in (proto.REG_CONFIG0, proto.REG_CONFIG1):
+                                self._restart_filter(t_ns, old_mux)
+                        i += 1
+        return bytes(rx)
+
+    def _drdy_fall(self, n):
+        self.out = _word(self.value_at(n))
+        self.drdy_cb(self.axis)
+
+
+def _word(code):
+    return (int(code) & 0xFFFFFFFF).to_bytes(4, "big")

@@ -1,0 +1,270 @@
+"""Sensor error models with SPEC.md numbers as documented defaults.
+
+Every parameter lives in a dataclass below; a scenario overrides any of them
+by name (``params.py``-style nested dicts, see ``scenarios.py``).
+
+Stochastic errors, per axis, in the sensor's output unit [deg/s] or [g]:
+
+* white noise from the angle/velocity random walk N: sigma = N / sqrt(dt);
+* bias instability B: flicker noise realised as a bank of first-order
+  Gauss-Markov processes with log-spaced correlation times whose summed Allan
+  variance is flat at (0.664 B)^2 between ``flicker_tau`` (NNLS-fitted weights,
+  closed-form GM Allan variance);
+* rate random walk K (optional, default 0);
+* turn-on bias: one draw per run.
+
+Deterministic distortions (on also with --no-noise): the *inverse* of the
+thesis SEM (so the raw outputs carry exactly what the firmware's SEM
+removes), accelerometer temperature drift dA(tau) from the thesis
+polynomials driven by a warm-up temperature profile, and quantisation (gyro
+LSB, ADC LSB).
+"""
+import dataclasses
+import math
+import zlib
+
+import numpy as np
+from scipy.optimize import nnls
+from scipy.signal import lfilter
+
+from mcu_twin.drivers import ads1282, dsp3100, hmr2300
+from mcu_twin.nav import earth
+from mcu_twin.dsp import sem, tempcomp
+
+G0 = 9.80665
+
+
+def rng_for(seed, name):
+    """Independent, reproducible random stream per (seed, sensor name)."""
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), zlib.crc32(name.encode())])))
+
+
+# --------------------------------------------------------------------------- noise processes
+def gm_avar(tau, sigma2, tc):
+    """Allan variance of a first-order Gauss-Markov process (variance sigma2, time constant tc)."""
+    x = tau / tc
+    return sigma2 * (2.0 * x - 3.0 + 4.0 * np.exp(-x) - np.exp(-2.0 * x)) / (x * x)
+
+
+def flicker_bank(B, tau_lo=1.0, tau_hi=2e4, per_decade=2):
+    """(tc, sigma) pairs whose summed Allan deviation is 0.664*B over [tau_lo, tau_hi]."""
+    if B <= 0:
+        return []
+    tcs = np.logspace(math.log10(tau_lo) - 0.5, math.log10(tau_hi) + 0.5,
+                      int((math.log10(tau_hi) - math.log10(tau_lo) + 1) * per_decade) + 1)
+    taus = np.logspace(math.log10(tau_lo), math.log10(tau_hi), 60)
+    A = np.stack([gm_avar(taus, 1.0, tc) for tc in tcs], axis=1)
+    target = np.full_like(taus, (0.664 * B) ** 2)
+    w, _ = nnls(A / target[:, None], np.ones_like(taus))
+    return [(float(tc), float(math.sqrt(s2))) for tc, s2 in zip(tcs, w) if s2 > 0]
+
+
+class ErrorProcess:
+    """One axis of white + flicker + rate-random-walk + turn-on bias, sampled every dt.
+
+    ``sample(n)`` continues the same realisation across calls (chunked runs).
+    """
+
+    def __init__(self, rng, dt, N=0.0, B=0.0, K=0.0, bias=0.0, flicker_tau=(1.0, 2e4)):
+        self.rng, self.dt, self.N, self.K, self.bias = rng, dt, N, K, bias
+        self.bank = []
+        for tc, sig in flicker_bank(B, *flicker_tau):
+            phi = math.exp(-dt / tc)
+            x0 = rng.normal(0.0, sig)   # stationary start
+            self.bank.append((phi, sig * math.sqrt(1.0 - phi * phi), np.array([phi * x0])))
+        self.rw = 0.0
+
+    def sample(self, n):
+        out = np.full(n, self.bias)
+        if self.N > 0:
+            out += self.rng.normal(0.0, self.N / math.sqrt(self.dt), n)
+        for i, (phi, q, zi) in enumerate(self.bank):
+            y, zf = lfilter([1.0], [1.0, -phi], self.rng.normal(0.0, q, n), zi=zi)
+            self.bank[i] = (phi, q, zf)
+            out += y
+        if self.K > 0:
+            steps = np.cumsum(self.rng.normal(0.0, self.K * math.sqrt(self.dt), n)) + self.rw
+            self.rw = float(steps[-1])
+            out += steps
+        return out
+
+
+# --------------------------------------------------------------------------- parameters
+@dataclasses.dataclass
+class GyroParams:
+    """DSP-3100 defaults: SPEC 3.1 (thesis Fig. 20)."""
+    arw_deg_sqrt_h: float = 0.0648          # N = sigma(1 s)
+    bias_instability_deg_h: float = 0.347   # B
+    rrw_deg_h_sqrt_h: float = 0.0           # K
+    turn_on_bias_deg_h: float = 2.0         # 1-sigma per axis, residual after the SEM
+    rate_spread: float = 0.02               # per-gyro clock rate within +-2 % of 1 kHz
+    sem: tuple = sem.THESIS_GYRO            # the firmware's SEM; raw output = its inverse
+    lsb_dps: float = dsp3100.LSB_DPS
+
+
+@dataclasses.dataclass
+class AccelParams:
+    """INN-204 + ADS1282 defaults: SPEC 3.2 (thesis Fig. 18, Tab. 7, Tab. 8)."""
+    vrw_mps_sqrt_h: float = 0.012671
+    bias_instability_g: float = 5.041e-6
+    rrw_g_sqrt_s: float = 0.0
+    turn_on_bias_g: float = 100e-6
+    sem: tuple = sem.THESIS_ACC
+    temp_poly: tuple = tempcomp.THESIS_POLY
+    tau_ref_v: float = tempcomp.TAU_REF_DEFAULT
+    temp_noise_k: float = 0.005             # temperature-channel noise [K]
+
+
+@dataclasses.dataclass
+class ThermalParams:
+    """Internal accelerometer temperature: first-order warm-up, optional sweep."""
+    t_start_c: float = 25.0
+    t_steady_c: float = 39.85               # tau_ref 0.313 V = 313.0 K
+    time_constant_s: float = 600.0
+    sweep_amplitude_c: float = 0.0          # 'thermal' scenario: slow sinusoidal sweep
+    sweep_period_s: float = 7200.0
+
+    def temperature_c(self, t):
+        t = np.asarray(t, dtype=float)
+        T = self.t_steady_c + (self.t_start_c - self.t_steady_c) * np.exp(-t / self.time_constant_s)
+        if self.sweep_amplitude_c:
+            T = T + self.sweep_amplitude_c * np.sin(2 * math.pi * t / self.sweep_period_s)
+        return T
+
+
+@dataclasses.dataclass
+class MagParams:
+    """HMR-2300 + Earth field.  Default field: approximate IGRF values for
+    central Bohemia (Prague, 2015): |F| = 49 300 nT, inclination 66.5 deg,
+    declination +3.8 deg (east)."""
+    field_nT: float = 49300.0
+    inclination_deg: float = 66.5
+    declination_deg: float = 3.8
+    noise_mgauss: float = 0.1               # 1-sigma per axis (HMR-2300 resolution 67 uG)
+    hard_iron_mgauss: tuple = (0.0, 0.0, 0.0)
+    soft_iron: tuple = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    disturbances: tuple = ()                # ((t0 [s], duration [s], (dN, dE, dD) [mGauss]), ...)
+
+    def field_ned_mgauss(self):
+        F = self.field_nT * 1e-5 * 1e3       # nT -> mGauss (1 G = 1e5 nT)
+        inc, dec = math.radians(self.inclination_deg), math.radians(self.declination_deg)
+        H = F * math.cos(inc)
+        return np.array([H * math.cos(dec), H * math.sin(dec), F * math.sin(inc)])
+
+
+@dataclasses.dataclass
+class GpsParams:
+    """NEO-6 fix errors.  Horizontal 2.5 m RMS (1.77 m per axis), vertical 5 m:
+    a fast Gauss-Markov part (the receiver's own filter, tc 1 s) plus a slow
+    part (atmosphere/multipath, tc 100 s) that no filter can average away."""
+    sigma_h_fast_m: float = 1.74
+    sigma_h_slow_m: float = 0.3
+    sigma_v_fast_m: float = 4.9
+    sigma_v_slow_m: float = 1.0
+    tc_fast_s: float = 1.0
+    tc_slow_s: float = 100.0
+    sigma_vel_mps: float = 0.05
+    rate_hz: float = 5.0
+    latency_s: float = 0.06                 # fix epoch -> first NMEA byte
+    outages: tuple = ()                     # ((t0 [s], duration [s]), ...)
+    geoid_sep_m: float = 45.0               # GGA geoid separation; GGA alt = h - sep
+    num_sats: int = 9
+    hdop: float = 0.9
+    nmea_error_rate: float = 0.0            # fault: fraction of sentences with a corrupted byte
+    remembered_baud: int = 9600             # the module's stored baud at power-up
+    start_utc: tuple = (2015, 5, 20, 10, 0, 0.0)
+
+    def in_outage(self, t):
+        t = np.asarray(t, dtype=float)
+        out = np.zeros(t.shape, dtype=bool)
+        for t0, d in self.outages:
+            out |= (t >= t0) & (t < t0 + d)
+        return out
+
+
+def sem_ts(params):
+    """The matrix T S of a SEM parameter set (u = T S (y - b))."""
+    s, _, a = params
+    T = np.array([[1.0, 0.0, 0.0], [a[0], 1.0, 0.0], [a[1], a[2], 1.0]])
+    return T @ np.diag(s)
+
+
+def sem_inverse(params, u):
+    """y = (T S)^-1 u + b: the raw reading the firmware's SEM maps to ``u`` (N x 3)."""
+    return np.asarray(u) @ np.linalg.inv(sem_ts(params)).T + np.asarray(params[1], dtype=float)
+
+
+def temp_drift_v(poly, tau_ref, tau):
+    """dA(tau) = F(tau) - F(tau_ref) [V], the same re-expanded model the firmware uses."""
+    d = tempcomp.reexpand(poly, tau_ref)
+    return np.polyval(list(d) + [0.0], np.asarray(tau) - tau_ref)
+
+
+def quantize(x, lsb, lo, hi):
+    """Round to integer counts of ``lsb`` and clip to the converter's range."""
+    return np.clip(np.round(np.asarray(x) / lsb), lo, hi).astype(np.int64)
+
+
+# ADC ranges
+ADC_MIN, ADC_MAX = -(1 << 31), (1 << 31) - 1
+GYRO_MIN, GYRO_MAX = dsp3100.COUNT_MIN, dsp3100.COUNT_MAX
+MAG_MIN, MAG_MAX = -hmr2300.RANGE_COUNTS, hmr2300.RANGE_COUNTS
+ACC_V_PER_G = ads1282.V_PER_G
+TEMP_V_PER_K = ads1282.V_PER_K
+
+
+class MagModel:
+    """Body-frame field [counts] from attitude: soft . (C_bn (m_n + disturbance)) + hard + noise."""
+
+    def __init__(self, params, rng, noise=True):
+        self.p, self.rng, self.noise = params, rng, noise
+        self.m_n = params.field_ned_mgauss()
+        self.soft = np.asarray(params.soft_iron, dtype=float)
+        self.hard = np.asarray(params.hard_iron_mgauss, dtype=float)
+
+    def mgauss(self, t, c_nb):
+        m = self.m_n.copy()
+        for t0, d, vec in self.p.disturbances:
+            if t0 <= t < t0 + d:
+                m = m + np.asarray(vec, dtype=float)
+        b = self.soft @ (c_nb.T @ m) + self.hard
+        if self.noise:
+            b = b + self.rng.normal(0.0, self.p.noise_mgauss, 3)
+        return b
+
+    def counts(self, t, c_nb):
+        c = quantize(self.mgauss(t, c_nb) / hmr2300.MGAUSS_PER_COUNT, 1.0, MAG_MIN, MAG_MAX)
+        return int(c[0]), int(c[1]), int(c[2])
+
+
+class GpsFixModel:
+    """Fix errors: fast + slow first-order Gauss-Markov per axis (N, E, D), white velocity noise."""
+
+    def __init__(self, params, rng, noise=True):
+        self.p, self.rng, self.noise = params, rng, noise
+        sh, sv = params.sigma_h_fast_m, params.sigma_v_fast_m
+        self.sig = np.array([[sh, sh, sv], [params.sigma_h_slow_m, params.sigma_h_slow_m, params.sigma_v_slow_m]])
+        self.tc = np.array([params.tc_fast_s, params.tc_slow_s])
+        self.x = rng.normal(0.0, 1.0, (2, 3)) * self.sig if noise else np.zeros((2, 3))
+        self.t_last = None
+
+    def error_ned(self, t):
+        if not self.noise:
+            return np.zeros(3)
+        if self.t_last is not None and t > self.t_last:
+            phi = np.exp(-(t - self.t_last) / self.tc)[:, None]
+            self.x = phi * self.x + np.sqrt(1.0 - phi * phi) * self.sig * self.rng.normal(0.0, 1.0, (2, 3))
+        self.t_last = t
+        return self.x.sum(axis=0)
+
+    def fix(self, t, lat, lon, h, vel_n):
+        """(lat_deg, lon_deg, alt_msl [m], vn, ve, vd) with errors, or None in an outage."""
+        e = self.error_ned(t)
+        if self.p.in_outage(t):
+            return None
+        rm, rn = earth.radii(lat)
+        v = np.asarray(vel_n, dtype=float)
+        if self.noise:
+            v = v + self.rng.normal(0.0, self.p.sigma_vel_mps, 3)
+        return (math.degrees(lat + e[0] / (rm + h)), math.degrees(lon + e[1] / ((rn + h) * math.cos(lat))),
+                h - e[2] - self.p.geoid_sep_m, float(v[0]), float(v[1]), float(v[2]))

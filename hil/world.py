@@ -1,0 +1,114 @@
+"""The simulated world: truth, sensors and devices on one deterministic clock.
+
+``World(scenario, seed)`` builds the three gyros, three ADCs, the
+magnetometer and the GPS receiver with their serial lines.  ``run`` walks the
+trajectory in chunks; per chunk the vectorised devices (gyros, ADCs) compute
+their samples, the clock runs every scheduled event up to the chunk end
+(magnetometer and GPS output, commands from the host, deliveries to
+receivers), and observers see the chunk.
+
+Two ways to take the gyro frames: ``gyro_mode="record"`` writes them straight
+to recorders (the world alone, fast), ``"deliver"`` sends every frame on its
+UART line as a clock event so a firmware receiver gets them at their times.
+"""
+import numpy as np
+
+from mcu_twin.drivers import dsp3100 as dsp_proto, hmr2300 as hmr_proto, neo6 as neo_proto
+from hil import sensors
+from hil.clock import NS_PER_S, SimClock
+from hil.devices.ads1282 import Ads1282, CONV_NS
+from hil.devices.dsp3100 import Dsp3100
+from hil.devices.hmr2300 import Hmr2300
+from hil.devices.neo6 import Neo6
+from hil.trajectory import RunningIntegral
+from hil.wires import UartLine
+
+
+class World:
+    def __init__(self, scenario, seed=1, noise=True, gyro_mode="record"):
+        self.scenario, self.seed, self.noise, self.gyro_mode = scenario, int(seed), noise, gyro_mode
+        sc = scenario
+        self.clock = SimClock()
+        self.traj = sc.trajectory()
+        self.integ_w, self.integ_f = RunningIntegral("w"), RunningIntegral("f")
+        f = sc.faults
+        self.gyros = [Dsp3100(i, sc.gyro, seed, noise, f.gyro_checksum_error_rate) for i in range(3)]
+        self.gyro_lines = [UartLine(self.clock, dsp_proto.BAUD, dsp_proto.BITS_PER_CHAR, f"gyro{i}") for i in range(3)]
+        self.adcs = [Ads1282(i, sc.accel, sc.thermal, seed, noise, dead=(f.dead_adc == i),
+                             stops_at_s=f.adc_stops_at_s if f.adc_stops_axis == i else None, clock=self.clock)
+                     for i in range(3)]
+        self.mag_model = sensors.MagModel(sc.mag, sensors.rng_for(seed, "mag"), noise)
+        self.mag_tx = UartLine(self.clock, hmr_proto.BAUD, hmr_proto.BITS_PER_CHAR, "mag")
+        self.mag_rx = UartLine(self.clock, hmr_proto.BAUD, hmr_proto.BITS_PER_CHAR, "mcu->mag")
+        self.mag = Hmr2300(self.clock, self.mag_tx, self._mag_counts)
+        self.mag_rx.connect(self.mag.receive)
+        self.gps_model = sensors.GpsFixModel(sc.gps, sensors.rng_for(seed, "gps"), noise)
+        self.gps_tx = UartLine(self.clock, sc.gps.remembered_baud, neo_proto.BITS_PER_CHAR, "gps")
+        self.gps_rx = UartLine(self.clock, neo_proto.FACTORY_BAUD, neo_proto.BITS_PER_CHAR, "mcu->gps")
+        self.gps = Neo6(self.clock, self.gps_tx, self._gps_fix, sc.gps, sensors.rng_for(seed, "gps-faults"))
+        self.gps_rx.connect(self.gps.receive, baud_of=self.gps.rx_baud)
+        self.chunk = None
+        self.gyro_recorders = None
+        self.adc_recorders = None
+        self.observers = []
+
+    # -------------------------------------------------------------- truth access
+    def _node(self, t_s):
+        c = self.chunk
+        return int(np.clip(round((t_s - c.t[0]) / c.dt), 0, len(c.t) - 1))
+
+    def _mag_counts(self, t_s):
+        return self.mag_model.counts(t_s, self.chunk.c_nb[self._node(t_s)])
+
+    def _gps_fix(self, t_s):
+        c, i = self.chunk, self._node(t_s)
+        return self.gps_model.fix(t_s, c.lat[i], c.lon[i], c.h[i], c.vel_n[i])
+
+    # -------------------------------------------------------------- running
+    def run(self, duration_s, chunk_s=10.0):
+        """Simulate [0, duration_s]; observers get ``observer(world, chunk)`` after each chunk."""
+        for chunk in self.traj.chunks(duration_s, chunk_s):
+            self.chunk = chunk
+            self.integ_w.extend(chunk)
+            self.integ_f.extend(chunk)
+            t_end = chunk.t[-1]
+            for i, g in enumerate(self.gyros):
+                t_ns, frames, _ = g.frames(self.integ_w, t_end)
+                if self.gyro_mode == "record":
+                    if self.gyro_recorders:
+                        self.gyro_recorders[i].write_many(t_ns, frames.tobytes(), np.full(len(t_ns), 5),
+                                                          np.full(len(t_ns), dsp_proto.BAUD))
+                else:
+                    line = self.gyro_lines[i]
+                    for t, fr in zip(t_ns.tolist(), frames):
+                        self.clock.at(t, line.send, t, fr.tobytes())
+            for adc in self.adcs:
+                adc.prepare(self.integ_f, t_end)
+            if self.adc_recorders:
+                self._record_adc(chunk)
+            self.clock.run_until(int(round(t_end * NS_PER_S)))
+            for ob in self.observers:
+                ob(self, chunk)
+
+    def _record_adc(self, chunk):
+        """World alone: every 8th conversion of channel 1 (1 kHz) and one channel-2 conversion a second."""
+        t0, t1 = int(round(chunk.t[0] * NS_PER_S)), int(round(chunk.t[-1] * NS_PER_S))
+        for adc, rec in zip(self.adcs, self.adc_recorders):
+            n_lo = (t0 - adc.phase_ns) // CONV_NS + 1
+            n_hi = (t1 - adc.phase_ns) // CONV_NS
+            n = np.arange(n_lo, n_hi + 1)
+            n1 = n[n % 8 == 0]
+            t_c = adc.phase_ns + n * CONV_NS
+            n2 = n[(t_c % NS_PER_S) < CONV_NS]
+            alive = lambda k: np.array([adc.answering(int(adc.phase_ns + x * CONV_NS)) for x in k], dtype=bool)
+            if adc.dead or adc.stops_at_ns is not None:
+                n1, n2 = n1[alive(n1)] if len(n1) else n1, n2[alive(n2)] if len(n2) else n2
+            recs = [(k, 1) for k in n1.tolist()] + [(k, 2) for k in n2.tolist()]
+            recs.sort()
+            if not recs:
+                continue
+            ns = np.array([k for k, _ in recs])
+            ch = np.array([c for _, c in recs])
+            codes = np.array([adc.code(k, c) for k, c in recs], dtype=np.int64)
+            words = (codes & 0xFFFFFFFF).astype(">u4").tobytes()
+            rec.write_many(adc.phase_ns + ns * CONV_NS, words, np.full(len(ns), 4), ch)

@@ -1,0 +1,29 @@
+"""Sensor error model (SEM) for accelerometers and gyros (SPEC.md 4.2).
+
+u = T S (y - b), T = [[1,0,0],[a_xy,1,0],[a_zx,a_zy,1]], S = diag(Sx,Sy,Sz).
+Expanded as on the MCU:
+    u_x = Sx (y_x - b_x)
+    u_y = Sx a_xy (y_x - b_x) + Sy (y_y - b_y)
+    u_z = Sx a_zx (y_x - b_x) + Sy a_zy (y_y - b_y) + Sz (y_z - b_z)
+Parameters are (S, b, (a_xy, a_zx, a_zy)); the thesis tables are the unit's
+factory defaults and a calibration file replaces them.
+"""
+
+# Thesis Tab. 8: accelerometers, b in [g]
+THESIS_ACC = ((0.900989, 0.908290, 0.934953),
+              (0.091199, 0.098869, 0.091908),
+              (0.005881, 0.001944, -0.000447))
+# Thesis Tab. 9: gyros, b in [deg/s]
+THESIS_GYRO = ((0.819243, 0.8761961, 0.856612),
+               (0.002467, 0.000794, 0.001658),
+               (0.146973, -0.071954, 0.343574))
+
+
+def apply(params, y, u):
+    """u = T S (y - b) for one 3-vector ``y``; writes ``u`` (no allocation)."""
+    s, b, a = params
+    ex = s[0] * (y[0] - b[0])
+    ey = s[1] * (y[1] - b[1])
+    u[0] = ex
+    u[1] = a[0] * ex + ey
+    u[2] = a[1] * ex + a[2] * ey + s[2] * (y[2] - b[2])

@@ -1,0 +1,1 @@
+"""The ``tgins`` command line and the host programs behind it."""

@@ -1,0 +1,108 @@
+"""``tgins``: the TG-INS command line (DESIGN.md 4).
+
+Every command turns bad input into one line on stderr and exit status 2 (1 for
+a failure while running), never a traceback.
+"""
+import argparse
+import json
+import os
+import sys
+
+from hil import scenarios
+
+
+class CliError(Exception):
+    """A user-facing error: printed as one line, exit status 2."""
+
+
+def _parse_set(items, scenario):
+    for item in items or []:
+        if "=" not in item:
+            raise CliError(f"--set needs KEY=VALUE, got {item!r}")
+        key, raw = item.split("=", 1)
+        try:
+            value = json.loads(raw)
+        except json.JSONDecodeError:
+            value = raw
+        try:
+            scenario.override(key.strip(), value)
+        except (KeyError, ValueError) as e:
+            raise CliError(str(e).strip("'\""))
+
+
+def _out_dir(path):
+    try:
+        os.makedirs(path, exist_ok=True)
+        probe = os.path.join(path, ".tgins-write-test")
+        with open(probe, "w"):
+            pass
+        os.remove(probe)
+    except OSError as e:
+        raise CliError(f"cannot write to output directory {path!r}: {e.strerror or e}")
+    return path
+
+
+def cmd_simulate(a):
+    from tools import simulate
+    try:
+        sc = scenarios.get(a.scenario)
+    except KeyError as e:
+        raise CliError(str(e).strip("'\""))
+    _parse_set(a.set, sc)
+    duration = sc.default_duration_s if a.duration is None else a.duration
+    if not (duration > 0) or duration > 7 * 86400:
+        raise CliError(f"bad --duration {a.duration!r}: need 0 < S <= 604800 seconds")
+    if a.seed < 0:
+        raise CliError("--seed must be >= 0")
+    if a.can_log or a.mcu_runtime != "none":
+        raise CliError("--can-log and --mcu-runtime need the JSD twin (issue 3), not built yet")
+    out = _out_dir(a.out)
+    summary = simulate.run(sc, duration, a.seed, out, noise=not a.no_noise, progress=not a.quiet)
+    simulate.print_summary(summary, sys.stdout)
+    print(f"wrote {out}/truth.mat, {out}/streams/, {out}/summary.json")
+    return 0
+
+
+def build_parser():
+    p = argparse.ArgumentParser(prog="tgins", description="TG-INS: tactical-grade INS twin, world and tools")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    s = sub.add_parser("simulate", help="the world alone: truth + raw device byte streams")
+    s.add_argument("--scenario", default="drive", help="one of: " + ", ".join(scenarios.SCENARIOS))
+    s.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the scenario's)")
+    s.add_argument("--seed", type=int, default=1)
+    s.add_argument("--no-noise", action="store_true", help="random errors off; SEM, temperature drift, quantisation stay")
+    s.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario parameter (JSON value)")
+    s.add_argument("--can-log", default=None, help="(with the JSD twin) record its CAN output")
+    s.add_argument("--mcu-runtime", default="none", choices=["none", "cpython", "micropython"])
+    s.add_argument("--out", required=True, help="output directory")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=cmd_simulate)
+    return p
+
+
+
+
+def main(argv=None):
+    parser = build_parser()
+    try:
+        a = parser.parse_args(argv)
+    except SystemExit as e:         # argparse already printed its one-line usage error
+        return int(e.code or 0)
+    if not getattr(a, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return a.func(a)
+    except CliError as e:
+        print(f"tgins: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("tgins: interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:  # a failure while running: one line, no traceback
+        print(f"tgins: error: {type(e).__name__}: {e}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,75 @@
+"""``tgins simulate``: the world alone -- truth + raw device byte streams.
+
+Writes into DIR:
+* ``truth.mat`` (100 Hz, keys in hil/truth.py) with the scenario metadata;
+* ``streams/`` -- one raw byte stream per device with its timestamp index
+  (hil/streams.py): ``gyro_x/y/z`` (DSP-3100 frames), ``adc_x/y/z`` (ADS1282
+  words), ``mag`` (HMR-2300 output), ``gps`` (NEO-6 output), ``mcu_to_mag`` /
+  ``mcu_to_gps`` (the bring-up traffic), and ``streams.json``;
+* ``summary.json`` -- what was produced and how fast.
+"""
+import json
+import os
+import time
+
+from hil import bringup, scenarios
+from hil.clock import NS_PER_S
+from hil.streams import StreamSet
+from hil.truth import TruthRecorder
+from hil.world import World
+from mcu_twin.drivers import ads1282, dsp3100, hmr2300, neo6
+from tools.progress import Progress
+
+
+def run(scenario, duration_s, seed, out_dir, noise=True, progress=True, chunk_s=10.0):
+    world = World(scenario, seed, noise=noise, gyro_mode="record")
+    streams = StreamSet(os.path.join(out_dir, "streams"))
+    axes = "xyz"
+    world.gyro_recorders = [streams.add("gyro_" + a, device="DSP-3100", baud=dsp3100.BAUD,
+                                        bits_per_char=dsp3100.BITS_PER_CHAR, framing="8O1",
+                                        content="5-byte frames, one burst per frame; flags = baud")
+                            for a in axes]
+    world.adc_recorders = [streams.add("adc_" + a, device="ADS1282", interface="SPI",
+                                       content="32-bit big-endian conversion words; t_ns = conversion instant; "
+                                               "flags = input channel (1 acceleration, 2 temperature)",
+                                       lsb_v=ads1282.LSB_V) for a in axes]
+    for line, name, dev in ((world.mag_tx, "mag", "HMR-2300"), (world.gps_tx, "gps", "NEO-6"),
+                            (world.mag_rx, "mcu_to_mag", "host->HMR-2300"), (world.gps_rx, "mcu_to_gps", "host->NEO-6")):
+        line.recorders.append(streams.add(name, device=dev, bits_per_char=line.bits, framing="8N1",
+                                          content="UART bursts; flags = baud of the burst"))
+    bringup.schedule(world)
+    truth = TruthRecorder(100)
+    bar = Progress(duration_s, scenario.name)
+    bar.enabled = progress
+    world.observers += [truth, lambda w, c: (bar.update(c.t[-1]), streams.flush())]
+    t0 = time.perf_counter()
+    world.run(duration_s, chunk_s)
+    wall = time.perf_counter() - t0
+    bar.close()
+    info = streams.close()
+    truth.save(os.path.join(out_dir, "truth.mat"),
+               {"scenario": scenario.metadata_json(), "seed": seed, "noise": int(noise)})
+    summary = {"scenario": scenario.name, "duration_s": duration_s, "seed": seed, "noise": noise,
+               "wall_s": wall, "realtime_factor": duration_s / wall if wall > 0 else float("inf"),
+               "streams": {k: {"bytes": v["bytes"], "bursts": v["bursts"]} for k, v in info.items()},
+               "gyro_rates_hz": [g.rate_hz for g in world.gyros],
+               "gyro_bad_frames": [g.bad_frames_sent for g in world.gyros],
+               "mag_replies": [r.decode() for r in world.mag.replies],
+               "gps_acks": world.gps.acks, "gps_baud_final": world.gps.baud,
+               "events": world.clock.events_run}
+    with open(os.path.join(out_dir, "summary.json"), "w") as f:
+        json.dump(summary, f, indent=1)
+    return summary
+
+
+def print_summary(summary, stream):
+    s = summary
+    stream.write("scenario %s  duration %.1f s  seed %d  noise %s\n" % (
+        s["scenario"], s["duration_s"], s["seed"], "on" if s["noise"] else "off"))
+    stream.write("wall %.2f s  -> %.1fx real time  (%d clock events)\n" % (s["wall_s"], s["realtime_factor"], s["events"]))
+    stream.write("%-12s %12s %10s\n" % ("stream", "bytes", "bursts"))
+    for k, v in s["streams"].items():
+        stream.write("%-12s %12d %10d\n" % (k, v["bytes"], v["bursts"]))
+    stream.write("gyro rates [Hz]: %s\n" % ", ".join("%.2f" % r for r in s["gyro_rates_hz"]))
+    stream.write("magnetometer replies: %s\n" % " | ".join(r.strip() for r in s["mag_replies"]))
+    stream.write("GPS: %d ACKs, final baud %d\n" % (s["gps_acks"], s["gps_baud_final"]))
