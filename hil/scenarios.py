@@ -75,15 +75,15 @@ def _tuplify(v):
 def _drive_segments():
     S = Segment
     return [S("static", 60.0),
-            S("accelerate", 10.0, 14.0), S("cruise", 50.0),
+            S("accelerate", 10.0, 14.0), S("cruise", 70.0),
             S("turn", 12.0, 90.0), S("cruise", 40.0),
-            S("accelerate", 8.0, 6.0), S("cruise", 55.0),
+            S("accelerate", 8.0, 6.0), S("cruise", 75.0),
             S("climb", 6.0, 2.0), S("cruise", 30.0), S("climb", 6.0, 0.0),
             S("turn", 18.0, -135.0), S("cruise", 45.0),
             S("turn", 25.0, 180.0), S("cruise", 60.0),
             S("accelerate", 8.0, -8.0), S("turn", 10.0, -60.0), S("cruise", 40.0),
             S("climb", 5.0, -1.5), S("cruise", 25.0), S("climb", 5.0, 0.0),
-            S("turn", 12.0, 45.0), S("cruise", 50.0),
+            S("turn", 12.0, 45.0), S("cruise", 60.0),
             S("accelerate", 10.0, -12.0), S("static", 20.0)]
 
 

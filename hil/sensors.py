@@ -233,8 +233,8 @@ class MagModel:
         return b
 
     def counts(self, t, c_nb):
-        c = quantize(self.mgauss(t, c_nb) / hmr2300.MGAUSS_PER_COUNT, 1.0, MAG_MIN, MAG_MAX)
-        return int(c[0]), int(c[1]), int(c[2])
+        m = self.mgauss(t, c_nb) / hmr2300.MGAUSS_PER_COUNT
+        return tuple(max(MAG_MIN, min(MAG_MAX, int(round(v)))) for v in m.tolist())
 
 
 class GpsFixModel:

@@ -234,6 +234,7 @@ class RunningIntegral:
     def __init__(self, which):
         self.which = which
         self.t = None
+        self._memo = None
 
     def extend(self, chunk):
         inc = chunk.dtheta if self.which == "w" else chunk.dvel
@@ -252,16 +253,28 @@ class RunningIntegral:
         return (_hermite(self.t, self.cum, self.der, t_end)
                 - _hermite(self.t, self.cum, self.der, t_end - length)) / length
 
+    def means_contiguous(self, t_first_start, period, n):
+        """Means over n back-to-back intervals of ``period`` starting at ``t_first_start``.
+
+        The last result is kept: the three ADCs share one conversion clock and
+        ask for the same intervals.
+        """
+        key = (t_first_start, period, n, len(self.t), self.t[-1])
+        if self._memo is None or self._memo[0] != key:
+            H = _hermite(self.t, self.cum, self.der, t_first_start + period * np.arange(n + 1))
+            self._memo = (key, np.diff(H, axis=0) / period)
+        return self._memo[1]
+
 
 def _hermite(t, y, dy, tq):
+    """Cubic Hermite interpolation of nodes (t uniform, values y, slopes dy) at tq."""
     dt = t[1] - t[0]
-    i = np.clip(np.floor((tq - t[0]) / dt).astype(int), 0, len(t) - 2)
-    x = ((tq - t[i]) / dt)[:, None]
-    h00 = 2 * x**3 - 3 * x**2 + 1
-    h10 = x**3 - 2 * x**2 + x
-    h01 = -2 * x**3 + 3 * x**2
-    h11 = x**3 - x**2
-    return h00 * y[i] + h10 * dt * dy[i] + h01 * y[i + 1] + h11 * dt * dy[i + 1]
+    u = (tq - t[0]) / dt
+    i = np.clip(u.astype(np.int64), 0, len(t) - 2)
+    x = (u - i)[:, None]
+    x2 = x * x
+    y0, y1 = y[i], y[i + 1]
+    return y0 + x2 * (3.0 - 2.0 * x) * (y1 - y0) + dt * (x * (1.0 - x) ** 2 * dy[i] - x2 * (1.0 - x) * dy[i + 1])
 
 
 def _cumtrapz(y, h):

@@ -103,12 +103,11 @@ class World:
             alive = lambda k: np.array([adc.answering(int(adc.phase_ns + x * CONV_NS)) for x in k], dtype=bool)
             if adc.dead or adc.stops_at_ns is not None:
                 n1, n2 = n1[alive(n1)] if len(n1) else n1, n2[alive(n2)] if len(n2) else n2
-            recs = [(k, 1) for k in n1.tolist()] + [(k, 2) for k in n2.tolist()]
-            recs.sort()
-            if not recs:
+            ns = np.concatenate([n1, n2])
+            ch = np.concatenate([np.ones(len(n1), np.int64), np.full(len(n2), 2)])
+            order = np.lexsort((ch, ns))
+            ns, ch = ns[order], ch[order]
+            if not len(ns):
                 continue
-            ns = np.array([k for k, _ in recs])
-            ch = np.array([c for _, c in recs])
-            codes = np.array([adc.code(k, c) for k, c in recs], dtype=np.int64)
-            words = (codes & 0xFFFFFFFF).astype(">u4").tobytes()
+            words = (adc.codes(ns, ch) & 0xFFFFFFFF).astype(">u4").tobytes()
             rec.write_many(adc.phase_ns + ns * CONV_NS, words, np.full(len(ns), 4), ch)

@@ -1,7 +1,7 @@
 """TI ADS1282 model: an SPI device with registers, commands, mux settling and DRDY.
 
-Converts continuously at 8 kSPS (sinc filter, DR = 000) on its own clock
-phase.  Conversion n (instant t_n) carries the mean specific force over its
+Converts continuously at 8 kSPS (sinc filter, DR = 000); the three ADCs
+share one clock, so their conversions are simultaneous (SPEC 3.2).  Conversion n (instant t_n) carries the mean specific force over its
 125 us window through the inverse accelerometer SEM row, the temperature
 drift dA(tau) [V] and the error process, on channel 1; the temperature
 voltage on channel 2; as 32-bit codes of LSB = 2.328306439e-9 V.  Noise is
@@ -37,7 +37,8 @@ class Ads1282:
     def __init__(self, axis, acc, thermal, seed, noise=True, dead=False, stops_at_s=None, clock=None):
         rng = sensors.rng_for(seed, f"adc{axis}")
         self.axis, self.acc, self.thermal, self.clock = axis, acc, thermal, clock
-        self.phase_ns = int(rng.integers(0, CONV_NS))
+        # the three ADCs share one 4.096 MHz clock: conversions at the same instants (SPEC 3.2)
+        self.phase_ns = int(sensors.rng_for(seed, "adc-clock").integers(0, CONV_NS))
         self.row = np.linalg.inv(sensors.sem_ts(acc.sem))[axis]
         self.bias_raw = acc.sem[1][axis]
         self.poly = acc.temp_poly[axis]
@@ -68,7 +69,7 @@ class Ads1282:
             return
         n = np.arange(self.n_next, n_end + 1)
         t = self.conversion_time_ns(n) / NS_PER_S
-        f = integ_f.mean(t, CONV_NS / NS_PER_S) / sensors.G0          # [g]
+        f = integ_f.means_contiguous(t[0] - CONV_NS / NS_PER_S, CONV_NS / NS_PER_S, len(n)) / sensors.G0  # [g]
         y = f @ self.row + self.bias_raw
         T_k = self.thermal.temperature_c(t) + proto.KELVIN_OFFSET
         if self.err is not None:
@@ -95,6 +96,11 @@ class Ads1282:
     def code(self, n, channel):
         """Prepared code of conversion ``n`` on input channel 1 or 2."""
         return int(self.ch[channel - 1][n - self.n0])
+
+    def codes(self, n, channel):
+        """Vectorised ``code``: arrays of conversion indices and channels."""
+        n = np.asarray(n)
+        return np.where(np.asarray(channel) == 1, self.ch[0][n - self.n0], self.ch[1][n - self.n0])
 
     def latest_conversion(self, t_ns):
         return (t_ns - self.phase_ns) // CONV_NS

@@ -1,0 +1,1 @@
+"""MAVLink republishing of navigation and sensor data (ROADMAP: after the JN unit)."""

@@ -1,0 +1,101 @@
+"""The truth obeys the strapdown equations: an independent integration of the
+increments reproduces it (issue 2: <= 0.05 m and <= 0.001 deg after 600 s)."""
+import math
+
+import numpy as np
+import pytest
+import scipy.io
+
+from estimator.strapdown import Strapdown, euler_from_quat
+from hil import scenarios
+from hil.trajectory import DEG, Segment, Trajectory, radii_np
+from hil.truth import TruthRecorder
+
+
+class _W:
+    pass
+
+
+@pytest.fixture(scope="module")
+def drive_truth(tmp_path_factory):
+    sc = scenarios.get("drive")
+    tr = sc.trajectory()
+    rec = TruthRecorder(100)
+    for ch in tr.chunks(tr.duration):
+        rec(_W(), ch)
+    path = tmp_path_factory.mktemp("truth") / "truth.mat"
+    rec.save(str(path))
+    return scipy.io.loadmat(str(path), squeeze_me=False), tr
+
+
+def test_drive_is_long_and_moves(drive_truth):
+    m, tr = drive_truth
+    assert tr.duration >= 600 + 60
+    speed = np.linalg.norm(m["vel_ned_mps"], axis=1)
+    assert speed.max() > 15 and speed[m["t"][:, 0] < 60].max() == 0.0
+
+
+def test_strapdown_reproduces_truth(drive_truth):
+    m, _ = drive_truth
+    t = m["t"][:, 0]
+    d2r = DEG
+    sd = Strapdown(m["lat_deg"][0, 0] * d2r, m["lon_deg"][0, 0] * d2r, m["alt_m"][0, 0], m["vel_ned_mps"][0],
+                   m["roll_deg"][0, 0] * d2r, m["pitch_deg"][0, 0] * d2r, m["yaw_deg"][0, 0] * d2r)
+    assert np.all(m["dtheta_b_rad"][0] == 0) and np.all(m["dvel_b_mps"][0] == 0)
+    dth, dv = m["dtheta_b_rad"].tolist(), m["dvel_b_mps"].tolist()
+    for k in range(1, len(t)):
+        sd.step(tuple(dth[k]), tuple(dv[k]), t[k] - t[k - 1])
+    lat, lon = m["lat_deg"][-1, 0] * d2r, m["lon_deg"][-1, 0] * d2r
+    rm, rn = radii_np(lat)
+    err_h = math.hypot((sd.lat - lat) * rm, (sd.lon - lon) * rn * math.cos(lat))
+    assert err_h <= 0.05
+    assert abs(sd.h - m["alt_m"][-1, 0]) <= 0.05
+    r, p, y = (math.degrees(a) for a in euler_from_quat(sd.q))
+    assert abs(r - m["roll_deg"][-1, 0]) <= 0.001 and abs(p - m["pitch_deg"][-1, 0]) <= 0.001
+    assert abs((y - m["yaw_deg"][-1, 0] + 180) % 360 - 180) <= 0.001
+
+
+def test_strapdown_check_is_sensitive(drive_truth):
+    """A 1e-6 rad/s gyro bias (0.2 deg/h) must break the 0.05 m bound: the check can fail."""
+    m, _ = drive_truth
+    t = m["t"][:, 0]
+    d2r = DEG
+    sd = Strapdown(m["lat_deg"][0, 0] * d2r, m["lon_deg"][0, 0] * d2r, m["alt_m"][0, 0], m["vel_ned_mps"][0],
+                   m["roll_deg"][0, 0] * d2r, m["pitch_deg"][0, 0] * d2r, m["yaw_deg"][0, 0] * d2r)
+    for k in range(1, len(t)):
+        th = m["dtheta_b_rad"][k]
+        sd.step((th[0] + 1e-8, th[1], th[2]), tuple(m["dvel_b_mps"][k]), 0.01)
+    lat, lon = m["lat_deg"][-1, 0] * d2r, m["lon_deg"][-1, 0] * d2r
+    rm, rn = radii_np(lat)
+    assert math.hypot((sd.lat - lat) * rm, (sd.lon - lon) * rn * math.cos(lat)) > 0.05
+
+
+def test_static_specific_force_and_earth_rate():
+    tr = Trajectory([Segment("static", 2.0)], 50.0, 14.0, 300.0, yaw0_deg=90.0)
+    ch = next(tr.chunks(1.0))
+    from mcu_twin.nav import earth
+    g = earth.gravity(math.radians(50.0), 300.0)
+    assert np.allclose(ch.f_b, [0.0, 0.0, -g], atol=1e-12)
+    w = earth.OMEGA_E
+    # yaw 90: body x = east, body y = south
+    assert np.allclose(ch.w_ib_b[0], [0.0, -w * math.cos(math.radians(50)), -w * math.sin(math.radians(50))], atol=1e-15)
+
+
+def test_turn_segment_turns_by_its_angle():
+    tr = Trajectory([Segment("accelerate", 5.0, 10.0), Segment("turn", 10.0, 90.0), Segment("cruise", 1.0)],
+                    50.0, 14.0, 300.0, yaw0_deg=0.0)
+    ch = list(tr.chunks(tr.duration))[-1]
+    assert abs(ch.yaw[-1] / DEG - 90.0) < 1e-9
+    assert abs(np.linalg.norm(ch.vel_n[-1]) - 10.0) < 1e-9
+    # specific force in a coordinated turn: lateral = v * yaw rate (positive y, right turn)
+    mid = list(tr.chunks(tr.duration))[0]
+    assert mid.f_b[:, 1].max() > 0.5
+
+
+def test_chunking_does_not_change_truth():
+    sc = scenarios.get("drive")
+    tr = sc.trajectory()
+    a = list(tr.chunks(120.0, chunk_s=10.0))
+    b = list(tr.chunks(120.0, chunk_s=7.0))
+    assert abs(a[-1].lat[-1] - b[-1].lat[-1]) * 6.4e6 < 1e-6
+    assert np.allclose(np.vstack([c.dtheta for c in a]), np.vstack([c.dtheta for c in b]), atol=1e-15)
