@@ -117,10 +117,10 @@ def static():
 
 
 def tumble():
-    """Multi-position calibration: 36 static orientations of 30 s each (|pitch| <= 70 deg)."""
+    """Multi-position calibration: 60 static orientations of 30 s (30 gravity directions x 2 headings, |pitch| <= 70 deg)."""
     segs = [Segment("static", 30.0)]
     for yaw in (0.0, 120.0):
-        for pitch in (-70.0, 0.0, 70.0):
+        for pitch in (-70.0, -35.0, 0.0, 35.0, 70.0):
             for roll in (0.0, 60.0, 120.0, 180.0, 240.0, 300.0):
                 r = roll if roll <= 180.0 else roll - 360.0
                 segs += [Segment("rotate", 5.0, roll=r, pitch=pitch, yaw=yaw), Segment("static", 30.0)]

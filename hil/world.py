@@ -24,6 +24,9 @@ from hil.trajectory import RunningIntegral
 from hil.wires import UartLine
 
 
+LOOKAHEAD_NS = 2_000_000
+
+
 class World:
     def __init__(self, scenario, seed=1, noise=True, gyro_mode="record"):
         self.scenario, self.seed, self.noise, self.gyro_mode = scenario, int(seed), noise, gyro_mode
@@ -86,7 +89,11 @@ class World:
                 adc.prepare(self.integ_f, t_end)
             if self.adc_recorders:
                 self._record_adc(chunk)
-            self.clock.run_until(int(round(t_end * NS_PER_S)))
+            # events in the chunk's last LOOKAHEAD_NS wait for the next chunk, so a device that
+            # looks a little ahead (an ADC latching its next conversion) always finds truth prepared
+            last = chunk.t[-1] >= duration_s - 0.5 * chunk.dt
+            t_run = int(round(t_end * NS_PER_S)) - (0 if last else LOOKAHEAD_NS)
+            self.clock.run_until(t_run)
             for ob in self.observers:
                 ob(self, chunk)
 

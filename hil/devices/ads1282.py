@@ -94,8 +94,12 @@ class Ads1282:
         self.n_next = n_end + 1
 
     def code(self, n, channel):
-        """Prepared code of conversion ``n`` on input channel 1 or 2."""
-        return int(self.ch[channel - 1][n - self.n0])
+        """Prepared code of conversion ``n`` on input channel 1 or 2.
+
+        Past the end of the simulated time the ADC holds its last conversion.
+        """
+        c = self.ch[channel - 1]
+        return int(c[min(n - self.n0, len(c) - 1)])
 
     def codes(self, n, channel):
         """Vectorised ``code``: arrays of conversion indices and channels."""

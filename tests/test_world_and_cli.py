@@ -1,0 +1,133 @@
+"""The world is deterministic; tgins simulate writes what it promises and rejects bad input in one line."""
+import hashlib
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import scipy.io
+
+from tools import cli, simulate
+from hil import scenarios
+
+SHARED = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "data", "real", "gpsd")
+
+
+def _digest(d):
+    h = hashlib.sha256()
+    for f in sorted(os.listdir(d)):
+        if f.endswith((".bin", ".idx")):
+            h.update(f.encode())
+            h.update(open(os.path.join(d, f), "rb").read())
+    return h.hexdigest()
+
+
+def test_same_seed_same_bytes_different_seed_different(tmp_path):
+    a, b, c = (tmp_path / x for x in "abc")
+    simulate.run(scenarios.get("drive"), 6.0, 11, str(a), progress=False)
+    simulate.run(scenarios.get("drive"), 6.0, 11, str(b), progress=False)
+    simulate.run(scenarios.get("drive"), 6.0, 12, str(c), progress=False)
+    assert _digest(a / "streams") == _digest(b / "streams")
+    assert _digest(a / "streams") != _digest(c / "streams")
+
+
+def test_simulate_cli_outputs(tmp_path, capsys):
+    out = tmp_path / "run"
+    rc = cli.main(["simulate", "--scenario", "drive", "--duration", "12", "--seed", "3", "--out", str(out), "--quiet"])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "real time" in text and "gyro_x" in text
+    m = scipy.io.loadmat(str(out / "truth.mat"))
+    for k in ("t", "lat_deg", "lon_deg", "alt_m", "vel_ned_mps", "roll_deg", "pitch_deg", "yaw_deg",
+              "dtheta_b_rad", "dvel_b_mps", "scenario", "seed"):
+        assert k in m, k
+    assert m["t"].shape == (1201, 1) and m["vel_ned_mps"].shape == (1201, 3)
+    assert np.allclose(np.diff(m["t"][:, 0]), 0.01)
+    meta = json.loads(str(m["scenario"][0]))
+    assert meta["name"] == "drive" and meta["gyro"]["arw_deg_sqrt_h"] == 0.0648
+    info = json.load(open(out / "streams" / "streams.json"))
+    assert set(info) >= {"gyro_x", "gyro_y", "gyro_z", "adc_x", "adc_y", "adc_z", "mag", "gps"}
+    summary = json.load(open(out / "summary.json"))
+    assert summary["realtime_factor"] > 1
+
+
+@pytest.mark.parametrize("scenario", ["static", "tumble", "thermal", "outage", "faults"])
+def test_every_scenario_runs(tmp_path, scenario):
+    s = simulate.run(scenarios.get(scenario), 3.0, 1, str(tmp_path), progress=False)
+    assert s["streams"]["gyro_x"]["bursts"] > 2900
+
+
+def test_tumble_visits_many_orientations():
+    sc = scenarios.get("tumble")
+    tr = sc.trajectory()
+    ups = set()
+    for ch in tr.chunks(tr.duration, chunk_s=50.0):
+        g_b = -ch.f_b / np.linalg.norm(ch.f_b, axis=1)[:, None]
+        ups |= {tuple(np.round(v, 1)) for v in g_b[::5000]}
+    assert len(ups) >= 24 and sc.default_duration_s > 1000
+
+
+def test_set_override_changes_parameters(tmp_path):
+    out = tmp_path / "o"
+    rc = cli.main(["simulate", "--duration", "2", "--out", str(out), "--quiet", "--set", "gps.remembered_baud=115200",
+                   "--set", "faults.gyro_checksum_error_rate=0.5"])
+    assert rc == 0
+    s = json.load(open(out / "summary.json"))
+    assert s["gyro_bad_frames"][0] > 500
+
+
+@pytest.mark.parametrize("args,msg", [
+    (["--scenario", "moon"], "unknown scenario"),
+    (["--duration", "-5"], "bad --duration"),
+    (["--duration", "nan"], "bad --duration"),
+    (["--set", "gps.nosuch=3"], "unknown parameter"),
+    (["--set", "noequals"], "KEY=VALUE"),
+    (["--set", "gps.sigma_h_fast_m=\"abc\""], "needs a number"),
+])
+def test_bad_input_one_line_error(tmp_path, args, msg):
+    r = subprocess.run([sys.executable, "-m", "tools.cli", "simulate", "--out", str(tmp_path / "x")] + args,
+                       capture_output=True, text=True, cwd=os.path.join(os.path.dirname(__file__), ".."))
+    assert r.returncode == 2
+    assert msg in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_unwritable_out_dir(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    (ro / "file").write_text("x")
+    r = subprocess.run([sys.executable, "-m", "tools.cli", "simulate", "--duration", "1", "--out", str(ro / "file" / "sub")],
+                       capture_output=True, text=True, cwd=os.path.join(os.path.dirname(__file__), ".."))
+    assert r.returncode == 2 and "cannot write" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_nmea_checksum_on_real_receiver_captures():
+    """The NMEA checksum rule (mcu_twin.drivers.neo6) agrees with real u-blox output and with pynmea2."""
+    import pynmea2
+    from mcu_twin.drivers import neo6
+    checked = 0
+    for name in ("neo-m8n.log", "ublox-lea-5h.log", "nmea-fuzzy-cases.log"):
+        for raw in open(os.path.join(SHARED, name), "rb").read().split(b"\n"):
+            line = raw.strip()
+            if not line.startswith(b"$") or b"*" not in line or len(line) < line.index(b"*") + 3:
+                continue
+            star = line.index(b"*")
+            try:
+                given = int(line[star + 1:star + 3], 16)
+            except ValueError:
+                continue
+            ours = neo6.nmea_checksum(line, 1, star) == given
+            try:
+                pynmea2.parse(line.decode(errors="replace"), check=True)
+                theirs = True
+            except pynmea2.ChecksumError:
+                theirs = False
+            except pynmea2.ParseError:
+                continue
+            assert ours == theirs, line
+            if name != "nmea-fuzzy-cases.log":
+                assert ours, line          # a real receiver's sentences all check
+            checked += 1
+    assert checked > 300
