@@ -85,3 +85,19 @@ def test_gps_errors_have_the_documented_size():
     assert 4.4 < math.sqrt(np.mean(e[:, 2] ** 2)) < 5.6                # "5 m vertical"
     # time correlation: consecutive 5 Hz errors are strongly correlated
     assert np.corrcoef(e[:-1, 0], e[1:, 0])[0, 1] > 0.7
+
+
+def test_magnetometer_disturbance_hard_iron_and_attitude():
+    p = sensors.MagParams(noise_mgauss=0.0, hard_iron_mgauss=(5.0, 0.0, 0.0),
+                          disturbances=((10.0, 2.0, (40.0, 0.0, 0.0)),))
+    m = sensors.MagModel(p, sensors.rng_for(1, "m"), noise=False)
+    level = np.eye(3)
+    base = m.mgauss(5.0, level)
+    assert np.allclose(base, p.field_ned_mgauss() + [5.0, 0.0, 0.0])
+    assert np.allclose(m.mgauss(11.0, level) - base, [40.0, 0.0, 0.0])
+    assert np.allclose(m.mgauss(12.5, level), base)
+    yaw90 = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])   # C_nb, heading east
+    b = m.mgauss(5.0, yaw90) - [5.0, 0.0, 0.0]
+    n = p.field_ned_mgauss()
+    assert np.allclose(b, [n[1], -n[0], n[2]])                                 # north field is on body -y
+    assert m.counts(5.0, level)[2] == round(base[2] * 15)

@@ -35,19 +35,25 @@ def test_drive_is_long_and_moves(drive_truth):
     assert speed.max() > 15 and speed[m["t"][:, 0] < 60].max() == 0.0
 
 
-def test_strapdown_reproduces_truth(drive_truth):
-    m, _ = drive_truth
+def _strapdown(m, gyro_bias_x=0.0):
+    """Integrate the truth's 100 Hz increments from its first row; returns (Strapdown, horizontal error [m])."""
     t = m["t"][:, 0]
-    d2r = DEG
-    sd = Strapdown(m["lat_deg"][0, 0] * d2r, m["lon_deg"][0, 0] * d2r, m["alt_m"][0, 0], m["vel_ned_mps"][0],
-                   m["roll_deg"][0, 0] * d2r, m["pitch_deg"][0, 0] * d2r, m["yaw_deg"][0, 0] * d2r)
-    assert np.all(m["dtheta_b_rad"][0] == 0) and np.all(m["dvel_b_mps"][0] == 0)
+    row0 = [m[k][0, 0] * DEG for k in ("lat_deg", "lon_deg")]
+    att0 = [m[k][0, 0] * DEG for k in ("roll_deg", "pitch_deg", "yaw_deg")]
+    sd = Strapdown(row0[0], row0[1], m["alt_m"][0, 0], m["vel_ned_mps"][0], *att0)
     dth, dv = m["dtheta_b_rad"].tolist(), m["dvel_b_mps"].tolist()
     for k in range(1, len(t)):
-        sd.step(tuple(dth[k]), tuple(dv[k]), t[k] - t[k - 1])
-    lat, lon = m["lat_deg"][-1, 0] * d2r, m["lon_deg"][-1, 0] * d2r
+        th = dth[k]
+        sd.step((th[0] + gyro_bias_x * (t[k] - t[k - 1]), th[1], th[2]), tuple(dv[k]), t[k] - t[k - 1])
+    lat, lon = m["lat_deg"][-1, 0] * DEG, m["lon_deg"][-1, 0] * DEG
     rm, rn = radii_np(lat)
-    err_h = math.hypot((sd.lat - lat) * rm, (sd.lon - lon) * rn * math.cos(lat))
+    return sd, math.hypot((sd.lat - lat) * rm, (sd.lon - lon) * rn * math.cos(lat))
+
+
+def test_strapdown_reproduces_truth(drive_truth):
+    m, _ = drive_truth
+    assert np.all(m["dtheta_b_rad"][0] == 0) and np.all(m["dvel_b_mps"][0] == 0)
+    sd, err_h = _strapdown(m)
     assert err_h <= 0.05
     assert abs(sd.h - m["alt_m"][-1, 0]) <= 0.05
     r, p, y = (math.degrees(a) for a in euler_from_quat(sd.q))
@@ -58,16 +64,7 @@ def test_strapdown_reproduces_truth(drive_truth):
 def test_strapdown_check_is_sensitive(drive_truth):
     """A 1e-6 rad/s gyro bias (0.2 deg/h) must break the 0.05 m bound: the check can fail."""
     m, _ = drive_truth
-    t = m["t"][:, 0]
-    d2r = DEG
-    sd = Strapdown(m["lat_deg"][0, 0] * d2r, m["lon_deg"][0, 0] * d2r, m["alt_m"][0, 0], m["vel_ned_mps"][0],
-                   m["roll_deg"][0, 0] * d2r, m["pitch_deg"][0, 0] * d2r, m["yaw_deg"][0, 0] * d2r)
-    for k in range(1, len(t)):
-        th = m["dtheta_b_rad"][k]
-        sd.step((th[0] + 1e-8, th[1], th[2]), tuple(m["dvel_b_mps"][k]), 0.01)
-    lat, lon = m["lat_deg"][-1, 0] * d2r, m["lon_deg"][-1, 0] * d2r
-    rm, rn = radii_np(lat)
-    assert math.hypot((sd.lat - lat) * rm, (sd.lon - lon) * rn * math.cos(lat)) > 0.05
+    assert _strapdown(m, gyro_bias_x=1e-6)[1] > 0.05
 
 
 def test_static_specific_force_and_earth_rate():
