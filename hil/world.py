@@ -107,9 +107,10 @@ class World:
             n1 = n[n % 8 == 0]
             t_c = adc.phase_ns + n * CONV_NS
             n2 = n[(t_c % NS_PER_S) < CONV_NS]
-            alive = lambda k: np.array([adc.answering(int(adc.phase_ns + x * CONV_NS)) for x in k], dtype=bool)
             if adc.dead or adc.stops_at_ns is not None:
-                n1, n2 = n1[alive(n1)] if len(n1) else n1, n2[alive(n2)] if len(n2) else n2
+                stop = 0 if adc.dead else adc.stops_at_ns
+                n1 = n1[adc.phase_ns + n1 * CONV_NS < stop]
+                n2 = n2[adc.phase_ns + n2 * CONV_NS < stop]
             ns = np.concatenate([n1, n2])
             ch = np.concatenate([np.ones(len(n1), np.int64), np.full(len(n2), 2)])
             order = np.lexsort((ch, ns))

@@ -31,13 +31,6 @@ def test_gyro_frames_match_scalar_encoder_and_hand_frame():
     assert bytes(fr[2]) == bytes([0xFF, 0xFF, 0xFF, 0x01, 0x01])
 
 
-def _world_run(duration, **over):
-    sc = scenarios.get("drive")
-    for k, v in over.items():
-        sc.override(k, v)
-    return sc
-
-
 def test_world_gyro_stream_rates_and_content(tmp_path):
     from tools import simulate
     sc = scenarios.get("drive")
@@ -274,7 +267,6 @@ def test_gps_outage_and_nmea_noise(tmp_path):
 
 
 def test_device_wrong_baud_gets_garbage_and_no_ack():
-    clock = SimClock()
     sc = scenarios.get("drive")
     w = World(sc, seed=1, noise=False)
     w.gps_rx.set_baud(19200)                       # module remembers 9600
@@ -286,3 +278,17 @@ def test_device_wrong_baud_gets_garbage_and_no_ack():
     w.gps_rx.send(w.clock.now_ns, neo6.ubx_frame(6, 0x01, b"\x01\x02\x03"))  # CFG-MSG: NAK
     w.run(1.0)
     assert w.gps.acks == 0 and w.gps.naks == 1
+
+
+def test_recorded_adc_streams_show_dead_and_stopping_adcs(tmp_path):
+    from tools import simulate
+    sc = scenarios.get("drive")
+    sc.override("faults.dead_adc", 0)
+    sc.override("faults.adc_stops_axis", 2)
+    sc.override("faults.adc_stops_at_s", 1.0)
+    simulate.run(sc, 2.5, 1, str(tmp_path), progress=False)
+    d = str(tmp_path / "streams")
+    assert len(read_stream(d, "adc_x")[1]) == 0
+    y, z = read_stream(d, "adc_y")[1], read_stream(d, "adc_z")[1]
+    assert abs(len(y) - 2503) <= 3 and np.sum(y["flags"] == 2) == 3          # 1 kHz ch1 + temperature at 0, 1, 2 s
+    assert z["t_ns"].max() < NS_PER_S and abs(len(z) - 1001) <= 3
