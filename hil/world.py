@@ -104,13 +104,10 @@ class World:
             n_lo = (t0 - adc.phase_ns) // CONV_NS + 1
             n_hi = (t1 - adc.phase_ns) // CONV_NS
             n = np.arange(n_lo, n_hi + 1)
-            n1 = n[n % 8 == 0]
             t_c = adc.phase_ns + n * CONV_NS
-            n2 = n[(t_c % NS_PER_S) < CONV_NS]
-            if adc.dead or adc.stops_at_ns is not None:
-                stop = 0 if adc.dead else adc.stops_at_ns
-                n1 = n1[adc.phase_ns + n1 * CONV_NS < stop]
-                n2 = n2[adc.phase_ns + n2 * CONV_NS < stop]
+            alive = True if adc.answers_until_ns is None else t_c < adc.answers_until_ns
+            n1 = n[(n % 8 == 0) & alive]
+            n2 = n[((t_c % NS_PER_S) < CONV_NS) & alive]
             ns = np.concatenate([n1, n2])
             ch = np.concatenate([np.ones(len(n1), np.int64), np.full(len(n2), 2)])
             order = np.lexsort((ch, ns))

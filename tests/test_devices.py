@@ -8,7 +8,6 @@ from pyubx2 import UBXReader
 
 from hil import scenarios, sensors
 from hil.clock import NS_PER_MS, NS_PER_S, SimClock
-from hil.devices.ads1282 import Ads1282
 from hil.devices.dsp3100 import encode_frames
 from hil.devices.hmr2300 import Hmr2300
 from hil.streams import read_stream

@@ -12,12 +12,11 @@ import json
 import os
 import time
 
-from hil import bringup, scenarios
-from hil.clock import NS_PER_S
+from hil import bringup
 from hil.streams import StreamSet
 from hil.truth import TruthRecorder
 from hil.world import World
-from mcu_twin.drivers import ads1282, dsp3100, hmr2300, neo6
+from mcu_twin.drivers import ads1282, dsp3100
 from tools.progress import Progress
 
 

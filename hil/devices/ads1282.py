@@ -1,8 +1,8 @@
 """TI ADS1282 model: an SPI device with registers, commands, mux settling and DRDY.
 
 Converts continuously at 8 kSPS (sinc filter, DR = 000); the three ADCs
-share one clock, so their conversions are simultaneous (SPEC 3.2).  Conversion n (instant t_n) carries the mean specific force over its
-125 us window through the inverse accelerometer SEM row, the temperature
+share one clock, so their conversions are simultaneous (SPEC 3.2).
+Conversion n (instant t_n) carries the mean specific force over its 125 us window through the inverse accelerometer SEM row, the temperature
 drift dA(tau) [V] and the error process, on channel 1; the temperature
 voltage on channel 2; as 32-bit codes of LSB = 2.328306439e-9 V.  Noise is
 band-limited: the error process is white at 1 kHz and held over each group
@@ -19,7 +19,6 @@ conversion and pulls DRDY low at its instant; the next 4 clocked bytes
 shift it out MSB first.  Faults: ``dead`` (never answers: MISO stuck high),
 ``stops_at_s`` (stops answering from then on).
 """
-import math
 
 import numpy as np
 
@@ -93,18 +92,17 @@ class Ads1282:
                    np.concatenate([self.ch[1][len(self.ch[1]) - k:], c2]))
         self.n_next = n_end + 1
 
-    def code(self, n, channel):
-        """Prepared code of conversion ``n`` on input channel 1 or 2.
+    def codes(self, n, channel):
+        """Prepared codes of conversions ``n`` on input channels 1 or 2 (arrays or scalars).
 
         Past the end of the simulated time the ADC holds its last conversion.
         """
-        c = self.ch[channel - 1]
-        return int(c[min(n - self.n0, len(c) - 1)])
+        i = np.minimum(np.asarray(n) - self.n0, len(self.ch[0]) - 1)
+        return np.where(np.asarray(channel) == 1, self.ch[0][i], self.ch[1][i])
 
-    def codes(self, n, channel):
-        """Vectorised ``code``: arrays of conversion indices and channels."""
-        n = np.asarray(n)
-        return np.where(np.asarray(channel) == 1, self.ch[0][n - self.n0], self.ch[1][n - self.n0])
+    def code(self, n, channel):
+        """Scalar ``codes``."""
+        return int(self.codes(n, channel))
 
     def latest_conversion(self, t_ns):
         return (t_ns - self.phase_ns) // CONV_NS
@@ -138,8 +136,14 @@ class Ads1282:
         n = self.latest_conversion(t_ns) + 1
         self.settle = (n, old_mux, self._mux())
 
+    @property
+    def answers_until_ns(self):
+        """The device answers at times before this [ns]; None: always (0 for a dead ADC)."""
+        return 0 if self.dead else self.stops_at_ns
+
     def answering(self, t_ns):
-        return not self.dead and (self.stops_at_ns is None or t_ns < self.stops_at_ns)
+        until = self.answers_until_ns
+        return until is None or t_ns < until
 
     def reset_pulse(self, t_low_ns, t_high_ns):
         """RESET pin held low from t_low to t_high: resets if >= 2 fCLK periods."""
