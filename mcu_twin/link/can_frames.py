@@ -1,0 +1,80 @@
+"""JSD -> JN CAN frames (SPEC.md 5.1): the table, and pack/unpack into preallocated buffers.
+
+1 Mbit/s, standard 11-bit ids, 8 data bytes, every 10 ms, little-endian
+(STM32 memory order).  ``FRAMES`` is the one definition: (id, layout,
+field names) with layout ``"ff"`` (two float32), ``"slow"`` (0, TYPE, 0, 0,
+float32 value) or ``"q"`` (uint64).  Units: acceleration [g], rate [deg/s],
+magnetic field [mGauss], run time [ms].
+"""
+import struct
+
+from mcu_twin.compat import const
+
+BITRATE = 1000000
+PERIOD_MS = const(10)
+
+ID_ACC_XY = const(0x14B)
+ID_ACC_Z_GYR_X = const(0x14C)
+ID_GYR_YZ = const(0x14D)
+ID_SLOW = const(0x14E)
+ID_TIME = const(0x14F)
+ID_MAG_XY = const(0x150)
+ID_MAG_ZZ = const(0x151)
+
+FRAMES = (
+    (ID_ACC_XY, "ff", ("acc_x_g", "acc_y_g")),
+    (ID_ACC_Z_GYR_X, "ff", ("acc_z_g", "gyr_x_dps")),
+    (ID_GYR_YZ, "ff", ("gyr_y_dps", "gyr_z_dps")),
+    (ID_SLOW, "slow", ("type", "value")),
+    (ID_TIME, "q", ("run_time_ms",)),
+    (ID_MAG_XY, "ff", ("mag_x_mgauss", "mag_y_mgauss")),
+    (ID_MAG_ZZ, "ff", ("mag_z_mgauss", "mag_z_mgauss")),   # mag Z repeated (thesis layout)
+)
+
+# slow-data TYPE codes carried by 0x14E, only when new
+SLOW_GPS_TIME = const(1)        # hhmmss.ss as a float
+SLOW_LAT = const(2)             # [deg]
+SLOW_LON = const(4)             # [deg]
+SLOW_ALT = const(8)             # [m]
+SLOW_SPEED = const(16)          # [m/s]
+SLOW_TEMP_X = const(121)        # accelerometer temperatures [degC], 1 Hz
+SLOW_TEMP_Y = const(122)
+SLOW_TEMP_Z = const(123)
+SLOW_TYPES = {SLOW_GPS_TIME: "gps_time_hhmmss", SLOW_LAT: "lat_deg", SLOW_LON: "lon_deg",
+              SLOW_ALT: "alt_m", SLOW_SPEED: "speed_mps", SLOW_TEMP_X: "temp_x_c",
+              SLOW_TEMP_Y: "temp_y_c", SLOW_TEMP_Z: "temp_z_c"}
+
+LAYOUT = {}
+for _id, _layout, _names in FRAMES:
+    LAYOUT[_id] = _layout
+
+
+def pack_ff(buf, a, b):
+    """Two float32 into ``buf[0:8]``."""
+    struct.pack_into("<ff", buf, 0, a, b)
+
+
+def pack_slow(buf, type_code, value):
+    """0, TYPE, 0, 0, float32 value into ``buf[0:8]``."""
+    buf[0] = 0
+    buf[1] = type_code
+    buf[2] = 0
+    buf[3] = 0
+    struct.pack_into("<f", buf, 4, value)
+
+
+def pack_time(buf, ms):
+    """Run time [ms] as uint64 into ``buf[0:8]``."""
+    struct.pack_into("<Q", buf, 0, ms)
+
+
+def unpack(can_id, data):
+    """Decode one frame: (values tuple) by the table; None for an unknown id or short data."""
+    layout = LAYOUT.get(can_id)
+    if layout is None or len(data) < 8:
+        return None
+    if layout == "ff":
+        return struct.unpack_from("<ff", data, 0)
+    if layout == "slow":
+        return (data[1], struct.unpack_from("<f", data, 4)[0])
+    return struct.unpack_from("<Q", data, 0)
