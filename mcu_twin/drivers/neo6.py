@@ -7,6 +7,7 @@ built from their fields here and must equal the thesis' u-center bytes
 bytes between ``$`` and ``*``.
 """
 import struct
+from array import array
 from mcu_twin.compat import const
 
 BAUD = const(115200)
@@ -77,3 +78,312 @@ def nmea_checksum(buf, start, end):
     for i in range(start, end):
         c ^= buf[i]
     return c
+
+
+# ----------------------------------------------------------------------------- NMEA receiver
+NEW_GGA = const(1)
+NEW_RMC = const(2)
+NEW_VTG = const(4)
+NEW_GLL = const(8)
+NMEA_MAX = const(96)          # NMEA 0183 allows 82; u-blox high-precision modes a little more
+MAX_FIELDS = const(24)
+KNOT_MPS = 0.514444444444     # [m/s per knot] (1852 m / 3600 s)
+
+_T_GGA = b"GGA"
+_T_RMC = b"RMC"
+_T_VTG = b"VTG"
+_T_GLL = b"GLL"
+
+
+class NmeaParser:
+    """Byte-fed NMEA receiver for GGA/RMC/VTG/GLL (any talker: GP, GN, GL, ...).
+
+    State machine: ``$`` starts a sentence (and abandons a truncated one),
+    the body is collected into a preallocated buffer with a running XOR,
+    ``*hh`` closes it; a checksum mismatch, an overlong or truncated body,
+    or a field that does not parse is counted and the sentence dropped.
+    Numbers are parsed from the buffer in place (no substrings); latitude and
+    longitude as integer degrees + minutes/60 in double (thesis eq. 20).
+    Results: ``utc_hhmmss`` (as sent, hhmmss.ss), ``utc_s`` (seconds of day),
+    ``lat_deg``, ``lon_deg``, ``alt_msl_m``, ``geoid_sep_m``, ``quality``
+    (0 = no fix), ``num_sats``, ``hdop``, ``rmc_valid``, ``speed_mps``,
+    ``course_deg`` (None-free: ``course_ok`` says whether it was given);
+    ``new`` is a bit mask of NEW_GGA/NEW_RMC/NEW_VTG/NEW_GLL, cleared by the reader.
+    """
+
+    def __init__(self):
+        self.buf = bytearray(NMEA_MAX)
+        self.fs = array("H", [0] * MAX_FIELDS)     # field start offsets
+        self.fe = array("H", [0] * MAX_FIELDS)     # field end offsets
+        self.nf = 0
+        self.n = 0
+        self.state = 0
+        self.ck = 0
+        self.hi = 0
+        self.good = 0
+        self.bad_checksum = 0
+        self.malformed = 0
+        self.new = 0
+        self.utc_hhmmss = 0.0
+        self.utc_s = 0.0
+        self.lat_deg = 0.0
+        self.lon_deg = 0.0
+        self.alt_msl_m = 0.0
+        self.geoid_sep_m = 0.0
+        self.quality = 0
+        self.num_sats = 0
+        self.hdop = 0.0
+        self.rmc_valid = False
+        self.speed_mps = 0.0
+        self.course_deg = 0.0
+        self.course_ok = False
+        self._ok = True
+
+    def feed(self, data, n=-1):
+        """Feed ``n`` bytes of ``data`` (all when n < 0)."""
+        if n < 0:
+            n = len(data)
+        for i in range(n):
+            self.byte(data[i])
+
+    def byte(self, b):
+        st = self.state
+        if b == 0x24:                                  # '$'
+            if st != 0:
+                self.malformed += 1                    # truncated sentence
+            self.state = 1
+            self.n = 0
+            self.ck = 0
+            return
+        if st == 1:
+            if b == 0x2A:                              # '*'
+                self.state = 2
+            elif b < 0x20 or b > 0x7E or self.n >= NMEA_MAX:
+                self.malformed += 1
+                self.state = 0
+            else:
+                self.buf[self.n] = b
+                self.n += 1
+                self.ck ^= b
+        elif st == 2:
+            h = _hex(b)
+            if h < 0:
+                self.malformed += 1
+                self.state = 0
+            else:
+                self.hi = h
+                self.state = 3
+        elif st == 3:
+            self.state = 0
+            h = _hex(b)
+            if h < 0:
+                self.malformed += 1
+            elif (self.hi << 4) | h != self.ck:
+                self.bad_checksum += 1
+            else:
+                self._sentence()
+
+    # ------------------------------------------------------------------ fields
+    def _split(self):
+        buf = self.buf
+        nf = 0
+        start = 0
+        for i in range(self.n):
+            if buf[i] == 0x2C:                          # ','
+                if nf >= MAX_FIELDS:
+                    return False
+                self.fs[nf] = start
+                self.fe[nf] = i
+                nf += 1
+                start = i + 1
+        if nf >= MAX_FIELDS:
+            return False
+        self.fs[nf] = start
+        self.fe[nf] = self.n
+        self.nf = nf + 1
+        return True
+
+    def _is(self, k, tag):
+        s = self.fs[k]
+        e = self.fe[k]
+        return e - s >= 5 and self.buf[s + 2] == tag[0] and self.buf[s + 3] == tag[1] and self.buf[s + 4] == tag[2]
+
+    def _empty(self, k):
+        return self.fs[k] == self.fe[k]
+
+    def _num(self, k):
+        """Field k as a float (sign, digits, one '.'); sets self._ok False if it does not parse."""
+        return self._num_at(self.fs[k], self.fe[k])
+
+    def _num_at(self, s, e):
+        buf = self.buf
+        if s >= e:
+            self._ok = False
+            return 0.0
+        neg = False
+        if buf[s] == 0x2D:
+            neg = True
+            s += 1
+        whole = 0
+        frac = 0
+        scale = 1
+        dot = False
+        digits = 0
+        for i in range(s, e):
+            c = buf[i]
+            if 0x30 <= c <= 0x39:
+                digits += 1
+                if dot:
+                    frac = frac * 10 + (c - 0x30)
+                    scale *= 10
+                else:
+                    whole = whole * 10 + (c - 0x30)
+            elif c == 0x2E and not dot:
+                dot = True
+            else:
+                self._ok = False
+                return 0.0
+        if digits == 0:
+            self._ok = False
+            return 0.0
+        v = whole + frac / scale
+        return -v if neg else v
+
+    def _angle(self, k, deg_digits, hemi_k, neg_char):
+        """ddmm.mmmm (or dddmm.mmmm) + hemisphere -> signed degrees, in double."""
+        s = self.fs[k]
+        e = self.fe[k]
+        buf = self.buf
+        if e - s < deg_digits + 2:
+            self._ok = False
+            return 0.0
+        d = 0
+        for i in range(s, s + deg_digits):
+            c = buf[i]
+            if not 0x30 <= c <= 0x39:
+                self._ok = False
+                return 0.0
+            d = d * 10 + (c - 0x30)
+        minutes = self._num_at(s + deg_digits, e)
+        if minutes >= 60.0:
+            self._ok = False
+        v = d + minutes / 60.0
+        if self.fe[hemi_k] - self.fs[hemi_k] != 1:
+            self._ok = False
+            return 0.0
+        return -v if buf[self.fs[hemi_k]] == neg_char else v
+
+    def _time(self, k):
+        t = self._num(k)
+        if self._ok:
+            self.utc_hhmmss = t
+            hh = int(t // 10000)
+            mm = int(t // 100) % 100
+            self.utc_s = hh * 3600 + mm * 60 + (t - hh * 10000 - mm * 100)
+
+    # ------------------------------------------------------------------ sentences
+    def _sentence(self):
+        if not self._split():
+            self.malformed += 1
+            return
+        self._ok = True
+        if self._is(0, _T_GGA) and self.nf >= 12:
+            self._gga()
+        elif self._is(0, _T_RMC) and self.nf >= 10:
+            self._rmc()
+        elif self._is(0, _T_VTG) and self.nf >= 9:
+            self._vtg()
+        elif self._is(0, _T_GLL) and self.nf >= 7:
+            self._gll()
+        else:
+            return                                     # another sentence type: ignored, not an error
+        if self._ok:
+            self.good += 1
+        else:
+            self.malformed += 1
+
+    def _gga(self):
+        q = 0 if self._empty(6) else int(self._num(6))
+        if not self._ok:
+            return
+        if q == 0 or self._empty(2):
+            self.quality = 0                           # receiver has no fix: fields empty
+            self.new |= NEW_GGA
+            if not self._empty(1):
+                self._time(1)
+            return
+        lat = self._angle(2, 2, 3, 0x53)               # 'S'
+        lon = self._angle(4, 3, 5, 0x57)               # 'W'
+        alt = self._num(9)
+        sep = 0.0 if self._empty(11) else self._num(11)
+        sats = 0 if self._empty(7) else int(self._num(7))
+        hdop = 0.0 if self._empty(8) else self._num(8)
+        if not self._ok:
+            return
+        self._time(1)
+        self.lat_deg = lat
+        self.lon_deg = lon
+        self.alt_msl_m = alt
+        self.geoid_sep_m = sep
+        self.quality = q
+        self.num_sats = sats
+        self.hdop = hdop
+        self.new |= NEW_GGA
+
+    def _rmc(self):
+        st = self.buf[self.fs[2]] if not self._empty(2) else 0
+        if st != 0x41:                                  # not 'A': void
+            self.rmc_valid = False
+            self.new |= NEW_RMC
+            return
+        lat = self._angle(3, 2, 4, 0x53)
+        lon = self._angle(5, 3, 6, 0x57)
+        spd = 0.0 if self._empty(7) else self._num(7) * KNOT_MPS
+        crs_ok = not self._empty(8)
+        crs = self._num(8) if crs_ok else 0.0
+        if not self._ok:
+            return
+        self._time(1)
+        self.lat_deg = lat
+        self.lon_deg = lon
+        self.rmc_valid = True
+        self.speed_mps = spd
+        self.course_ok = crs_ok
+        self.course_deg = crs
+        self.new |= NEW_RMC
+
+    def _vtg(self):
+        if self._empty(5):
+            return
+        spd = self._num(5) * KNOT_MPS
+        crs_ok = not self._empty(1)
+        crs = self._num(1) if crs_ok else 0.0
+        if not self._ok:
+            return
+        self.speed_mps = spd
+        self.course_ok = crs_ok
+        self.course_deg = crs
+        self.new |= NEW_VTG
+
+
+    def _gll(self):
+        if self._empty(6) or self.buf[self.fs[6]] != 0x41:     # status not 'A'
+            return
+        lat = self._angle(1, 2, 2, 0x53)
+        lon = self._angle(3, 3, 4, 0x57)
+        if not self._ok:
+            return
+        self._time(5)
+        self.lat_deg = lat
+        self.lon_deg = lon
+        self.new |= NEW_GLL
+
+
+def _hex(b):
+    if 0x30 <= b <= 0x39:
+        return b - 0x30
+    if 0x41 <= b <= 0x46:
+        return b - 0x37
+    if 0x61 <= b <= 0x66:
+        return b - 0x57
+    return -1

@@ -1,0 +1,118 @@
+"""The twin's NMEA receiver on real u-blox captures against gpsd's independent decodes (.chk),
+on our own simulated NEO-6 output against pynmea2, and on damaged input."""
+import json
+import os
+
+import pynmea2
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from hil.devices.neo6 import nmea
+from mcu_twin.drivers.neo6 import NEW_GGA, NEW_GLL, NEW_RMC, NEW_VTG, NmeaParser
+
+GPSD = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "data", "real", "gpsd")
+LOGS = ["neo-m8n.log", "ublox-lea-5h.log", "nmea-fuzzy-cases.log"]
+
+
+def _decode(name):
+    """Our fixes, speeds, courses and altitudes from a capture, fed line by line."""
+    p = NmeaParser()
+    fixes, alts, rmc = [], set(), {}
+    for line in open(os.path.join(GPSD, name), "rb"):
+        if line.startswith(b"#"):
+            continue
+        p.feed(line)
+        if (p.new & NEW_GGA and p.quality > 0) or (p.new & NEW_RMC and p.rmc_valid) or p.new & NEW_GLL:
+            fixes.append((p.lat_deg, p.lon_deg))
+        if p.new & NEW_GGA and p.quality > 0:
+            alts.add(round(p.alt_msl_m, 4))
+        if p.new & NEW_RMC and p.rmc_valid:
+            rmc[round(p.utc_s, 2)] = (p.speed_mps, p.course_deg if p.course_ok else None)
+        p.new = 0
+    return p, fixes, alts, rmc
+
+
+def _near(a, pts, tol=2e-9):
+    return any(abs(a[0] - b[0]) <= tol and abs(a[1] - b[1]) <= tol for b in pts)
+
+
+@pytest.mark.parametrize("name", LOGS)
+def test_real_captures_match_gpsd(name):
+    p, fixes, alts, rmc = _decode(name)
+    tpv = [json.loads(line) for line in open(os.path.join(GPSD, name + ".chk")) if '"TPV"' in line]
+    ref = [(t["lat"], t["lon"]) for t in tpv if "lat" in t]
+    assert len(ref) >= 14
+    # every position gpsd reports we decode too, to 2e-9 deg (0.2 mm; gpsd prints 9 decimals)
+    assert all(_near(r, fixes) for r in ref), [r for r in ref if not _near(r, fixes)]
+    # and we decode nothing gpsd does not know, but for one cycle gpsd never closed: the last one
+    # of neo-m8n.log, the RMC just before the splice comment of ublox-lea-5h.log
+    extra = {f for f in fixes if not _near(f, ref)}
+    assert len(extra) <= 1, extra
+    # speed and track per epoch, where the epoch had an RMC (elsewhere gpsd derives speed itself)
+    matched = 0
+    for t in tpv:
+        if "time" not in t or "speed" not in t:
+            continue
+        hh, mm, ss = t["time"][11:23].split(":")
+        key = round(int(hh) * 3600 + int(mm) * 60 + float(ss), 2)
+        if key in rmc:
+            matched += 1
+            assert abs(rmc[key][0] - t["speed"]) <= 0.0006, t
+            if "track" in t:
+                assert abs(rmc[key][1] - t["track"]) <= 1e-4, t
+    assert matched >= 10
+    assert {round(t["altMSL"], 4) for t in tpv if "altMSL" in t} <= alts
+    assert p.bad_checksum == 0 and p.malformed == 0          # real receivers send clean sentences
+
+
+def test_simulated_sentences_decode_like_pynmea2():
+    p = NmeaParser()
+    for body in ("GPGGA,101500.20,5005.21999,N,01425.26010,E,1,09,0.90,254.3,M,45.0,M,,",
+                 "GPRMC,101500.20,A,5005.21999,N,01425.26010,E,27.204,130.50,200515,,,A",
+                 "GPVTG,130.50,T,,M,27.204,N,50.382,K,A"):
+        s = nmea(body).decode()
+        p.feed(s.encode())
+        ref = pynmea2.parse(s.strip(), check=True)
+        if ref.sentence_type in ("GGA", "RMC"):
+            assert abs(p.lat_deg - ref.latitude) < 1e-12 and abs(p.lon_deg - ref.longitude) < 1e-12
+    assert p.new == NEW_GGA | NEW_RMC | NEW_VTG
+    assert p.alt_msl_m == 254.3 and p.geoid_sep_m == 45.0 and p.quality == 1 and p.num_sats == 9
+    assert abs(p.speed_mps - 27.204 * 0.514444444444) < 1e-9 and p.course_deg == 130.5
+    assert abs(p.utc_s - (10 * 3600 + 15 * 60 + 0.2)) < 1e-9
+
+
+def test_outage_sentences_report_no_fix():
+    p = NmeaParser()
+    p.feed(nmea("GPGGA,101500.20,,,,,0,00,99.99,,,,,,") + nmea("GPRMC,101500.20,V,,,,,,,200515,,,N"))
+    assert p.quality == 0 and not p.rmc_valid and p.good == 2 and p.malformed == 0
+
+
+def test_damaged_sentences_are_counted_and_dropped():
+    good = nmea("GPGGA,101500.20,5005.21999,N,01425.26010,E,1,09,0.90,254.3,M,45.0,M,,")
+    p = NmeaParser()
+    bad_ck = good[:-4] + (b"00" if good[-4:-2] != b"00" else b"11") + b"\r\n"
+    bad_num = nmea("GPGGA,101500.20,50x5.21999,N,01425.26010,E,1,09,0.90,254.3,M,45.0,M,,")
+    truncated = good[:30]
+    p.feed(bad_ck + bad_num + truncated + good)
+    assert p.bad_checksum == 1 and p.malformed == 2 and p.good == 1
+    assert abs(p.lat_deg - (50 + 5.21999 / 60)) < 1e-12
+
+
+@settings(max_examples=150, deadline=None)
+@given(junk=st.binary(max_size=200), cut=st.integers(0, 80))
+def test_junk_never_crashes_and_the_next_sentence_survives(junk, cut):
+    good = nmea("GNRMC,171926.00,A,4404.14063,N,12118.85478,W,0.117,,180315,,,A")
+    p = NmeaParser()
+    p.feed(junk + good[:cut] + good)
+    assert p.rmc_valid and abs(p.lat_deg - (44 + 4.14063 / 60)) < 1e-12
+    assert abs(p.lon_deg + (121 + 18.85478 / 60)) < 1e-12
+
+
+def test_parser_runs_in_micropython(micropython):
+    s = open(os.path.join(GPSD, "ublox-lea-5h.log"), "rb").read()
+    s = b"".join(line for line in s.splitlines(True) if not line.startswith(b"#"))
+    micropython.exec("from mcu_twin.drivers.neo6 import NmeaParser\np = NmeaParser()")
+    out = micropython.exec("p.feed(%r)\nprint('%%.9f %%.9f %%d %%d' %% (p.lat_deg, p.lon_deg, p.good, p.malformed))" % s)
+    p = NmeaParser()
+    p.feed(s)
+    assert out.strip() == "%.9f %.9f %d %d" % (p.lat_deg, p.lon_deg, p.good, p.malformed)
