@@ -47,3 +47,45 @@ def decode_count(b0, b1, b2):
     if v & 0x800000:
         v -= 0x1000000
     return v
+
+
+class GyroParser:
+    """Frames from idle-line bursts: one UART idle interrupt = one burst = one frame.
+
+    A burst must be a whole number of 5-byte frames (a missed idle interrupt
+    joins two frames; each is checked on its own).  Any other length is junk:
+    dropped and counted, so bytes of two frames are never mixed.  A bad
+    checksum or a status without the valid bit drops that frame and counts it.
+    Results: ``count`` [LSB], ``rate_dps`` [deg/s], ``new`` (set per good frame,
+    cleared by the reader), counters ``good``, ``bad_checksum``, ``bad_length``,
+    ``invalid``.
+    """
+
+    def __init__(self):
+        self.count = 0
+        self.rate_dps = 0.0
+        self.new = False
+        self.good = 0
+        self.bad_checksum = 0
+        self.bad_length = 0
+        self.invalid = 0
+
+    def on_burst(self, buf, n):
+        if n == 0 or n % FRAME_LEN:
+            self.bad_length += 1
+            return
+        for off in range(0, n, FRAME_LEN):
+            b0 = buf[off]
+            b1 = buf[off + 1]
+            b2 = buf[off + 2]
+            b3 = buf[off + 3]
+            if checksum(b0, b1, b2, b3) != buf[off + 4]:
+                self.bad_checksum += 1
+            elif not b3 & STATUS_VALID:
+                self.invalid += 1
+            else:
+                c = decode_count(b0, b1, b2)
+                self.count = c
+                self.rate_dps = c * LSB_DPS
+                self.new = True
+                self.good += 1

@@ -25,3 +25,99 @@ CONFIG_SEQUENCE = (
     (b"*99WE *99VN\r", b"AVG ON\r"),
     (b"*99C\r", None),                # continuous output
 )
+
+# driver states
+ST_CONFIG = const(0)
+ST_RUNNING = const(1)
+ST_FAILED = const(2)
+REPLY_TIMEOUT_MS = const(100)
+SILENT_STEP_MS = const(20)       # commands without a reply: wait this long before the next
+MAX_TRIES = const(3)
+
+
+class Hmr2300Driver:
+    """Configures the magnetometer per CONFIG_SEQUENCE, then decodes binary samples.
+
+    ``poll(now_ms)`` advances the configuration from the main loop: send a
+    command, wait for its expected reply (``REPLY_TIMEOUT_MS``), retry a wrong
+    or missing reply up to ``MAX_TRIES`` times, then mark the sensor failed.
+    ``on_burst(buf, n)`` is the UART idle-line callback: while configuring,
+    a burst is compared with the expected reply; when running, a burst that is
+    a whole number of 7-byte samples each ending in ``\\r`` is decoded (a data
+    byte may be 0x0D, so samples are framed by length and idle, never by
+    ``\\r`` alone); anything else is counted as junk.
+    Results: ``mag_mgauss`` (array('f', 3)) [mGauss], ``new``, ``samples``,
+    ``junk``, ``retries``, ``state``.
+    """
+
+    def __init__(self, uart):
+        from array import array
+        self.uart = uart
+        self.mag_mgauss = array("f", [0.0, 0.0, 0.0])
+        self.new = False
+        self.samples = 0
+        self.junk = 0
+        self.retries = 0
+        self.state = ST_CONFIG
+        self._step = 0
+        self._tries = 0
+        self._sent_ms = -1
+        self._reply_ok = False
+
+    def poll(self, now_ms):
+        if self.state != ST_CONFIG:
+            return
+        cmd, expect = CONFIG_SEQUENCE[self._step]
+        if self._sent_ms < 0:
+            self._reply_ok = False
+            self.uart.write(cmd)
+            self._sent_ms = now_ms
+            return
+        waited = now_ms - self._sent_ms
+        if expect is None:
+            if waited >= SILENT_STEP_MS:
+                self._next()
+        elif self._reply_ok:
+            self._next()
+        elif waited >= REPLY_TIMEOUT_MS:
+            self._tries += 1
+            self.retries += 1
+            if self._tries >= MAX_TRIES:
+                self.state = ST_FAILED
+            else:
+                self._sent_ms = -1          # resend on the next poll
+
+    def _next(self):
+        self._step += 1
+        self._tries = 0
+        self._sent_ms = -1
+        if self._step >= len(CONFIG_SEQUENCE):
+            self.state = ST_RUNNING
+
+    def on_burst(self, buf, n):
+        if self.state == ST_CONFIG:
+            expect = CONFIG_SEQUENCE[self._step][1]
+            if expect is not None and n == len(expect):
+                ok = True
+                for i in range(n):
+                    if buf[i] != expect[i]:
+                        ok = False
+                        break
+                self._reply_ok = ok
+            return
+        if self.state != ST_RUNNING:
+            return
+        if n == 0 or n % SAMPLE_LEN:
+            self.junk += 1
+            return
+        for off in range(0, n, SAMPLE_LEN):
+            if buf[off + 6] != 0x0D:
+                self.junk += 1
+                continue
+            for k in range(3):
+                v = (buf[off + 2 * k] << 8) | buf[off + 2 * k + 1]
+                if v & 0x8000:
+                    v -= 0x10000
+                self.mag_mgauss[k] = v * MGAUSS_PER_COUNT
+            self.new = True
+            self.samples += 1

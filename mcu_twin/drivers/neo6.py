@@ -249,6 +249,14 @@ class NmeaParser:
         v = whole + frac / scale
         return -v if neg else v
 
+    def _opt(self, k, default):
+        """Field k as a number, or ``default`` when the field is empty."""
+        return default if self.fs[k] == self.fe[k] else self._num(k)
+
+    def _position(self, k):
+        """(lat, lon) [deg] from the four fields lat, N/S, lon, E/W starting at field k."""
+        return self._angle(k, 2, k + 1, 0x53), self._angle(k + 2, 3, k + 3, 0x57)   # 'S', 'W'
+
     def _angle(self, k, deg_digits, hemi_k, neg_char):
         """ddmm.mmmm (or dddmm.mmmm) + hemisphere -> signed degrees, in double."""
         s = self.fs[k]
@@ -303,7 +311,7 @@ class NmeaParser:
             self.malformed += 1
 
     def _gga(self):
-        q = 0 if self._empty(6) else int(self._num(6))
+        q = int(self._opt(6, 0))
         if not self._ok:
             return
         if q == 0 or self._empty(2):
@@ -312,12 +320,11 @@ class NmeaParser:
             if not self._empty(1):
                 self._time(1)
             return
-        lat = self._angle(2, 2, 3, 0x53)               # 'S'
-        lon = self._angle(4, 3, 5, 0x57)               # 'W'
+        lat, lon = self._position(2)
         alt = self._num(9)
-        sep = 0.0 if self._empty(11) else self._num(11)
-        sats = 0 if self._empty(7) else int(self._num(7))
-        hdop = 0.0 if self._empty(8) else self._num(8)
+        sep = self._opt(11, 0.0)
+        sats = int(self._opt(7, 0))
+        hdop = self._opt(8, 0.0)
         if not self._ok:
             return
         self._time(1)
@@ -336,11 +343,10 @@ class NmeaParser:
             self.rmc_valid = False
             self.new |= NEW_RMC
             return
-        lat = self._angle(3, 2, 4, 0x53)
-        lon = self._angle(5, 3, 6, 0x57)
-        spd = 0.0 if self._empty(7) else self._num(7) * KNOT_MPS
+        lat, lon = self._position(3)
+        spd = self._opt(7, 0.0) * KNOT_MPS
         crs_ok = not self._empty(8)
-        crs = self._num(8) if crs_ok else 0.0
+        crs = self._opt(8, 0.0)
         if not self._ok:
             return
         self._time(1)
@@ -357,7 +363,7 @@ class NmeaParser:
             return
         spd = self._num(5) * KNOT_MPS
         crs_ok = not self._empty(1)
-        crs = self._num(1) if crs_ok else 0.0
+        crs = self._opt(1, 0.0)
         if not self._ok:
             return
         self.speed_mps = spd
@@ -369,8 +375,7 @@ class NmeaParser:
     def _gll(self):
         if self._empty(6) or self.buf[self.fs[6]] != 0x41:     # status not 'A'
             return
-        lat = self._angle(1, 2, 2, 0x53)
-        lon = self._angle(3, 3, 4, 0x57)
+        lat, lon = self._position(1)
         if not self._ok:
             return
         self._time(5)

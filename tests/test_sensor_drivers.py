@@ -1,0 +1,98 @@
+"""Firmware drivers (mcu_twin) against the hil device models and hand-made frames."""
+import struct
+
+import numpy as np
+import pytest
+
+from hil import scenarios
+from hil.clock import NS_PER_MS
+from hil.ports import SimUart
+from hil.world import World
+from mcu_twin.drivers import dsp3100, hmr2300
+
+
+def test_gyro_parser_frames_checksums_and_junk():
+    p = dsp3100.GyroParser()
+    b = bytearray(10)
+    dsp3100.encode_into(b, 0, -4194, 1)
+    dsp3100.encode_into(b, 5, 123, 1)
+    p.on_burst(b, 5)
+    assert p.new and p.count == -4194 and p.rate_dps == pytest.approx(-4194 * 2.384e-5)
+    p.on_burst(b, 10)                                 # two frames joined by a missed idle
+    assert p.count == 123 and p.good == 3
+    bad = bytearray(b[:5])
+    bad[4] ^= 1
+    p.on_burst(bad, 5)
+    p.on_burst(b, 7)                                  # 1.4 frames: junk, not mixed
+    inv = bytearray(5)
+    dsp3100.encode_into(inv, 0, 99, 0)
+    p.on_burst(inv, 5)
+    assert (p.good, p.bad_checksum, p.bad_length, p.invalid, p.count) == (3, 1, 1, 1, 123)
+
+
+def test_gyro_parser_on_the_world_with_checksum_faults():
+    sc = scenarios.get("drive")
+    sc.faults.gyro_checksum_error_rate = 0.01
+    w = World(sc, seed=4, noise=False, gyro_mode="deliver")
+    parsers = [dsp3100.GyroParser() for _ in range(3)]
+    for line, p in zip(w.gyro_lines, parsers):
+        line.connect(lambda t, data, p=p: p.on_burst(data, len(data)))
+    w.run(2.0)
+    for g, p in zip(w.gyros, parsers):
+        # every frame sent arrives (but one still on the wire when the run ends), none is merged or split
+        assert g.frames_sent - 1 <= p.good + p.bad_checksum <= g.frames_sent
+        assert p.bad_checksum == g.bad_frames_sent > 0 and p.bad_length == 0
+
+
+def _mag_rig(**scenario_over):
+    sc = scenarios.get("drive")
+    for k, v in scenario_over.items():
+        sc.override(k, v)
+    w = World(sc, seed=2, noise=False)
+    uart = SimUart(w.clock, w.mag_rx, w.mag_tx, hmr2300.BAUD)
+    drv = hmr2300.Hmr2300Driver(uart)
+    uart.on_rx(drv.on_burst)
+    w.clock.every(NS_PER_MS, lambda t: drv.poll(t // NS_PER_MS))
+    return w, drv
+
+
+def test_hmr2300_driver_configures_the_device_and_decodes_samples():
+    w, drv = _mag_rig()
+    w.run(3.0)
+    assert drv.state == hmr2300.ST_RUNNING and drv.retries == 0
+    assert w.mag.binary and w.mag.continuous and w.mag.rate == 100 and w.mag.avg and w.mag.sr_auto
+    assert 180 <= drv.samples <= 300 and drv.junk <= 2          # 100 Hz once configured
+    ref = w.mag_model.counts(3.0, w.chunk.c_nb[-1])
+    assert np.allclose(list(drv.mag_mgauss), [c / 15.0 for c in ref], atol=0.2)
+
+
+def test_hmr2300_driver_retries_then_fails_on_a_mute_device():
+    w, drv = _mag_rig()
+    w.mag_tx.receivers.clear()                 # replies never reach the MCU
+    w.run(2.0)
+    assert drv.state == hmr2300.ST_FAILED and drv.retries == hmr2300.MAX_TRIES
+
+
+def test_hmr2300_samples_with_cr_data_bytes():
+    class U:
+        def write(self, b):
+            pass
+    drv = hmr2300.Hmr2300Driver(U())
+    drv.state = hmr2300.ST_RUNNING
+    s = struct.pack(">hhh", 0x0D0D, -15000, 0x0D00) + b"\r"
+    drv.on_burst(s + s, 14)
+    assert drv.samples == 2 and list(drv.mag_mgauss) == pytest.approx([0x0D0D / 15, -1000.0, 0x0D00 / 15])
+    drv.on_burst(b"OK\r", 3)
+    drv.on_burst(s[:6] + b"\n", 7)
+    assert drv.junk == 2 and drv.samples == 2
+
+
+def test_drivers_run_in_micropython(micropython):
+    out = micropython.exec(
+        "from mcu_twin.drivers import dsp3100, hmr2300\np = dsp3100.GyroParser()\nb = bytearray(5)\n"
+        "dsp3100.encode_into(b, 0, -77, 1)\np.on_burst(b, 5)\n"
+        "class U:\n    def write(self, b):\n        self.last = bytes(b)\n"
+        "u = U()\nd = hmr2300.Hmr2300Driver(u)\nfor t in range(0, 200, 5):\n    d.poll(t)\n"
+        "d.on_burst(b'BINARY ON\\r', 10)\nfor t in range(200, 400, 5):\n    d.poll(t)\n"
+        "print(p.count, d._step, u.last)")
+    assert out.split()[:2] == ["-77", "3"] and "99TN" in out
