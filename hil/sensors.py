@@ -66,24 +66,28 @@ class ErrorProcess:
     """
 
     def __init__(self, rng, dt, N=0.0, B=0.0, K=0.0, bias=0.0, flicker_tau=(1.0, 2e4)):
-        self.rng, self.dt, self.N, self.K, self.bias = rng, dt, N, K, bias
+        self.dt, self.N, self.K, self.bias = dt, N, K, bias
+        bank = flicker_bank(B, *flicker_tau)
+        # one child stream per component: sample(n1) then sample(n2) draws exactly what
+        # sample(n1 + n2) draws, so the realisation does not depend on how a run is chunked
+        self.rng_white, self.rng_rw, *rngs = rng.spawn(2 + len(bank))
         self.bank = []
-        for tc, sig in flicker_bank(B, *flicker_tau):
+        for (tc, sig), r in zip(bank, rngs):
             phi = math.exp(-dt / tc)
             x0 = rng.normal(0.0, sig)   # stationary start
-            self.bank.append((phi, sig * math.sqrt(1.0 - phi * phi), np.array([phi * x0])))
+            self.bank.append((phi, sig * math.sqrt(1.0 - phi * phi), np.array([phi * x0]), r))
         self.rw = 0.0
 
     def sample(self, n):
         out = np.full(n, self.bias)
         if self.N > 0:
-            out += self.rng.normal(0.0, self.N / math.sqrt(self.dt), n)
-        for i, (phi, q, zi) in enumerate(self.bank):
-            y, zf = lfilter([1.0], [1.0, -phi], self.rng.normal(0.0, q, n), zi=zi)
-            self.bank[i] = (phi, q, zf)
+            out += self.rng_white.normal(0.0, self.N / math.sqrt(self.dt), n)
+        for i, (phi, q, zi, r) in enumerate(self.bank):
+            y, zf = lfilter([1.0], [1.0, -phi], r.normal(0.0, q, n), zi=zi)
+            self.bank[i] = (phi, q, zf, r)
             out += y
         if self.K > 0:
-            steps = np.cumsum(self.rng.normal(0.0, self.K * math.sqrt(self.dt), n)) + self.rw
+            steps = np.cumsum(self.rng_rw.normal(0.0, self.K * math.sqrt(self.dt), n)) + self.rw
             self.rw = float(steps[-1])
             out += steps
         return out

@@ -149,16 +149,15 @@ class Trajectory:
     # -- chunks ---------------------------------------------------------------
     def chunks(self, duration, chunk_s=10.0, dt=0.001):
         """Yield ``TruthChunk``s at 1/dt covering [0, duration]; state carries across."""
-        n_total = int(round(duration / dt))
+        cur = self.cursor(dt)
         steps = int(round(chunk_s / dt))
-        pos = (self.lat0, self.lon0, self.h0)
-        k0 = 0
-        while k0 < n_total:
-            k1 = min(n_total, k0 + steps)
-            ch = self._chunk(k0, k1, dt, pos)
-            pos = (ch.lat[-1], ch.lon[-1], ch.h[-1])
-            yield ch
-            k0 = k1
+        n_total = int(round(duration / dt))
+        while cur.k < n_total:
+            yield cur.advance_to(min(n_total, cur.k + steps))
+
+    def cursor(self, dt=0.001):
+        """A resumable producer of consecutive chunks (``TrajectoryCursor``)."""
+        return TrajectoryCursor(self, dt)
 
     def _chunk(self, k0, k1, dt, pos0):
         hstep = dt / 2.0
@@ -205,6 +204,23 @@ class Trajectory:
                           c_nb[e], w_ib_b[e], f_b[e], dtheta, dvel)
 
 
+class TrajectoryCursor:
+    """Produces consecutive chunks on demand: ``advance_to(k)`` returns nodes k_prev..k."""
+
+    def __init__(self, traj, dt):
+        self.traj, self.dt = traj, dt
+        self.k = 0
+        self.pos = (traj.lat0, traj.lon0, traj.h0)
+
+    def advance_to(self, k1):
+        if k1 <= self.k:
+            raise ValueError("a trajectory cursor only moves forward")
+        ch = self.traj._chunk(self.k, k1, self.dt, self.pos)
+        self.pos = (ch.lat[-1], ch.lon[-1], ch.h[-1])
+        self.k = k1
+        return ch
+
+
 class TruthChunk:
     """Truth at 1 kHz nodes k0..k1 inclusive (node 0 is the previous chunk's last).
 
@@ -220,13 +236,16 @@ class TruthChunk:
 
 
 class RunningIntegral:
-    """Mean body rate or specific force over any interval, across chunk boundaries.
+    """Mean body rate or specific force over any short interval, across chunk boundaries.
 
-    Keeps the cumulative integral of ``w_ib_b`` (``which='w'``) or ``f_b``
-    (``'f'``) at the 1 kHz nodes of the current chunk plus the last nodes of
-    the previous one, and interpolates it by cubic Hermite (nodes carry the
-    exact Simpson increments and the instantaneous derivative): O(dt^4) error,
-    far below one gyro LSB.
+    Keeps, for the nodes of the current chunk plus the last nodes of the
+    previous one, the exact Simpson increment of each 1 ms interval and the
+    instantaneous derivative at each node (``w_ib_b`` for ``which='w'``,
+    ``f_b`` for ``'f'``).  The integral over (a, b] is the increments of the
+    whole node intervals it spans plus cubic-Hermite pieces at both ends:
+    O(dt^4) error, far below one gyro LSB, and -- because no running sum is
+    involved -- the same to the last bit however the run is cut into chunks.
+    Intervals must be shorter than two node spacings.
     """
 
     KEEP = 8
@@ -239,19 +258,37 @@ class RunningIntegral:
     def extend(self, chunk):
         inc = chunk.dtheta if self.which == "w" else chunk.dvel
         der = chunk.w_ib_b if self.which == "w" else chunk.f_b
-        cum = np.vstack([np.zeros((1, 3)), np.cumsum(inc, axis=0)])
         if self.t is None:
-            self.t, self.cum, self.der = chunk.t, cum, der
+            self.t, self.inc, self.der = chunk.t, inc, der
         else:
             k = self.KEEP
             self.t = np.concatenate([self.t[-k:-1], chunk.t])
-            self.cum = np.vstack([self.cum[-k:-1], self.cum[-1] + cum])
+            self.inc = np.vstack([self.inc[-(k - 1):], inc])
             self.der = np.vstack([self.der[-k:-1], der])
+
+    def _locate(self, tq):
+        dt = self.t[1] - self.t[0]
+        u = (tq - self.t[0]) / dt
+        i = np.clip(np.floor(u).astype(np.int64), 0, len(self.t) - 2)
+        return i, (u - i)[:, None], dt
+
+    def _partial(self, i, x, dt):
+        """Integral from node i to t_i + x dt (Hermite with end values 0 and inc[i])."""
+        x2 = x * x
+        return (x2 * (3.0 - 2.0 * x) * self.inc[i]
+                + dt * (x * (1.0 - x) ** 2 * self.der[i] - x2 * (1.0 - x) * self.der[i + 1]))
 
     def mean(self, t_end, length):
         """Mean over (t_end - length, t_end] [rad/s or m/s^2], arrays of ends."""
-        return (_hermite(self.t, self.cum, self.der, t_end)
-                - _hermite(self.t, self.cum, self.der, t_end - length)) / length
+        t_end = np.asarray(t_end, dtype=float)
+        ia, xa, dt = self._locate(t_end - length)
+        ib, xb, _ = self._locate(t_end)
+        span = ib - ia
+        if span.size and span.max() > 2:
+            raise ValueError("RunningIntegral intervals must be shorter than two node spacings")
+        whole = np.where((span >= 1)[:, None], self.inc[ia], 0.0) \
+            + np.where((span >= 2)[:, None], self.inc[np.minimum(ia + 1, len(self.inc) - 1)], 0.0)
+        return (whole - self._partial(ia, xa, dt) + self._partial(ib, xb, dt)) / length
 
     def means_contiguous(self, t_first_start, period, n):
         """Means over n back-to-back intervals of ``period`` starting at ``t_first_start``.
@@ -261,20 +298,8 @@ class RunningIntegral:
         """
         key = (t_first_start, period, n, len(self.t), self.t[-1])
         if self._memo is None or self._memo[0] != key:
-            H = _hermite(self.t, self.cum, self.der, t_first_start + period * np.arange(n + 1))
-            self._memo = (key, np.diff(H, axis=0) / period)
+            self._memo = (key, self.mean(t_first_start + period * np.arange(1, n + 1), period))
         return self._memo[1]
-
-
-def _hermite(t, y, dy, tq):
-    """Cubic Hermite interpolation of nodes (t uniform, values y, slopes dy) at tq."""
-    dt = t[1] - t[0]
-    u = (tq - t[0]) / dt
-    i = np.clip(u.astype(np.int64), 0, len(t) - 2)
-    x = (u - i)[:, None]
-    x2 = x * x
-    y0, y1 = y[i], y[i + 1]
-    return y0 + x2 * (3.0 - 2.0 * x) * (y1 - y0) + dt * (x * (1.0 - x) ** 2 * dy[i] - x2 * (1.0 - x) * dy[i + 1])
 
 
 def _cumtrapz(y, h):

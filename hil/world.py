@@ -51,6 +51,7 @@ class World:
         self.gps = Neo6(self.clock, self.gps_tx, self._gps_fix, sc.gps, sensors.rng_for(seed, "gps-faults"))
         self.gps_rx.connect(self.gps.receive, baud_of=self.gps.rx_baud)
         self.chunk = None
+        self._cursor = None
         self.gyro_recorders = None
         self.adc_recorders = None
         self.observers = []
@@ -68,9 +69,16 @@ class World:
         return self.gps_model.fix(t_s, c.lat[i], c.lon[i], c.h[i], c.vel_n[i])
 
     # -------------------------------------------------------------- running
-    def run(self, duration_s, chunk_s=10.0):
-        """Simulate [0, duration_s]; observers get ``observer(world, chunk)`` after each chunk."""
-        for chunk in self.traj.chunks(duration_s, chunk_s):
+    def run(self, until_s, chunk_s=10.0):
+        """Simulate up to ``until_s`` [s] of scenario time, continuing from where the last
+        call stopped; observers get ``observer(world, chunk)`` after each chunk."""
+        if self._cursor is None:
+            self._cursor = self.traj.cursor()
+        cur = self._cursor
+        k_end = int(round(until_s / cur.dt))
+        steps = int(round(chunk_s / cur.dt))
+        while cur.k < k_end:
+            chunk = cur.advance_to(min(k_end, cur.k + steps))
             self.chunk = chunk
             self.integ_w.extend(chunk)
             self.integ_f.extend(chunk)
@@ -90,9 +98,9 @@ class World:
             if self.adc_recorders:
                 self._record_adc(chunk)
             # events in the chunk's last LOOKAHEAD_NS wait for the next chunk, so a device that
-            # looks a little ahead (an ADC latching its next conversion) always finds truth prepared
-            last = chunk.t[-1] >= duration_s - 0.5 * chunk.dt
-            t_run = int(round(t_end * NS_PER_S)) - (0 if last else LOOKAHEAD_NS)
+            # looks a little ahead (an ADC latching its next conversion) always finds truth prepared;
+            # at the end of a run() they run, and a later run() continues after them
+            t_run = int(round(t_end * NS_PER_S)) - (0 if cur.k >= k_end else LOOKAHEAD_NS)
             self.clock.run_until(t_run)
             for ob in self.observers:
                 ob(self, chunk)

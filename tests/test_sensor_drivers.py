@@ -96,3 +96,55 @@ def test_drivers_run_in_micropython(micropython):
         "d.on_burst(b'BINARY ON\\r', 10)\nfor t in range(200, 400, 5):\n    d.poll(t)\n"
         "print(p.count, d._step, u.last)")
     assert out.split()[:2] == ["-77", "3"] and "99TN" in out
+
+
+# ------------------------------------------------------------------ NEO-6
+from mcu_twin.drivers import neo6   # noqa: E402
+
+
+def _gps_rig(**over):
+    sc = scenarios.get("drive")
+    for k, v in over.items():
+        sc.override(k, v)
+    w = World(sc, seed=5, noise=False)
+    uart = SimUart(w.clock, w.gps_rx, w.gps_tx, neo6.FACTORY_BAUD)
+    drv = neo6.Neo6Driver(uart)
+    uart.on_rx(drv.on_burst)
+    w.clock.every(NS_PER_MS, lambda t: drv.poll(t // NS_PER_MS))
+    return w, drv
+
+
+@pytest.mark.parametrize("stored", [9600, 38400, 115200, 4800])
+def test_neo6_driver_finds_the_stored_baud_and_configures_5hz(stored):
+    w, drv = _gps_rig(**{"gps.remembered_baud": stored})
+    w.run(6.0)
+    assert drv.state == neo6.G_RUNNING and drv.baud_found == stored
+    assert w.gps.baud == 115200 and w.gps.meas_ms == 200
+    n0 = drv.nmea.good
+    w.run(8.0)                                         # continue: 2 s more at 5 Hz, 3 sentences each
+    p = drv.nmea
+    assert 27 <= p.good - n0 <= 33 and p.bad_checksum == 0
+    assert p.quality == 1 and abs(p.lat_deg - 50.087) < 0.01 and abs(p.lon_deg - 14.421) < 0.01
+
+
+def test_neo6_driver_fails_when_nothing_answers():
+    w, drv = _gps_rig()
+    w.gps_tx.receivers.clear()
+    w.run(3 * 6 * 0.3 + 1.0)
+    assert drv.state == neo6.G_FAILED
+
+
+def test_ubx_ack_parser_against_pyubx2_frames():
+    from pyubx2 import UBXMessage
+    p = neo6.UbxAckParser()
+    for b in UBXMessage("ACK", "ACK-ACK", 0, clsID=6, msgID=8).serialize():
+        p.byte(b)
+    assert p.acked == 0x0608
+    for b in UBXMessage("ACK", "ACK-NAK", 0, clsID=6, msgID=0).serialize():
+        p.byte(b)
+    assert p.naked == 0x0600
+    bad = bytearray(neo6.ack(6, 1, True))
+    bad[-1] ^= 0xFF
+    for b in bad:
+        p.byte(b)
+    assert p.acked == 0x0608 and p.bad == 1

@@ -101,3 +101,12 @@ def test_magnetometer_disturbance_hard_iron_and_attitude():
     n = p.field_ned_mgauss()
     assert np.allclose(b, [n[1], -n[0], n[2]])                                 # north field is on body -y
     assert m.counts(5.0, level)[2] == round(base[2] * 15)
+
+
+def test_error_process_does_not_depend_on_chunking():
+    kw = dict(N=1e-3, B=1e-4, K=1e-6, bias=0.01)
+    a = sensors.ErrorProcess(sensors.rng_for(8, "chunks"), 0.001, **kw)
+    b = sensors.ErrorProcess(sensors.rng_for(8, "chunks"), 0.001, **kw)
+    one = a.sample(5000)
+    parts = np.concatenate([b.sample(n) for n in (1, 999, 1234, 2766)])
+    assert np.allclose(one, parts, rtol=0, atol=1e-15)

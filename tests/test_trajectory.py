@@ -96,3 +96,30 @@ def test_chunking_does_not_change_truth():
     b = list(tr.chunks(120.0, chunk_s=7.0))
     assert abs(a[-1].lat[-1] - b[-1].lat[-1]) * 6.4e6 < 1e-6
     assert np.allclose(np.vstack([c.dtheta for c in a]), np.vstack([c.dtheta for c in b]), atol=1e-15)
+
+
+def test_interval_means_match_a_100x_finer_truth_grid():
+    """RunningIntegral (1 kHz nodes) against the same trajectory integrated on a 5 us grid,
+    for gyro-like (~1.02 ms) and ADC-like (125 us) intervals during a turn and an acceleration.
+    The manoeuvre is hard on purpose (0.5 s ramps: 4 m/s^2 and ~2 rad/s^2, beyond a car's jerk);
+    the bound is 0.05 LSB of each sensor."""
+    from hil.trajectory import RunningIntegral
+    tr = Trajectory([Segment("accelerate", 1.0, 2.0, ramp_s=0.5), Segment("turn", 1.0, 30.0, ramp_s=0.5)],
+                    50.0, 14.0, 300.0)
+    coarse = [c for c in tr.chunks(2.0, chunk_s=0.37)]         # odd chunking on purpose
+    fine = tr.cursor(dt=5e-6).advance_to(400000)
+    cum = {k: np.vstack([np.zeros((1, 3)), np.cumsum(getattr(fine, k), axis=0)]) for k in ("dtheta", "dvel")}
+    rng = np.random.default_rng(0)
+    for which, key, lsb in (("w", "dtheta", 2.384e-5 * DEG), ("f", "dvel", 1.02e-8 * 9.80665)):
+        integ = RunningIntegral(which)
+        for ch in coarse:
+            integ.extend(ch)
+            for length in (0.00102, 0.000125):
+                if ch.t[0] < 0.0015:
+                    continue
+                k_end = np.round(rng.uniform(ch.t[0] + 0.0012, ch.t[-1], 40) * 2e5).astype(int)
+                k_start = k_end - int(round(length * 2e5))
+                ends = k_end / 2e5
+                ref = (cum[key][k_end] - cum[key][k_start]) / length
+                got = integ.mean(ends, length)
+                assert np.abs(got - ref).max() < 0.05 * lsb, (which, np.abs(got - ref).max() / lsb)

@@ -131,3 +131,20 @@ def test_nmea_checksum_on_real_receiver_captures():
                 assert ours, line          # a real receiver's sentences all check
             checked += 1
     assert checked > 300
+
+
+def test_world_run_resumes_where_it_stopped(tmp_path):
+    """Running 0..3 s then 3..7 s gives the same bytes as running 0..7 s at once."""
+    from hil.world import World
+    got = {}
+    for name, stops in (("once", [7.0]), ("twice", [3.0, 7.0])):
+        w = World(scenarios.get("drive"), 9, gyro_mode="deliver")
+        rx = []
+        for line in w.gyro_lines + [w.mag_tx, w.gps_tx]:
+            line.connect(lambda t, d, rx=rx: rx.append((t, d)))
+        for s in stops:
+            w.run(s)
+        got[name] = (rx, w.chunk.lat[-1])
+    assert got["once"] == got["twice"]
+    with pytest.raises(ValueError):
+        World(scenarios.get("drive"), 9).traj.cursor().advance_to(0)

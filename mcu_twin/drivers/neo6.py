@@ -392,3 +392,169 @@ def _hex(b):
     if 0x61 <= b <= 0x66:
         return b - 0x57
     return -1
+
+
+# ----------------------------------------------------------------------------- UBX ACK receiver + driver
+class UbxAckParser:
+    """Byte-fed UBX receiver for ACK-ACK / ACK-NAK (other frames are skipped by length).
+
+    ``in_frame`` is True while bytes belong to a UBX frame (the driver then keeps
+    them away from the NMEA parser).  Results: ``acked`` / ``naked`` hold
+    (cls << 8) | id of the last acknowledged / rejected message, -1 for none.
+    """
+
+    def __init__(self):
+        self.hdr = bytearray(6)          # sync1 sync2 class id len_lo len_hi
+        self.state = 0
+        self.i = 0
+        self.left = 0
+        self.a = 0
+        self.b = 0
+        self.p0 = 0
+        self.p1 = 0
+        self.acked = -1
+        self.naked = -1
+        self.bad = 0
+        self.in_frame = False
+
+    def byte(self, c):
+        st = self.state
+        if st == 0:
+            if c == SYNC1:
+                self.state = 1
+                self.in_frame = True
+            return
+        if st == 1:
+            if c == SYNC2:
+                self.state = 2
+                self.i = 2
+                self.a = 0
+                self.b = 0
+            else:
+                self.state = 0
+                self.in_frame = False
+            return
+        if st == 2:                                   # class, id, length
+            self.hdr[self.i] = c
+            self.i += 1
+            self.a = (self.a + c) & 0xFF
+            self.b = (self.b + self.a) & 0xFF
+            if self.i == 6:
+                self.left = self.hdr[4] | (self.hdr[5] << 8)
+                self.i = 0
+                self.state = 3 if self.left > 0 else 4
+                if self.left > 512:
+                    self.bad += 1
+                    self.state = 0
+                    self.in_frame = False
+            return
+        if st == 3:                                   # payload
+            if self.i == 0:
+                self.p0 = c
+            elif self.i == 1:
+                self.p1 = c
+            self.i += 1
+            self.a = (self.a + c) & 0xFF
+            self.b = (self.b + self.a) & 0xFF
+            self.left -= 1
+            if self.left == 0:
+                self.state = 4
+            return
+        if st == 4:
+            self.state = 5 if c == self.a else 0
+            if self.state == 0:
+                self.bad += 1
+                self.in_frame = False
+            return
+        # st == 5: CK_B
+        self.state = 0
+        self.in_frame = False
+        if c != self.b:
+            self.bad += 1
+            return
+        if self.hdr[2] == CLS_ACK and self.hdr[4] == 2:
+            key = (self.p0 << 8) | self.p1
+            if self.hdr[3] == ID_ACK_ACK:
+                self.acked = key
+            elif self.hdr[3] == ID_ACK_NAK:
+                self.naked = key
+
+
+G_SEARCH = const(0)
+G_RATE = const(1)
+G_RUNNING = const(2)
+G_FAILED = const(3)
+ACK_TIMEOUT_MS = const(300)
+SEARCH_ROUNDS = const(3)
+
+_KEY_PRT = (CLS_CFG << 8) | ID_CFG_PRT
+_KEY_RATE = (CLS_CFG << 8) | ID_CFG_RATE
+
+
+class Neo6Driver:
+    """Baud detection and configuration of the NEO-6, then NMEA (SPEC.md 3.4).
+
+    For each rate in BAUD_RATES: set the UART to it and send CFG-PRT(115200);
+    the rate at which ACK-ACK comes back is the module's stored one
+    (``baud_found``).  Then UART -> 115200 and CFG-RATE 200 ms until acknowledged
+    (``MAX_RATE_TRIES``).  Up to ``SEARCH_ROUNDS`` full searches, then failed.
+    ``on_burst(buf, n)`` is the UART rx callback; ``poll(now_ms)`` advances the
+    state machine from the main loop.  ``nmea`` holds the fix.
+    """
+
+    MAX_RATE_TRIES = 3
+
+    def __init__(self, uart):
+        self.uart = uart
+        self.ubx = UbxAckParser()
+        self.nmea = NmeaParser()
+        self.state = G_SEARCH
+        self.baud_found = 0
+        self._i = 0
+        self._round = 0
+        self._tries = 0
+        self._sent_ms = -1
+
+    def on_burst(self, buf, n):
+        ubx = self.ubx
+        nm = self.nmea
+        for k in range(n):
+            c = buf[k]
+            if ubx.in_frame or c == SYNC1:
+                ubx.byte(c)
+            else:
+                nm.byte(c)
+
+    def poll(self, now_ms):
+        st = self.state
+        if st == G_SEARCH:
+            if self._sent_ms < 0:
+                self.ubx.acked = -1
+                self.uart.set_baud(BAUD_RATES[self._i])
+                self.uart.write(CFG_PRT_115200)
+                self._sent_ms = now_ms
+            elif self.ubx.acked == _KEY_PRT:
+                self.baud_found = BAUD_RATES[self._i]
+                self.uart.set_baud(BAUD)
+                self.state = G_RATE
+                self._sent_ms = -1
+            elif now_ms - self._sent_ms >= ACK_TIMEOUT_MS:
+                self._sent_ms = -1
+                self._i += 1
+                if self._i >= len(BAUD_RATES):
+                    self._i = 0
+                    self._round += 1
+                    if self._round >= SEARCH_ROUNDS:
+                        self.state = G_FAILED
+        elif st == G_RATE:
+            if self._sent_ms < 0:
+                self.ubx.acked = -1
+                self.uart.write(CFG_RATE_200MS)
+                self._sent_ms = now_ms
+            elif self.ubx.acked == _KEY_RATE:
+                self.state = G_RUNNING
+            elif now_ms - self._sent_ms >= ACK_TIMEOUT_MS:
+                self._tries += 1
+                self._sent_ms = -1
+                if self._tries >= self.MAX_RATE_TRIES:
+                    self.state = G_FAILED
