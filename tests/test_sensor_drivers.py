@@ -148,3 +148,89 @@ def test_ubx_ack_parser_against_pyubx2_frames():
     for b in bad:
         p.byte(b)
     assert p.acked == 0x0608 and p.bad == 1
+
+
+# ------------------------------------------------------------------ ADS1282
+from hil.ports import SimResetPin, SimSpi   # noqa: E402
+from mcu_twin.drivers import ads1282        # noqa: E402
+
+
+def _adc_rig(**over):
+    sc = scenarios.get("drive")
+    for k, v in over.items():
+        sc.override(k, v)
+    w = World(sc, seed=6, noise=False)
+    bank = ads1282.Ads1282Bank(SimSpi(w.clock, w.adcs), SimResetPin(w.clock, w.adcs))
+    for adc in w.adcs:
+        adc.drdy_cb = bank.on_drdy
+    log = []
+
+    def tick(t_ns):
+        bank.tick(t_ns // 1000)
+        if bank.acc_new:
+            log.append((t_ns, bank.acc_new, list(bank.acc_count)))
+            bank.acc_new = 0
+    w.clock.every(NS_PER_MS, tick)
+    return w, bank, log
+
+
+def test_ads1282_bank_starts_configures_and_reads():
+    w, bank, log = _adc_rig()
+    w.run(3.0)
+    assert bank.state == ads1282.S_RUN and bank.failed == 0 and bank.reinits == 0
+    assert all(a.regs[ads1282.REG_CONFIG0] == ads1282.CONFIG0_RUN for a in w.adcs)
+    # 1 kHz reads but for the temperature windows (2 x 8 ms a second)
+    assert 2700 <= len(log) <= 2990
+    g = [c * ads1282.HSCA_Z for c in log[-1][2]]
+    assert abs(g[2] - (-1.0 / 0.934953 + 0.091908)) < 0.06 and abs(g[0] - 0.091199) < 0.06
+    # temperature once a second, settled (not a blend): 25..40 degC
+    assert bank.temp_new == 0b111
+    temps = [c * ads1282.HSCA_T - ads1282.KELVIN_OFFSET for c in bank.temp_count]
+    assert all(20.0 < t < 40.5 for t in temps)
+    # no read is a blend of channels: every acceleration sample is within 0.01 g of the last one
+    z = np.array([e[2][2] for e in log]) * ads1282.HSCA_Z
+    assert np.abs(np.diff(z)).max() < 0.01
+
+
+def test_ads1282_dead_adc_is_reported_and_the_others_flow():
+    w, bank, log = _adc_rig(**{"faults.dead_adc": 1})
+    w.run(2.0)
+    assert bank.state == ads1282.S_RUN and bank.failed == 0b010 and bank.tries[1] == ads1282.MAX_TRIES
+    late = [m for t, m, _ in log if t > 1.5e9]
+    assert late and all(m == 0b101 for m in late)
+
+
+def test_ads1282_stopping_adc_triggers_reinit_within_32ms():
+    w, bank, log = _adc_rig(**{"faults.adc_stops_axis": 2, "faults.adc_stops_at_s": 1.5})
+    reinit_t = []
+    orig = bank.reinit
+
+    def spy():
+        reinit_t.append(w.clock.now_ns)
+        orig()
+    bank.reinit = spy
+    w.run(3.0)
+    assert reinit_t and 0 < reinit_t[0] - 1.5e9 <= 33 * NS_PER_MS
+    assert bank.failed == 0b100 and bank.state == ads1282.S_RUN
+    late = [m for t, m, _ in log if t > 2.5e9]
+    assert late and all(m == 0b011 for m in late)
+
+
+def test_ads1282_bank_start_up_in_micropython(micropython):
+    """The bank's start-up under MicroPython against a scripted SPI answering datasheet registers."""
+    out = micropython.exec(
+        "from mcu_twin.drivers import ads1282 as a\n"
+        "class Spi:\n"
+        "    def __init__(self):\n        self.reset()\n"
+        "    def reset(self):\n        self.regs = [list(a.RESET_VALUES) for _ in range(3)]\n        self.regs[2][3] = 0x99\n"
+        "    def transfer(self, cs, tx, rx, n):\n"
+        "        c = tx[0]\n"
+        "        if c & 0xE0 == a.CMD_RREG:\n"
+        "            for k in range((tx[1] & 31) + 1):\n                rx[2 + k] = self.regs[cs][(c & 31) + k]\n"
+        "        elif c & 0xE0 == a.CMD_WREG:\n"
+        "            for k in range((tx[1] & 31) + 1):\n                self.regs[cs][(c & 31) + k] = tx[2 + k]\n"
+        "class Pin:\n    def value(self, v=None):\n        if v == 0:\n            s.reset()\n        return 1\n"
+        "s = Spi()\nb = a.Ads1282Bank(s, Pin())\n"
+        "for t in range(40):\n    b.poll(t * 1000)\n"
+        "print(b.state, b.failed, s.regs[0][1], list(b.tries))")
+    assert out.split() == [str(ads1282.S_RUN), "4", str(ads1282.CONFIG0_RUN), "[0,", "0,", "5]"]

@@ -6,6 +6,8 @@ sinc filter only at 8 kSPS (DR = 000 in sinc mode), channel 1, PGA 1, and
 channel 2 once a second for the accelerometer's temperature output.
 Output words are 32-bit two's complement, MSB first on the wire.
 """
+from array import array
+
 from mcu_twin.compat import const
 
 # --- commands (first byte on MOSI) ---
@@ -70,3 +72,197 @@ def decode_word(b0, b1, b2, b3):
     if v & 0x80000000:
         v -= 0x100000000
     return v
+
+
+# ----------------------------------------------------------------------------- driver
+S_RESET_LOW = const(0)
+S_RESET_HIGH = const(1)
+S_VERIFY = const(2)
+S_RUN = const(3)
+MAX_TRIES = const(5)
+WATCHDOG_MS = const(32)
+SETTLE_US = const(8000)           # 64 DRS periods at 8 kHz
+TEMP_PERIOD_MS = const(1000)
+P_ACC = const(0)                  # reading channel 1
+P_TEMP_SETTLE = const(1)
+P_TEMP_READ = const(2)
+P_ACC_SETTLE = const(3)
+
+
+class Ads1282Bank:
+    """The three accelerometer ADCs on one SPI bus with a common RESET (SPEC.md 3.2, 5).
+
+    ``poll(now_us)`` runs the start-up from the main loop: RESET low for one
+    poll (>= 2 fCLK periods), high, then per ADC SDATAC + read all registers
+    and compare with the datasheet values; any mismatch repeats the common
+    reset, and an ADC that fails ``MAX_TRIES`` times is marked failed
+    (``failed`` bit mask, reported) and left out; then CONFIG0/CONFIG1 are
+    written and verified by reading back.
+    ``tick(now_us)`` is the 1 ms (TIM3) work: RDATA to every working ADC at
+    once; on each DRDY ``on_drdy(i)`` clocks out its word.  Once a second all
+    working ADCs switch to channel 2, wait 64 DRS periods (8 ms: on the board
+    the 8 kHz TIM5 counts them; here a deadline the 1 ms tick checks), read the
+    temperature, switch back and wait again; acceleration reads pause
+    meanwhile (``acc_new`` stays clear, the last values hold).  If a working
+    ADC has not answered for ``WATCHDOG_MS``, every ADC and the SPI are
+    re-initialised (``reinits``).
+    Results: ``acc_count``/``temp_count`` (raw codes), ``acc_new``/``temp_new``
+    bit masks, ``state``, ``failed``.
+    """
+
+    def __init__(self, spi, reset_pin, n=3):
+        self.spi, self.reset_pin, self.n = spi, reset_pin, n
+        self.tx = bytearray(16)
+        self.rx = bytearray(16)
+        self.acc_count = array("i", [0] * n)
+        self.temp_count = array("i", [0] * n)
+        self.last_answer_us = array("i", [0] * n)
+        self.tries = bytearray(n)
+        self.acc_new = 0
+        self.temp_new = 0
+        self.failed = 0
+        self.verified = 0
+        self.state = S_RESET_LOW
+        self.phase = P_ACC
+        self.deadline_us = 0
+        self.next_temp_us = 0
+        self.now_us = 0
+        self.reinits = 0
+        self.reg_errors = 0
+
+    # ------------------------------------------------------------------ SPI helpers
+    def _cmd(self, i, c):
+        self.tx[0] = c
+        self.spi.transfer(i, self.tx, self.rx, 1)
+
+    def _wreg(self, i, addr, a, b):
+        tx = self.tx
+        tx[0] = CMD_WREG | addr
+        tx[1] = 1
+        tx[2] = a
+        tx[3] = b
+        self.spi.transfer(i, tx, self.rx, 4)
+
+    def _rreg(self, i, addr, count):
+        tx = self.tx
+        tx[0] = CMD_RREG | addr
+        tx[1] = count - 1
+        for k in range(count):
+            tx[2 + k] = 0
+        self.spi.transfer(i, tx, self.rx, 2 + count)
+        return 2                              # offset of the first register in rx
+
+    def _working(self, i):
+        return not (self.failed >> i) & 1
+
+    # ------------------------------------------------------------------ start-up
+    def poll(self, now_us):
+        self.now_us = now_us
+        st = self.state
+        if st == S_RESET_LOW:
+            self.reset_pin.value(0)
+            self.state = S_RESET_HIGH
+        elif st == S_RESET_HIGH:
+            self.reset_pin.value(1)
+            self.state = S_VERIFY
+        elif st == S_VERIFY:
+            self._verify()
+
+    def _verify(self):
+        retry = False
+        for i in range(self.n):
+            if not self._working(i) or (self.verified >> i) & 1:
+                continue
+            self._cmd(i, CMD_SDATAC)
+            o = self._rreg(i, REG_ID, NUM_REGS)
+            ok = (self.rx[o] & ID_RESET_MASK) == RESET_VALUES[0]
+            for a in range(1, NUM_REGS):
+                if self.rx[o + a] != RESET_VALUES[a]:
+                    ok = False
+            if ok:
+                self._wreg(i, REG_CONFIG0, CONFIG0_RUN, CONFIG1_CH1)
+                o = self._rreg(i, REG_CONFIG0, 2)
+                ok = self.rx[o] == CONFIG0_RUN and self.rx[o + 1] == CONFIG1_CH1
+                if not ok:
+                    self.reg_errors += 1
+            if ok:
+                self.verified |= 1 << i
+            else:
+                self.tries[i] += 1
+                if self.tries[i] >= MAX_TRIES:
+                    self.failed |= 1 << i          # reported through ``failed``; carry on without it
+                else:
+                    retry = True
+        if retry:
+            self.state = S_RESET_LOW               # the RESET line is common: reset again
+            self.verified = 0
+            return
+        self.state = S_RUN
+        self.phase = P_ACC
+        self.next_temp_us = self.now_us + TEMP_PERIOD_MS * 1000
+        for i in range(self.n):
+            self.last_answer_us[i] = self.now_us
+
+    def reinit(self):
+        """Start over: common reset, verify, configure (failed ADCs stay out)."""
+        self.state = S_RESET_LOW
+        self.verified = 0
+        for i in range(self.n):
+            self.tries[i] = 0
+        self.reinits += 1
+
+    # ------------------------------------------------------------------ 1 ms work
+    def tick(self, now_us):
+        self.now_us = now_us
+        if self.state != S_RUN:
+            self.poll(now_us)
+            return
+        for i in range(self.n):
+            if self._working(i) and now_us - self.last_answer_us[i] >= WATCHDOG_MS * 1000:
+                self.reinit()
+                return
+        ph = self.phase
+        if ph == P_ACC and now_us >= self.next_temp_us:
+            self.next_temp_us += TEMP_PERIOD_MS * 1000
+            self._mux_all(CONFIG1_CH2)
+            self.phase = P_TEMP_SETTLE
+        elif ph == P_TEMP_SETTLE and now_us >= self.deadline_us:
+            self.phase = P_TEMP_READ
+            self._rdata_all()
+        elif ph == P_TEMP_READ:
+            self._mux_all(CONFIG1_CH1)
+            self.phase = P_ACC_SETTLE
+        elif ph == P_ACC_SETTLE and now_us >= self.deadline_us:
+            self.phase = P_ACC
+        if self.phase == P_ACC:
+            self._rdata_all()
+
+    def _mux_all(self, config1):
+        for i in range(self.n):
+            if self._working(i):
+                self._wreg(i, REG_CONFIG0, CONFIG0_RUN, config1)
+        self.deadline_us = self.now_us + SETTLE_US
+        for i in range(self.n):                   # switching is not silence: restart the watchdog
+            self.last_answer_us[i] = self.now_us + SETTLE_US
+
+    def _rdata_all(self):
+        for i in range(self.n):
+            if self._working(i):
+                self._cmd(i, CMD_RDATA)
+
+    def on_drdy(self, i):
+        """DRDY falling edge of ADC ``i``: clock out its 4-byte word."""
+        tx = self.tx
+        tx[0] = 0
+        tx[1] = 0
+        tx[2] = 0
+        tx[3] = 0
+        self.spi.transfer(i, tx, self.rx, 4)
+        v = decode_word(self.rx[0], self.rx[1], self.rx[2], self.rx[3])
+        self.last_answer_us[i] = self.now_us
+        if self.phase == P_TEMP_READ:
+            self.temp_count[i] = v
+            self.temp_new |= 1 << i
+        elif self.phase == P_ACC:
+            self.acc_count[i] = v
+            self.acc_new |= 1 << i
