@@ -9,12 +9,22 @@ from mcu_twin import hal
 
 
 class SimUart(hal.Uart):
+    """``tx_line`` may be None for a receive-only port (the gyros)."""
+
+    after = None        # called after every firmware callback: the rig runs the main loop there
+
     def __init__(self, clock, tx_line, rx_line, baud):
         super().__init__()
         self.clock, self.tx, self.rx_line = clock, tx_line, rx_line
         self.baud = baud
-        tx_line.set_baud(baud)
-        rx_line.connect(lambda t_ns, data: self._rx(data, len(data)), baud_of=lambda: self.baud)
+        if tx_line is not None:
+            tx_line.set_baud(baud)
+        rx_line.connect(self._deliver, baud_of=lambda: self.baud)
+
+    def _deliver(self, t_ns, data):
+        self._rx(data, len(data))
+        if self.after is not None:
+            self.after()
 
     def write(self, buf):
         self.tx.send(self.clock.now_ns, bytes(buf))
@@ -53,3 +63,77 @@ class SimResetPin(hal.Pin):
                 for d in self.devices:
                     d.reset_pulse(self._low_ns, self.clock.now_ns)
         return super().value(v)
+
+
+class SimTimer(hal.Timer):
+    """A periodic timer on the simulated clock (the first call one period after ``start``)."""
+
+    def __init__(self, clock):
+        self.clock = clock
+        self._gen = 0
+
+    after = None
+
+    def start(self, period_us, cb):
+        self._gen += 1
+        gen = self._gen
+
+        def fire(t):
+            if gen != self._gen:
+                return False
+            cb(self)
+            if self.after is not None:
+                self.after()
+        self.clock.every(period_us * 1000, fire)
+
+    def stop(self):
+        self._gen += 1
+
+
+class SimCan(hal.Can):
+    """CAN controller on a python-can bus, with bus faults injected from the scenario.
+
+    ``send`` puts a ``can.Message`` (timestamp = simulated time [s]) on the bus
+    and hands it to ``listeners`` (e.g. python-can log writers); while a fault
+    window is active, or after an error until ``reinit``, it reports
+    ``CAN_ERR_NO_ACK``/``CAN_ERR_BUS_OFF`` through the error callback instead.
+    ``deliver(can_id, data)`` passes a frame from the bus to the firmware.
+    """
+
+    def __init__(self, clock, bus=None, fault_windows=()):
+        super().__init__()
+        self.clock, self.bus = clock, bus
+        self.faults = [(int(a * 1e9), int((a + d) * 1e9)) for a, d in fault_windows]
+        self.listeners = []
+        self.sent = []          # (t_ns, id, bytes)
+        self.errors = 0
+        self.reinits = 0
+
+    def _faulted(self):
+        t = self.clock.now_ns
+        return any(a <= t < b for a, b in self.faults)
+
+    def send(self, can_id, data, n):
+        if self._faulted():
+            self.errors += 1
+            if self._err_cb is not None:
+                self._err_cb(hal.CAN_ERR_NO_ACK if self.errors % 2 else hal.CAN_ERR_BUS_OFF)
+            return False
+        payload = bytes(data[:n])
+        t = self.clock.now_ns
+        self.sent.append((t, can_id, payload))
+        if self.bus is not None or self.listeners:
+            import can
+            msg = can.Message(arbitration_id=can_id, data=payload, is_extended_id=False, timestamp=t / 1e9)
+            if self.bus is not None:
+                self.bus.send(msg)
+            for lst in self.listeners:
+                lst.on_message_received(msg)
+        return True
+
+    def deliver(self, can_id, data):
+        if self._rx_cb is not None:
+            self._rx_cb(can_id, data, len(data))
+
+    def reinit(self):
+        self.reinits += 1

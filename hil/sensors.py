@@ -116,7 +116,7 @@ class AccelParams:
     sem: tuple = sem.THESIS_ACC
     temp_poly: tuple = tempcomp.THESIS_POLY
     tau_ref_v: float = tempcomp.TAU_REF_DEFAULT
-    temp_noise_k: float = 0.005             # temperature-channel noise [K]
+    temp_noise_k: float = 0.005             # temperature-channel reading noise [K] (not of the drift)
 
 
 @dataclasses.dataclass

@@ -7,9 +7,9 @@ from mcu_twin.link import can_frames as cf
 
 
 def test_ids_and_layouts_are_the_spec_table():
-    assert [f[0] for f in cf.FRAMES] == list(range(0x14B, 0x152))
+    assert [f[0] for f in cf.FRAMES] == list(range(0x14B, 0x154))     # thesis 0x14B-0x151 + our 0x152/0x153
     assert cf.FRAMES[4][1] == "q" and cf.FRAMES[3][1] == "slow"
-    assert set(cf.SLOW_TYPES) == {1, 2, 4, 8, 16, 121, 122, 123}
+    assert set(cf.SLOW_TYPES) == {1, 2, 4, 8, 16, 121, 122, 123, 124}     # 124: our status extension
 
 
 def test_byte_layout_by_hand():
@@ -20,6 +20,8 @@ def test_byte_layout_by_hand():
     assert bytes(buf[:4]) == bytes([0, 122, 0, 0]) and struct.unpack("<f", bytes(buf[4:]))[0] == 40.25
     cf.pack_time(buf, 123456789012)
     assert bytes(buf) == (123456789012).to_bytes(8, "little")
+    cf.pack_f64(buf, 50.087123456789)
+    assert cf.unpack(cf.ID_LAT_F64, buf) == (50.087123456789,)          # lossless
 
 
 def test_round_trip_through_a_python_can_virtual_bus():

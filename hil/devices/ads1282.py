@@ -54,6 +54,7 @@ class Ads1282:
         self.g_first = 0
         self.n0 = 1
         self.ch = (np.zeros(0, np.int64), np.zeros(0, np.int64))
+        self.raw_g = np.zeros(0)
         self.drdy_cb = None
         self.power_up()
 
@@ -80,9 +81,10 @@ class Ads1282:
                 self.g_first = have - len(keep)
                 self.err_groups = np.concatenate([keep, new])
             y = y + self.err_groups[n // GROUP - self.g_first]
-            T_k = T_k + self.temp_rng.normal(0.0, self.acc.temp_noise_k, len(n))
-        tau = T_k * sensors.TEMP_V_PER_K
+        tau = T_k * sensors.TEMP_V_PER_K                     # the true temperature drives the drift ...
         v_acc = y * sensors.ACC_V_PER_G + sensors.temp_drift_v(self.poly, self.acc.tau_ref_v, tau)
+        if self.temp_rng is not None:                        # ... the temperature channel reads it with noise
+            tau = tau + self.temp_rng.normal(0.0, self.acc.temp_noise_k, len(n)) * sensors.TEMP_V_PER_K
         c1 = sensors.quantize(v_acc, proto.LSB_V, sensors.ADC_MIN, sensors.ADC_MAX)
         c2 = sensors.quantize(tau, proto.LSB_V, sensors.ADC_MIN, sensors.ADC_MAX)
         # keep the last block too: a read may refer to a conversion just before the boundary
@@ -90,6 +92,8 @@ class Ads1282:
         self.n0 = self.n_next - k
         self.ch = (np.concatenate([self.ch[0][len(self.ch[0]) - k:], c1]),
                    np.concatenate([self.ch[1][len(self.ch[1]) - k:], c2]))
+        # the raw reading [g] before drift and quantisation (what the error model put in), same indexing
+        self.raw_g = np.concatenate([self.raw_g[len(self.raw_g) - k:], y])
         self.n_next = n_end + 1
 
     def codes(self, n, channel):

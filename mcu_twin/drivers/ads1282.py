@@ -99,7 +99,7 @@ class Ads1282Bank:
     (``failed`` bit mask, reported) and left out; then CONFIG0/CONFIG1 are
     written and verified by reading back.
     ``tick(now_us)`` is the 1 ms (TIM3) work: RDATA to every working ADC at
-    once; on each DRDY ``on_drdy(i)`` clocks out its word.  Once a second all
+    once; on each DRDY ``on_drdy(i)`` clocks out its word.  At start and once a second all
     working ADCs switch to channel 2, wait 64 DRS periods (8 ms: on the board
     the 8 kHz TIM5 counts them; here a deadline the 1 ms tick checks), read the
     temperature, switch back and wait again; acceleration reads pause
@@ -199,7 +199,7 @@ class Ads1282Bank:
             return
         self.state = S_RUN
         self.phase = P_ACC
-        self.next_temp_us = self.now_us + TEMP_PERIOD_MS * 1000
+        self.next_temp_us = self.now_us          # the first temperature right away, then 1 Hz
         for i in range(self.n):
             self.last_answer_us[i] = self.now_us
 

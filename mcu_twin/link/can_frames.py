@@ -3,7 +3,9 @@
 1 Mbit/s, standard 11-bit ids, 8 data bytes, every 10 ms, little-endian
 (STM32 memory order).  ``FRAMES`` is the one definition: (id, layout,
 field names) with layout ``"ff"`` (two float32), ``"slow"`` (0, TYPE, 0, 0,
-float32 value) or ``"q"`` (uint64).  Units: acceleration [g], rate [deg/s],
+float32 value), ``"q"`` (uint64) or ``"d"`` (float64).  0x152/0x153 are our
+addition (SPEC 5.1 invites one): latitude/longitude as float64, because
+float32 quantises them to ~0.3-0.5 m; the thesis' 0x14E stays as it was.  Units: acceleration [g], rate [deg/s],
 magnetic field [mGauss], run time [ms].
 """
 import struct
@@ -20,6 +22,8 @@ ID_SLOW = const(0x14E)
 ID_TIME = const(0x14F)
 ID_MAG_XY = const(0x150)
 ID_MAG_ZZ = const(0x151)
+ID_LAT_F64 = const(0x152)       # our addition: latitude [deg] as float64 (lossless), when new
+ID_LON_F64 = const(0x153)       # our addition: longitude [deg] as float64, when new
 
 FRAMES = (
     (ID_ACC_XY, "ff", ("acc_x_g", "acc_y_g")),
@@ -29,6 +33,8 @@ FRAMES = (
     (ID_TIME, "q", ("run_time_ms",)),
     (ID_MAG_XY, "ff", ("mag_x_mgauss", "mag_y_mgauss")),
     (ID_MAG_ZZ, "ff", ("mag_z_mgauss", "mag_z_mgauss")),   # mag Z repeated (thesis layout)
+    (ID_LAT_F64, "d", ("lat_deg",)),
+    (ID_LON_F64, "d", ("lon_deg",)),
 )
 
 # slow-data TYPE codes carried by 0x14E, only when new
@@ -40,9 +46,15 @@ SLOW_SPEED = const(16)          # [m/s]
 SLOW_TEMP_X = const(121)        # accelerometer temperatures [degC], 1 Hz
 SLOW_TEMP_Y = const(122)
 SLOW_TEMP_Z = const(123)
+SLOW_STATUS = const(124)        # our addition: sensor failures, bit mask as a float, 1 Hz
+STATUS_ADC_X = const(1)         # bits of SLOW_STATUS
+STATUS_ADC_Y = const(2)
+STATUS_ADC_Z = const(4)
+STATUS_MAG = const(8)
+STATUS_GPS = const(16)
 SLOW_TYPES = {SLOW_GPS_TIME: "gps_time_hhmmss", SLOW_LAT: "lat_deg", SLOW_LON: "lon_deg",
               SLOW_ALT: "alt_m", SLOW_SPEED: "speed_mps", SLOW_TEMP_X: "temp_x_c",
-              SLOW_TEMP_Y: "temp_y_c", SLOW_TEMP_Z: "temp_z_c"}
+              SLOW_TEMP_Y: "temp_y_c", SLOW_TEMP_Z: "temp_z_c", SLOW_STATUS: "sensor_failures"}
 
 LAYOUT = {}
 for _id, _layout, _names in FRAMES:
@@ -68,6 +80,11 @@ def pack_time(buf, ms):
     struct.pack_into("<Q", buf, 0, ms)
 
 
+def pack_f64(buf, value):
+    """One float64 into ``buf[0:8]``."""
+    struct.pack_into("<d", buf, 0, value)
+
+
 def unpack(can_id, data):
     """Decode one frame: (values tuple) by the table; None for an unknown id or short data."""
     layout = LAYOUT.get(can_id)
@@ -77,4 +94,6 @@ def unpack(can_id, data):
         return struct.unpack_from("<ff", data, 0)
     if layout == "slow":
         return (data[1], struct.unpack_from("<f", data, 4)[0])
+    if layout == "d":
+        return struct.unpack_from("<d", data, 0)
     return struct.unpack_from("<Q", data, 0)

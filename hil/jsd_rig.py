@@ -1,0 +1,62 @@
+"""The JSD firmware twin wired to the simulated world (host side).
+
+``JsdRig(scenario, seed)`` builds the world with per-frame gyro delivery, the
+``hal`` bindings of ``hil.ports`` to its devices, and the ``mcu_twin`` JSD on
+them.  After every callback into the firmware (a UART burst, a DRDY edge, a
+timer tick) the rig runs one pass of the firmware's main loop -- a main loop
+that is always idle when an interrupt comes.  The unit's clock is the
+scenario clock (both boot at t = 0).  CAN frames go to a ``SimCan``: kept in
+``rig.can.sent``, optionally on a python-can bus and in python-can log
+writers (ASC, BLF, candump .log, chosen by file suffix).
+"""
+import types
+
+import can
+
+from hil.ports import SimCan, SimResetPin, SimSpi, SimTimer, SimUart
+from hil.world import World
+from mcu_twin.drivers import dsp3100, hmr2300, neo6
+from mcu_twin.units.jsd import Jsd
+
+
+class JsdRig:
+    def __init__(self, scenario, seed=1, noise=True, imu_only=False, boot_wait_s=0.5,
+                 can_bus=None, can_log=None, can_faults=(), unit_kwargs=None):
+        self.world = w = World(scenario, seed, noise=noise, gyro_mode="deliver")
+        clock = w.clock
+        p = types.SimpleNamespace()
+        p.gyro_uarts = [SimUart(clock, None, line, dsp3100.BAUD) for line in w.gyro_lines]
+        p.mag_uart = SimUart(clock, w.mag_rx, w.mag_tx, hmr2300.BAUD)
+        p.gps_uart = SimUart(clock, w.gps_rx, w.gps_tx, neo6.FACTORY_BAUD)
+        p.spi = SimSpi(clock, w.adcs)
+        p.adc_reset = SimResetPin(clock, w.adcs)
+        p.can = self.can = SimCan(clock, can_bus, can_faults)
+        p.tick_timer = SimTimer(clock)
+        self.ports = p
+        self.unit = Jsd(p, imu_only=imu_only, boot_wait_us=int(boot_wait_s * 1e6), **(unit_kwargs or {}))
+        service = self._service
+        for u in p.gyro_uarts + [p.mag_uart, p.gps_uart]:
+            u.after = service
+        p.tick_timer.after = service
+        for adc in w.adcs:
+            adc.drdy_cb = self._drdy
+        clock.every(1_000_000, lambda t: service())     # the main loop also runs when nothing interrupts
+        self.logger = None
+        if can_log:
+            self.logger = can.Logger(can_log)
+            self.can.listeners.append(self.logger)
+
+    def _service(self):
+        self.unit.service(self.world.clock.now_ns // 1000)
+
+    def _drdy(self, i):
+        self.unit.adc.on_drdy(i)
+        self._service()
+
+    def run(self, until_s):
+        self.world.run(until_s)
+
+    def close(self):
+        if self.logger is not None:
+            self.logger.stop()
+            self.logger = None

@@ -1,0 +1,1 @@
+"""The two firmware mains: measurement unit (jsd) and navigation unit (jn)."""
