@@ -21,7 +21,7 @@ from mcu_twin.units.jsd import Jsd
 
 class JsdRig:
     def __init__(self, scenario, seed=1, noise=True, imu_only=False, boot_wait_s=0.5,
-                 can_bus=None, can_log=None, can_faults=(), unit_kwargs=None):
+                 can_bus=None, can_log=None, can_faults=(), unit_kwargs=None, record_hal=False):
         self.world = w = World(scenario, seed, noise=noise, gyro_mode="deliver")
         clock = w.clock
         p = types.SimpleNamespace()
@@ -40,7 +40,12 @@ class JsdRig:
         p.tick_timer.after = service
         for adc in w.adcs:
             adc.drdy_cb = self._drdy
-        clock.every(1_000_000, lambda t: service())     # the main loop also runs when nothing interrupts
+        clock.every(1_000_000, lambda t: self._service())     # the main loop also runs when nothing interrupts
+        self.hal = None
+        if record_hal:                                  # for the MicroPython replay (hil/mpy_jsd.py)
+            from hil.hal_log import HalRecorder
+            self.hal = HalRecorder()
+            self.hal.attach(self)
         self.logger = None
         if can_log:
             self.logger = can.Logger(can_log)

@@ -1,6 +1,7 @@
 // Runs a real MicroPython (official WebAssembly port, 1.27) for hil/mpy_runtime.py.
 // argv: <path to micropython.mjs> <heap bytes>
-// stdin: requests, one JSON object per line: {"files": {path: text}} or {"code": text}
+// stdin: requests, one JSON object per line: {"files": {path: text}}, {"binfiles": {path: base64}},
+//        {"code": text} or {"read": path} (answers the file's bytes as base64 in "out")
 // stdout: one JSON line per request: {"ok": bool, "out": text, "error": text}
 import { createInterface } from "node:readline";
 const [mjs, heap] = process.argv.slice(2);
@@ -21,6 +22,7 @@ for await (const line of rl) {
     if (req.files) for (const [p, text] of Object.entries(req.files)) { mkdirs(p); mp.FS.writeFile(p, text); }
     if (req.binfiles) for (const [p, b64] of Object.entries(req.binfiles)) { mkdirs(p); mp.FS.writeFile(p, Buffer.from(b64, "base64")); }
     if (req.code) mp.runPython(req.code);
+    if (req.read) out.push(Buffer.from(mp.FS.readFile(req.read)).toString("base64"));
   } catch (e) { ok = false; error = e.type ? e.type + ": " + e.message : String(e); }
   const text = out.map((c) => (typeof c === "string" ? c : dec.decode(c))).join("");
   process.stdout.write(JSON.stringify({ ok, out: text, error }) + "\n");

@@ -40,11 +40,17 @@ class SimSpi(hal.Spi):
     def __init__(self, clock, devices):
         self.clock, self.devices = clock, devices
         self.transfers = 0
+        self.recorders = None       # per chip select: (MOSI recorder, MISO recorder)
 
     def transfer(self, cs, tx, rx, n):
-        r = self.devices[cs].transfer(self.clock.now_ns, bytes(tx[:n]))
+        mosi = bytes(tx[:n])
+        r = self.devices[cs].transfer(self.clock.now_ns, mosi)
         rx[:n] = r
         self.transfers += 1
+        if self.recorders:
+            t = self.clock.now_ns
+            self.recorders[cs][0].write(t, mosi)
+            self.recorders[cs][1].write(t, r)
 
 
 class SimResetPin(hal.Pin):

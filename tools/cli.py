@@ -54,10 +54,19 @@ def cmd_simulate(a):
         raise CliError(f"bad --duration {a.duration!r}: need 0 < S <= 604800 seconds")
     if a.seed < 0:
         raise CliError("--seed must be >= 0")
-    if a.can_log or a.mcu_runtime != "none":
-        raise CliError("--can-log and --mcu-runtime need the JSD twin (issue 3), not built yet")
+    runtime = None if a.mcu_runtime == "none" else a.mcu_runtime
+    if a.can_log and runtime is None:
+        runtime = "cpython"                     # CAN output needs the measurement unit
+    if a.can_log:
+        suffix = os.path.splitext(a.can_log)[1].lower()
+        from can.io.logger import MESSAGE_WRITERS
+        if suffix not in MESSAGE_WRITERS:
+            raise CliError(f"--can-log: unknown log format {suffix!r} (python-can writes "
+                           f"{', '.join(sorted(MESSAGE_WRITERS))})")
+        _out_dir(os.path.dirname(os.path.abspath(a.can_log)))
     out = _out_dir(a.out)
-    summary = simulate.run(sc, duration, a.seed, out, noise=not a.no_noise, progress=not a.quiet)
+    summary = simulate.run(sc, duration, a.seed, out, noise=not a.no_noise, progress=not a.quiet,
+                           mcu_runtime=runtime, can_log=a.can_log)
     simulate.print_summary(summary, sys.stdout)
     print(f"wrote {out}/truth.mat, {out}/streams/, {out}/summary.json")
     return 0
@@ -72,8 +81,10 @@ def build_parser():
     s.add_argument("--seed", type=int, default=1)
     s.add_argument("--no-noise", action="store_true", help="random errors off; SEM, temperature drift, quantisation stay")
     s.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario parameter (JSON value)")
-    s.add_argument("--can-log", default=None, help="(with the JSD twin) record its CAN output")
-    s.add_argument("--mcu-runtime", default="none", choices=["none", "cpython", "micropython"])
+    s.add_argument("--can-log", default=None, metavar="FILE",
+                   help="run the JSD twin and log its CAN output; format by suffix (.asc, .blf, .log, .csv)")
+    s.add_argument("--mcu-runtime", default="none", choices=["none", "cpython", "micropython"],
+                   help="run the JSD firmware twin on the world (micropython: also replayed in a real MicroPython)")
     s.add_argument("--out", required=True, help="output directory")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=cmd_simulate)

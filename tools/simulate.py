@@ -1,4 +1,13 @@
-"""``tgins simulate``: the world alone -- truth + raw device byte streams.
+"""``tgins simulate``: the world -- truth + raw device byte streams -- alone or with the JSD twin.
+
+Without ``mcu_runtime`` the world runs alone (device bring-up from the protocol
+tables, hil/bringup.py).  With ``mcu_runtime="cpython"`` the measurement-unit
+firmware (``mcu_twin.units.jsd``) runs on the world's ports and configures the
+devices itself; ``can_log`` records its CAN output with python-can's writer for
+the file suffix (.asc, .blf, .log = candump, .csv, ...).  ``"micropython"``
+additionally replays the identical port traffic into the same firmware inside
+a real MicroPython interpreter and checks that it asks the same of the
+hardware and sends the same CAN frames (hil/mpy_jsd.py).
 
 Writes into DIR:
 * ``truth.mat`` (100 Hz, keys in hil/truth.py) with the scenario metadata;
@@ -20,23 +29,39 @@ from mcu_twin.drivers import ads1282, dsp3100
 from tools.progress import Progress
 
 
-def run(scenario, duration_s, seed, out_dir, noise=True, progress=True, chunk_s=10.0):
-    world = World(scenario, seed, noise=noise, gyro_mode="record")
+def run(scenario, duration_s, seed, out_dir, noise=True, progress=True, chunk_s=10.0,
+        mcu_runtime=None, can_log=None):
+    rig = None
+    if mcu_runtime:
+        from hil.jsd_rig import JsdRig
+        rig = JsdRig(scenario, seed, noise=noise, can_log=can_log, record_hal=(mcu_runtime == "micropython"))
+        world = rig.world
+    else:
+        world = World(scenario, seed, noise=noise, gyro_mode="record")
     streams = StreamSet(os.path.join(out_dir, "streams"))
     axes = "xyz"
-    world.gyro_recorders = [streams.add("gyro_" + a, device="DSP-3100", baud=dsp3100.BAUD,
-                                        bits_per_char=dsp3100.BITS_PER_CHAR, framing="8O1",
-                                        content="5-byte frames, one burst per frame; flags = baud")
-                            for a in axes]
-    world.adc_recorders = [streams.add("adc_" + a, device="ADS1282", interface="SPI",
-                                       content="32-bit big-endian conversion words; t_ns = conversion instant; "
-                                               "flags = input channel (1 acceleration, 2 temperature)",
-                                       lsb_v=ads1282.LSB_V) for a in axes]
+    gyro_recs = [streams.add("gyro_" + a, device="DSP-3100", baud=dsp3100.BAUD,
+                             bits_per_char=dsp3100.BITS_PER_CHAR, framing="8O1",
+                             content="5-byte frames, one burst per frame; flags = baud") for a in axes]
+    if rig is None:
+        world.gyro_recorders = gyro_recs
+        world.adc_recorders = [streams.add("adc_" + a, device="ADS1282", interface="SPI",
+                                           content="32-bit big-endian conversion words; t_ns = conversion instant; "
+                                                   "flags = input channel (1 acceleration, 2 temperature)",
+                                           lsb_v=ads1282.LSB_V) for a in axes]
+        bringup.schedule(world)
+    else:
+        for line, rec in zip(world.gyro_lines, gyro_recs):
+            line.recorders.append(rec)
+        rig.ports.spi.recorders = [(streams.add("spi_mosi_" + a, device="ADS1282", interface="SPI",
+                                                content="MOSI bytes of every transfer to this ADC; t_ns = transfer time"),
+                                    streams.add("spi_miso_" + a, device="ADS1282", interface="SPI",
+                                                content="MISO bytes of every transfer (4-byte words are data reads)"))
+                                   for a in axes]
     for line, name, dev in ((world.mag_tx, "mag", "HMR-2300"), (world.gps_tx, "gps", "NEO-6"),
                             (world.mag_rx, "mcu_to_mag", "host->HMR-2300"), (world.gps_rx, "mcu_to_gps", "host->NEO-6")):
         line.recorders.append(streams.add(name, device=dev, bits_per_char=line.bits, framing="8N1",
                                           content="UART bursts; flags = baud of the burst"))
-    bringup.schedule(world)
     truth = TruthRecorder(100)
     bar = Progress(duration_s, scenario.name)
     bar.enabled = progress
@@ -45,6 +70,20 @@ def run(scenario, duration_s, seed, out_dir, noise=True, progress=True, chunk_s=
     world.run(duration_s, chunk_s)
     wall = time.perf_counter() - t0
     bar.close()
+    jsd = None
+    if rig is not None:
+        rig.close()
+        u = rig.unit
+        jsd = {"runtime": "cpython", "can_frames": len(rig.can.sent), "cycles": u.cycles,
+               "ticks": u.ticks, "adc_failed": u.adc.failed, "adc_reinits": u.adc.reinits,
+               "gyro_bad_checksum": [g.bad_checksum for g in u.gyro], "can_errors": u.can_errors,
+               "mag_state": u.mag.state if u.mag else None, "gps_baud_found": u.gps.baud_found if u.gps else None,
+               "can_log": can_log}
+        if mcu_runtime == "micropython":
+            from hil import mpy_jsd
+            t1 = time.perf_counter()
+            res = mpy_jsd.replay(rig, os.path.join(out_dir, "jsd_hal_events.bin"))
+            jsd["micropython"] = dict(res, wall_s=time.perf_counter() - t1)
     info = streams.close()
     truth.save(os.path.join(out_dir, "truth.mat"),
                {"scenario": scenario.metadata_json(), "seed": seed, "noise": int(noise)})
@@ -55,7 +94,7 @@ def run(scenario, duration_s, seed, out_dir, noise=True, progress=True, chunk_s=
                "gyro_bad_frames": [g.bad_frames_sent for g in world.gyros],
                "mag_replies": [r.decode() for r in world.mag.replies],
                "gps_acks": world.gps.acks, "gps_baud_final": world.gps.baud,
-               "events": world.clock.events_run}
+               "events": world.clock.events_run, "jsd": jsd}
     with open(os.path.join(out_dir, "summary.json"), "w") as f:
         json.dump(summary, f, indent=1)
     return summary
@@ -72,3 +111,15 @@ def print_summary(summary, stream):
     stream.write("gyro rates [Hz]: %s\n" % ", ".join("%.2f" % r for r in s["gyro_rates_hz"]))
     stream.write("magnetometer replies: %s\n" % " | ".join(r.strip() for r in s["mag_replies"]))
     stream.write("GPS: %d ACKs, final baud %d\n" % (s["gps_acks"], s["gps_baud_final"]))
+    j = s.get("jsd")
+    if j:
+        stream.write("JSD twin: %d CAN frames in %d cycles, ADC failed mask %d, ADC re-inits %d, gyro bad checksums %s, "
+                     "CAN errors %d, GPS baud found %s\n" % (j["can_frames"], j["cycles"], j["adc_failed"], j["adc_reinits"],
+                                                             j["gyro_bad_checksum"], j["can_errors"], j["gps_baud_found"]))
+        if j.get("can_log"):
+            stream.write("CAN log: %s\n" % j["can_log"])
+        m = j.get("micropython")
+        if m:
+            stream.write("MicroPython replay: %d events, %d CAN frames, max float difference %.3g, "
+                         "%.1f s wall (%.2fx real time)\n" % (m["events"], m["can_frames"], m["max_abs_diff"],
+                                                             m["wall_s"], s["duration_s"] / m["wall_s"]))
