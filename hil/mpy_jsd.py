@@ -31,13 +31,15 @@ def _values(can_id, data):
     return np.array(v, dtype=float) if v is not None else np.frombuffer(data, np.uint8).astype(float)
 
 
-def replay(rig, events_path, heap_bytes=64 * 1024 * 1024):
-    """Replay ``rig``'s recorded port traffic into MicroPython; returns a summary dict."""
+def replay(rig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None):
+    """Replay ``rig``'s recorded port traffic into MicroPython; returns a summary dict.
+
+    ``unit_kwargs``: the parameters the CPython unit was built with (tools/twin_params.py)."""
     if rig.hal is None:
         raise ValueError("the rig was not built with record_hal=True")
     with open(events_path, "wb") as f:
         f.write(rig.hal.buf)
-    unit_kw = {"imu_only": rig.unit.imu_only, "boot_wait_us": rig.unit.boot_wait_us}
+    unit_kw = dict(unit_kwargs or {}, imu_only=rig.unit.imu_only, boot_wait_us=rig.unit.boot_wait_us)
     with MicroPython(heap_bytes) as mp:
         mp.load_package("mcu_twin")
         mp._request({"binfiles": {"/events.bin": base64.b64encode(bytes(rig.hal.buf)).decode()}})

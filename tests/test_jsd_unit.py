@@ -281,3 +281,49 @@ def test_imu_only_mode_sends_inertial_frames_only():
     assert {cf.ID_ACC_XY, cf.ID_ACC_Z_GYR_X, cf.ID_GYR_YZ, cf.ID_TIME, cf.ID_SLOW} <= ids
     assert not ids & {cf.ID_MAG_XY, cf.ID_MAG_ZZ, cf.ID_LAT_F64, cf.ID_LON_F64}
     assert {cf.unpack(cf.ID_SLOW, d)[0] for _, i, d in rig.can.sent if i == cf.ID_SLOW} == {121, 122, 123, 124}
+
+
+# ------------------------------------------------------------------ parameters file, CAN bus
+def test_parameters_file_replaces_the_thesis_constants(tmp_path):
+    import json
+    from tools import twin_params
+    s, b, a = sem.THESIS_ACC
+    p = tmp_path / "params.json"
+    p.write_text(json.dumps({"accel": {"S": s, "b": [b[0], b[1], b[2] + 0.001],
+                                       "T": [[1, 0, 0], [a[0], 1, 0], [a[1], a[2], 1]]},
+                             "fir": "kaiser_b3"}))
+    kw = twin_params.load(str(p))
+    assert kw["sem_acc"][1][2] == b[2] + 0.001 and kw["fir_design"] == "kaiser_b3"
+    base = JsdRig(scenarios.get("drive"), seed=1, noise=False)
+    base.run(3.0)
+    mod = JsdRig(scenarios.get("drive"), seed=1, noise=False, unit_kwargs=kw)
+    mod.run(3.0)
+    za = _can_samples(base)[-20:, 2]
+    zb = _can_samples(mod)[-20:, 2]
+    # u_z = S_z (y_z - b_z): a bias 1 mg higher lowers z by S_z * 1 mg
+    assert np.allclose(zb - za, -s[2] * 0.001, atol=2e-6)
+    for bad, msg in (({"accel": {"S": [1, 1]}}, "accel"), ({"fir": "boxcar"}, "fir"), ({"nope": 1}, "unknown"),
+                     ({"gyro": {"S": [1, 1, 1], "b": [0, 0, 0], "T": [[1, 2, 0], [0, 1, 0], [0, 0, 1]]}}, "lower")):
+        p.write_text(json.dumps(bad))
+        with pytest.raises(ValueError, match=msg):
+            twin_params.load(str(p))
+
+
+def test_frames_go_onto_a_python_can_bus(tmp_path):
+    import can
+    from tools import cli
+    rx = can.Bus(interface="virtual", channel="tgins-bus-test")
+    try:
+        rc = cli.main(["simulate", "--duration", "2", "--out", str(tmp_path / "o"), "--quiet",
+                       "--can-interface", "virtual", "--can-channel", "tgins-bus-test"])
+        assert rc == 0
+        got = []
+        while True:
+            m = rx.recv(0.2)
+            if m is None:
+                break
+            got.append(m)
+    finally:
+        rx.shutdown()
+    assert len(got) > 500 and {m.arbitration_id for m in got} >= {0x14B, 0x14C, 0x14D, 0x14F}
+    assert all(not m.is_extended_id and m.dlc == 8 for m in got)

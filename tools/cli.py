@@ -64,9 +64,29 @@ def cmd_simulate(a):
             raise CliError(f"--can-log: unknown log format {suffix!r} (python-can writes "
                            f"{', '.join(sorted(MESSAGE_WRITERS))})")
         _out_dir(os.path.dirname(os.path.abspath(a.can_log)))
+    unit_kwargs = None
+    if a.params:
+        from tools import twin_params
+        try:
+            unit_kwargs = twin_params.load(a.params)
+        except ValueError as e:
+            raise CliError(str(e))
+        runtime = runtime or "cpython"
+    bus = None
+    if a.can_interface:
+        import can
+        try:
+            bus = can.Bus(interface=a.can_interface, channel=a.can_channel)
+        except Exception as e:      # python-can raises many kinds for a missing interface or channel
+            raise CliError(f"cannot open CAN interface {a.can_interface!r} channel {a.can_channel!r}: {e}")
+        runtime = runtime or "cpython"
     out = _out_dir(a.out)
-    summary = simulate.run(sc, duration, a.seed, out, noise=not a.no_noise, progress=not a.quiet,
-                           mcu_runtime=runtime, can_log=a.can_log)
+    try:
+        summary = simulate.run(sc, duration, a.seed, out, noise=not a.no_noise, progress=not a.quiet,
+                               mcu_runtime=runtime, can_log=a.can_log, can_bus=bus, unit_kwargs=unit_kwargs)
+    finally:
+        if bus is not None:
+            bus.shutdown()
     simulate.print_summary(summary, sys.stdout)
     print(f"wrote {out}/truth.mat, {out}/streams/, {out}/summary.json")
     return 0
@@ -83,6 +103,11 @@ def build_parser():
     s.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario parameter (JSON value)")
     s.add_argument("--can-log", default=None, metavar="FILE",
                    help="run the JSD twin and log its CAN output; format by suffix (.asc, .blf, .log, .csv)")
+    s.add_argument("--can-interface", default=None, metavar="NAME",
+                   help="also send the JSD's CAN frames on this python-can interface (virtual, socketcan, ...)")
+    s.add_argument("--can-channel", default="tgins", metavar="CH", help="channel for --can-interface")
+    s.add_argument("--params", default=None, metavar="PARAMS.json",
+                   help="firmware parameters (SEM, temperature polynomials, FIR) replacing the thesis defaults")
     s.add_argument("--mcu-runtime", default="none", choices=["none", "cpython", "micropython"],
                    help="run the JSD firmware twin on the world (micropython: also replayed in a real MicroPython)")
     s.add_argument("--out", required=True, help="output directory")

@@ -30,11 +30,12 @@ from tools.progress import Progress
 
 
 def run(scenario, duration_s, seed, out_dir, noise=True, progress=True, chunk_s=10.0,
-        mcu_runtime=None, can_log=None):
+        mcu_runtime=None, can_log=None, can_bus=None, unit_kwargs=None):
     rig = None
     if mcu_runtime:
         from hil.jsd_rig import JsdRig
-        rig = JsdRig(scenario, seed, noise=noise, can_log=can_log, record_hal=(mcu_runtime == "micropython"))
+        rig = JsdRig(scenario, seed, noise=noise, can_log=can_log, can_bus=can_bus, unit_kwargs=unit_kwargs,
+                     record_hal=(mcu_runtime == "micropython"))
         world = rig.world
     else:
         world = World(scenario, seed, noise=noise, gyro_mode="record")
@@ -82,7 +83,7 @@ def run(scenario, duration_s, seed, out_dir, noise=True, progress=True, chunk_s=
         if mcu_runtime == "micropython":
             from hil import mpy_jsd
             t1 = time.perf_counter()
-            res = mpy_jsd.replay(rig, os.path.join(out_dir, "jsd_hal_events.bin"))
+            res = mpy_jsd.replay(rig, os.path.join(out_dir, "jsd_hal_events.bin"), unit_kwargs=unit_kwargs)
             jsd["micropython"] = dict(res, wall_s=time.perf_counter() - t1)
     info = streams.close()
     truth.save(os.path.join(out_dir, "truth.mat"),

@@ -105,8 +105,9 @@ class Ads1282:
         return np.where(np.asarray(channel) == 1, self.ch[0][i], self.ch[1][i])
 
     def code(self, n, channel):
-        """Scalar ``codes``."""
-        return int(self.codes(n, channel))
+        """Scalar ``codes`` (the per-read path: plain indexing, no numpy call overhead)."""
+        c = self.ch[channel - 1]
+        return int(c[min(n - self.n0, len(c) - 1)])
 
     def latest_conversion(self, t_ns):
         return (t_ns - self.phase_ns) // CONV_NS
