@@ -8,7 +8,8 @@ from hil import scenarios
 from hil.clock import NS_PER_MS
 from hil.ports import SimUart
 from hil.world import World
-from mcu_twin.drivers import dsp3100, hmr2300
+from hil.ports import SimResetPin, SimSpi
+from mcu_twin.drivers import ads1282, dsp3100, hmr2300, neo6
 
 
 def test_gyro_parser_frames_checksums_and_junk():
@@ -44,16 +45,26 @@ def test_gyro_parser_on_the_world_with_checksum_faults():
         assert p.bad_checksum == g.bad_frames_sent > 0 and p.bad_length == 0
 
 
-def _mag_rig(**scenario_over):
+def _world(seed, over):
+    """The drive scenario with dotted-name overrides, random errors off."""
     sc = scenarios.get("drive")
-    for k, v in scenario_over.items():
+    for k, v in over.items():
         sc.override(k, v)
-    w = World(sc, seed=2, noise=False)
-    uart = SimUart(w.clock, w.mag_rx, w.mag_tx, hmr2300.BAUD)
-    drv = hmr2300.Hmr2300Driver(uart)
+    return World(sc, seed=seed, noise=False)
+
+
+def _uart_driver(w, tx_line, rx_line, baud, make):
+    """A driver on a SimUart, polled every simulated millisecond."""
+    uart = SimUart(w.clock, tx_line, rx_line, baud)
+    drv = make(uart)
     uart.on_rx(drv.on_burst)
     w.clock.every(NS_PER_MS, lambda t: drv.poll(t // NS_PER_MS))
-    return w, drv
+    return drv
+
+
+def _mag_rig(**over):
+    w = _world(2, over)
+    return w, _uart_driver(w, w.mag_rx, w.mag_tx, hmr2300.BAUD, hmr2300.Hmr2300Driver)
 
 
 def test_hmr2300_driver_configures_the_device_and_decodes_samples():
@@ -99,19 +110,11 @@ def test_drivers_run_in_micropython(micropython):
 
 
 # ------------------------------------------------------------------ NEO-6
-from mcu_twin.drivers import neo6   # noqa: E402
 
 
 def _gps_rig(**over):
-    sc = scenarios.get("drive")
-    for k, v in over.items():
-        sc.override(k, v)
-    w = World(sc, seed=5, noise=False)
-    uart = SimUart(w.clock, w.gps_rx, w.gps_tx, neo6.FACTORY_BAUD)
-    drv = neo6.Neo6Driver(uart)
-    uart.on_rx(drv.on_burst)
-    w.clock.every(NS_PER_MS, lambda t: drv.poll(t // NS_PER_MS))
-    return w, drv
+    w = _world(5, over)
+    return w, _uart_driver(w, w.gps_rx, w.gps_tx, neo6.FACTORY_BAUD, neo6.Neo6Driver)
 
 
 @pytest.mark.parametrize("stored", [9600, 38400, 115200, 4800])
@@ -151,15 +154,10 @@ def test_ubx_ack_parser_against_pyubx2_frames():
 
 
 # ------------------------------------------------------------------ ADS1282
-from hil.ports import SimResetPin, SimSpi   # noqa: E402
-from mcu_twin.drivers import ads1282        # noqa: E402
 
 
 def _adc_rig(**over):
-    sc = scenarios.get("drive")
-    for k, v in over.items():
-        sc.override(k, v)
-    w = World(sc, seed=6, noise=False)
+    w = _world(6, over)
     bank = ads1282.Ads1282Bank(SimSpi(w.clock, w.adcs), SimResetPin(w.clock, w.adcs))
     for adc in w.adcs:
         adc.drdy_cb = bank.on_drdy
