@@ -106,9 +106,15 @@ class SimCan(hal.Can):
     ``deliver(can_id, data)`` passes a frame from the bus to the firmware.
     """
 
+    FRAME_NS = 130_000     # one 8-byte standard frame at 1 Mbit/s incl. stuffing and interframe space
+
+    after = None           # called after delivering a frame to the firmware
+
     def __init__(self, clock, bus=None, fault_windows=()):
         super().__init__()
         self.clock, self.bus = clock, bus
+        self.peers = []    # other SimCan nodes on the same simulated bus
+        self.busy_until = 0
         self.faults = [(int(a * 1e9), int((a + d) * 1e9)) for a, d in fault_windows]
         self.listeners = []
         self.sent = []          # (t_ns, id, bytes)
@@ -128,6 +134,10 @@ class SimCan(hal.Can):
         payload = bytes(data[:n])
         t = self.clock.now_ns
         self.sent.append((t, can_id, payload))
+        if self.peers:                               # frames leave one after another on the bus
+            self.busy_until = max(self.busy_until, t) + self.FRAME_NS
+            for peer in self.peers:
+                self.clock.at(self.busy_until, peer.deliver, can_id, payload)
         if self.bus is not None or self.listeners:
             import can
             msg = can.Message(arbitration_id=can_id, data=payload, is_extended_id=False, timestamp=t / 1e9)
@@ -140,6 +150,8 @@ class SimCan(hal.Can):
     def deliver(self, can_id, data):
         if self._rx_cb is not None:
             self._rx_cb(can_id, data, len(data))
+            if self.after is not None:
+                self.after()
 
     def reinit(self):
         self.reinits += 1

@@ -1,0 +1,94 @@
+"""The whole system in simulation: world -> JSD twin -> CAN -> JN twin -> serial bytes -> host decoder.
+
+Both units boot at scenario time 0 on one deterministic clock.  The JN's two
+serial ports are lines: the RS-232 UART at 115200 baud (thesis layout) and the
+USB VCP (modelled at 12 Mbit/s, ``jn_kwargs["layout"]``).  The host listens on
+``host_port`` ("vcp" by default, "uart"): every byte is written to ``capture``
+as it arrives (``capture.bin``) and fed to a ``serial_frames.Decoder``, which
+configures its layout from that port's info message.  ``nav_samples`` holds, once a
+second, the JN filter's own state and covariance for consistency (NEES).
+"""
+import types
+
+import numpy as np
+
+from hil.jsd_rig import JsdRig
+from hil.ports import SimCan, SimTimer, SimUart
+from hil.wires import UartLine
+from mcu_twin.link import serial_frames as sf
+from mcu_twin.nav.ekf import N
+from mcu_twin.units.jn import Jn
+
+BAUD = 115200
+VCP_BAUD = 12_000_000
+
+
+class SystemRig:
+    def __init__(self, scenario, seed=1, noise=True, capture=None, jn_kwargs=None, jsd_kwargs=None, host_port="vcp"):
+        self.jsd = JsdRig(scenario, seed, noise=noise, **(jsd_kwargs or {}))
+        self.world = w = self.jsd.world
+        clock = w.clock
+        self.clock = clock
+        p = types.SimpleNamespace()
+        p.can = SimCan(clock)
+        self.jsd.can.peers.append(p.can)
+        self.uart_line = UartLine(clock, BAUD, 10, "jn-uart")
+        self.vcp_line = UartLine(clock, VCP_BAUD, 10, "jn-vcp")
+        self.host_to_jn = UartLine(clock, BAUD, 10, "host->jn")
+        p.uart = SimUart(clock, self.uart_line, self.host_to_jn, BAUD)
+        self.host_to_vcp = UartLine(clock, VCP_BAUD, 10, "host->vcp")
+        p.vcp = SimUart(clock, self.vcp_line, self.host_to_vcp, VCP_BAUD)
+        p.systick = SimTimer(clock)
+        kw = dict(declination_deg=scenario.mag.declination_deg)
+        kw.update(jn_kwargs or {})
+        self.jn = Jn(p, **kw)
+        self.ports = p
+        for port in (p.can, p.uart, p.vcp, p.systick):
+            port.after = self._service
+        self.capture = open(capture, "wb") if capture else None
+        self.layout = None
+        self.records = []          # decoded data messages (tuples), in order
+        self.texts = []            # (t_ns, fields) of text messages
+        self.decoder = sf.Decoder(on_text=self._on_text, on_data=self._on_data)
+        self.host_port = host_port
+        (self.vcp_line if host_port == "vcp" else self.uart_line).connect(self._host_rx)
+        self.nav_samples = []
+        clock.every(1_000_000_000, self._sample_nav, first_ns=1_000_000_000)
+        self.jn.start()
+
+    def _service(self):
+        self.jn.service(self.clock.now_ns // 1000)
+
+    def _host_rx(self, t_ns, data):
+        if self.capture is not None:
+            self.capture.write(data)
+        self.decoder.feed(data)
+
+    def _on_text(self, fields):
+        self.texts.append((self.clock.now_ns, [f.decode(errors="replace") for f in fields]))
+        if fields and fields[0] == b"002":
+            self.layout = sf.Layout.from_info(fields)
+
+    def _on_data(self, buf, x):
+        if self.layout is not None:
+            self.records.append(self.layout.unpack(buf[:x]))
+
+    def _sample_nav(self, t_ns):
+        e = self.jn.ekf
+        if e.running and self.jn.cf is None:
+            P = np.frombuffer(e.P, dtype=np.float32).reshape(N, N).astype(float)
+            self.nav_samples.append((e.t, e.lat, e.lon, e.h, list(e.v), list(e.q), P[:9, :9].copy()))
+
+    def request(self, msg_id):
+        """The host sends a request (e.g. 001 GET info) on the port it listens to."""
+        line = self.host_to_vcp if self.host_port == "vcp" else self.host_to_jn
+        line.send(self.clock.now_ns, sf.text_message(msg_id, "GET info about UNIT!" if msg_id == 1 else "GET status"))
+
+    def run(self, until_s):
+        self.jsd.run(until_s)
+
+    def close(self):
+        self.jsd.close()
+        if self.capture is not None:
+            self.capture.close()
+            self.capture = None
