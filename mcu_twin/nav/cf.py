@@ -44,6 +44,9 @@ class ComplementaryFilter:
         self.gps_updates += 1
         return 3
 
+    def update_speed(self, t_fix, speed, sigma):
+        return False                          # the position loop already damps velocity
+
     def update_heading(self, psi_meas, sigma):
         n = self.nav
         _, _, y = n.euler()

@@ -126,6 +126,8 @@ class Ekf:
         self.h_lat = array("d", [0.0] * HIST)
         self.h_lon = array("d", [0.0] * HIST)
         self.h_h = array("d", [0.0] * HIST)
+        self.h_vn = array("f", [0.0] * HIST)
+        self.h_ve = array("f", [0.0] * HIST)
         self.h_i = 0
         self.h_n = 0
         self._acc_T = 0.0
@@ -133,6 +135,7 @@ class Ekf:
         self._acc = [0.0] * 15          # sums: C_nb (9), f_n (3), nothing else
         self.gps_updates = 0
         self.heading_updates = 0
+        self.speed_updates = 0
         self.rejected = 0
         self.last_innov = 0.0
         self.running = False
@@ -244,26 +247,44 @@ class Ekf:
         self.h_lat[i] = self.lat
         self.h_lon[i] = self.lon
         self.h_h[i] = self.h
+        self.h_vn[i] = self.v[0]
+        self.h_ve[i] = self.v[1]
         self.h_i = (i + 1) % HIST
         if self.h_n < HIST:
             self.h_n += 1
 
-    def position_at(self, t):
-        """Nominal (lat, lon, h) at an earlier time ``t`` (linear between history samples)."""
+    def _history_index(self, t):
+        """(j, k, a): history samples around time ``t`` and the weight of k; None for 'now'."""
         n = self.h_n
         newest = (self.h_i - 1) % HIST
         if n == 0 or t >= self.h_t[newest]:
-            return self.lat, self.lon, self.h
+            return None
         k = newest
         for _ in range(n - 1):
             j = (k - 1) % HIST
             if self.h_t[j] <= t:
-                a = (t - self.h_t[j]) / (self.h_t[k] - self.h_t[j])
-                return (self.h_lat[j] + a * (self.h_lat[k] - self.h_lat[j]),
-                        self.h_lon[j] + a * (self.h_lon[k] - self.h_lon[j]),
-                        self.h_h[j] + a * (self.h_h[k] - self.h_h[j]))
+                return j, k, (t - self.h_t[j]) / (self.h_t[k] - self.h_t[j])
             k = j
-        return self.h_lat[k], self.h_lon[k], self.h_h[k]
+        return k, k, 0.0
+
+    def position_at(self, t):
+        """Nominal (lat, lon, h) at an earlier time ``t`` (linear between history samples)."""
+        r = self._history_index(t)
+        if r is None:
+            return self.lat, self.lon, self.h
+        j, k, a = r
+        return (self.h_lat[j] + a * (self.h_lat[k] - self.h_lat[j]),
+                self.h_lon[j] + a * (self.h_lon[k] - self.h_lon[j]),
+                self.h_h[j] + a * (self.h_h[k] - self.h_h[j]))
+
+    def velocity_at(self, t):
+        """Nominal horizontal velocity (v_N, v_E) at an earlier time ``t``."""
+        r = self._history_index(t)
+        if r is None:
+            return self.v[0], self.v[1]
+        j, k, a = r
+        return (self.h_vn[j] + a * (self.h_vn[k] - self.h_vn[j]),
+                self.h_ve[j] + a * (self.h_ve[k] - self.h_ve[j]))
 
     def _propagate(self):
         T = self._acc_T
@@ -393,6 +414,19 @@ class Ekf:
         self._inject()
         if ok:
             self.gps_updates += 1
+        return ok
+
+    def update_speed(self, t_fix, speed, sigma):
+        """GPS speed over ground [m/s] of time ``t_fix``: z = speed - |v_h|, H = [v_N, v_E] / |v_h|."""
+        self.flush()
+        vn, ve = self.velocity_at(t_fix)
+        s = math.sqrt(vn * vn + ve * ve)
+        if s < 2.0:
+            return False
+        ok = self._scalar(speed - s, (IV, IV + 1), (vn / s, ve / s), sigma * sigma)
+        self._inject()
+        if ok:
+            self.speed_updates += 1
         return ok
 
     def update_heading(self, psi_meas, sigma):

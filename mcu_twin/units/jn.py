@@ -11,7 +11,8 @@ Interrupt-like callbacks copy CAN frames into the unit's data structure;
 * Every SysTick (10 ms): the newest inertial sample (JSD run time - 25 ms FIR
   delay) advances the filter; a new GPS fix (lossless 0x152/0x153 + altitude)
   is applied at its epoch (receipt - ``gps_latency_s``) against the filter's
-  position history; the magnetometer heading (tilt-compensated, +declination)
+  position history, and the GPS speed over ground (TYPE 16) of that epoch
+  against the velocity history (above 2 m/s); the magnetometer heading (tilt-compensated, +declination)
   at 10 Hz once the filter has reached its time; then the data message.
 * No new CAN time frame for > 100 ms: "Sensor data lost - reset unit"; when
   data return the filter coasts over the gap and "EKF start" is sent again.
@@ -49,7 +50,8 @@ ST_LOST = 3
 
 class Jn:
     def __init__(self, ports, declination_deg=3.8, gps_latency_s=0.072, mag_latency_s=0.005,
-                 init_s=60.0, mode="ekf", layout="thesis", mag_sigma_deg=0.2, lost_ms=100):
+                 init_s=60.0, mode="ekf", layout="thesis", mag_sigma_deg=0.2, lost_ms=100,
+                 gps_speed_sigma=0.08):
         self.p = ports
         self.declination = declination_deg * DEG
         self.gps_latency = gps_latency_s
@@ -57,6 +59,7 @@ class Jn:
         self.init_s = init_s
         self.mode = mode
         self.mag_sigma = mag_sigma_deg * DEG
+        self.gps_speed_sigma = gps_speed_sigma
         self.lost_ms = lost_ms
         vcp_fields = EXTENDED_FIELDS if layout == "extended" else sf.THESIS_FIELDS
         self.enc = (sf.DataEncoder(sf.Layout(sf.THESIS_FIELDS)), sf.DataEncoder(sf.Layout(vcp_fields)))
@@ -74,6 +77,8 @@ class Jn:
         self.gps_alt = 0.0
         self.gps_speed = 0.0
         self.gps_new = False
+        self.speed_new = False
+        self.t_fix = None
         self.gps_rx_us = 0
         self.gps_prev = None
         self.gps_course = 0.0
@@ -142,6 +147,7 @@ class Jn:
                 self.gps_alt = v[1]
             elif v[0] == cf.SLOW_SPEED:
                 self.gps_speed = v[1]
+                self.speed_new = True
 
     def _systick(self, timer):
         self._tick += 1
@@ -249,6 +255,7 @@ class Jn:
         if self.gps_new:
             self.gps_new = False
             t_fix = t + FIR_DELAY_S - (now_us - self.gps_rx_us) / 1e6 - self.gps_latency
+            self.t_fix = t_fix
             nav.update_gps(t_fix, self.gps_lat * DEG, self.gps_lon * DEG, self.gps_alt)
             if self.gps_prev is not None:
                 la0, lo0 = self.gps_prev
@@ -257,6 +264,9 @@ class Jn:
                 if dn * dn + de * de > 0.25:
                     self.gps_course = math.atan2(de, dn) / DEG % 360.0
             self.gps_prev = (self.gps_lat, self.gps_lon)
+        if self.speed_new and self.t_fix is not None:
+            self.speed_new = False                # the speed belongs to the epoch of the last fix
+            nav.update_speed(self.t_fix, self.gps_speed, self.gps_speed_sigma)
         if self.have_mag and self.mag_count >= 10 and not self.mag_pending:
             self.mag_count = 0
             self.mag_pending = True

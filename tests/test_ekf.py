@@ -1,0 +1,114 @@
+"""The EKF's error dynamics against finite differences of the nominal dynamics, and its update algebra."""
+import math
+from array import array
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from mcu_twin.nav import earth
+from mcu_twin.nav.ekf import IA, IBA, IBG, IE, IP, IV, N, Ekf, error_dynamics
+
+DEG = math.pi / 180.0
+
+
+def _skew(v):
+    return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+
+
+def _nominal_rates(lat, h, v, C, w_meas, f_meas, bg, ba):
+    """Continuous nominal dynamics: (dv/dt [m/s^2], dC/dt) for measured rate/force and biases."""
+    rm, rn = earth.radii(lat)
+    wie = np.array([earth.OMEGA_E * math.cos(lat), 0.0, -earth.OMEGA_E * math.sin(lat)])
+    wen = np.array([v[1] / (rn + h), -v[0] / (rm + h), -v[1] * math.tan(lat) / (rn + h)])
+    f = C @ (f_meas - ba)
+    vdot = f + np.array([0, 0, earth.gravity(lat, h)]) - np.cross(2 * wie + wen, v)
+    cdot = C @ _skew(w_meas - bg) - _skew(wie + wen) @ C
+    return vdot, cdot, wie, wen
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_error_dynamics_match_finite_differences(seed):
+    rng = np.random.default_rng(seed)
+    lat, h = 50.0 * DEG, 300.0
+    v = np.array([12.0, -7.0, 0.3])
+    C = Rotation.from_euler("ZYX", rng.uniform([-3, -0.2, -0.3], [3, 0.2, 0.3])).as_matrix()
+    w_meas = rng.normal(0, 0.2, 3)
+    f_meas = C.T @ np.array([0.5, -1.2, -9.8]) + rng.normal(0, 0.3, 3)
+    bg, ba = rng.normal(0, 1e-5, 3), rng.normal(0, 1e-3, 3)
+    vdot0, cdot0, wie, wen = _nominal_rates(lat, h, v, C, w_meas, f_meas, bg, ba)
+    F = array("f", [0.0] * (N * N))
+    rows = tuple(tuple(r) for r in C)
+    error_dynamics(F, rows, tuple(C @ (f_meas - ba)), tuple(wie + wen), tuple(2 * wie + wen), 100.0)
+    F = np.array(F, dtype=float).reshape(N, N)
+    dt = 1e-4
+    for col, eps in [(IV + k, 1e-2) for k in range(3)] + [(IA + k, 1e-5) for k in range(3)] + \
+                    [(IBG + k, 1e-6) for k in range(3)] + [(IBA + k, 1e-3) for k in range(3)]:
+        d = np.zeros(N)
+        d[col] = eps
+        # the true state = estimate (+) error (docs/ekf.md conventions)
+        v_t = v + d[IV:IV + 3]
+        C_t = Rotation.from_rotvec(d[IA:IA + 3]).as_matrix() @ C
+        bg_t, ba_t = bg + d[IBG:IBG + 3], ba + d[IBA:IBA + 3]
+        vdot_t, cdot_t, _, _ = _nominal_rates(lat, h, v_t, C_t, w_meas, f_meas, bg_t, ba_t)
+        dvdot = vdot_t - vdot0
+        # attitude error after a short step of both attitudes, by the rotation between them
+        C1 = C + cdot0 * dt
+        C1t = C_t + cdot_t * dt
+        phi1 = Rotation.from_matrix(_orth(C1t @ C1.T)).as_rotvec()
+        dphidot = (phi1 - d[IA:IA + 3]) / dt
+        pred = F @ d
+        assert np.allclose(dvdot, pred[IV:IV + 3], atol=1e-6 * eps / 1e-3 + 1e-9, rtol=2e-3), (col, dvdot, pred[IV:IV + 3])
+        assert np.allclose(dphidot, pred[IA:IA + 3], atol=2e-3 * eps + 1e-9, rtol=5e-3), (col, dphidot, pred[IA:IA + 3])
+    assert np.all(F[IP:IP + 3, IV:IV + 3] == np.eye(3)) and np.allclose(np.diag(F)[IE:IE + 3], -0.01)
+
+
+def _orth(M):
+    u, _, vt = np.linalg.svd(M)
+    return u @ vt
+
+
+def test_scalar_joseph_update_equals_the_matrix_form():
+    e = Ekf()
+    rng = np.random.default_rng(3)
+    A = rng.normal(0, 1, (N, N))
+    P0 = A @ A.T + N * np.eye(N)
+    for i in range(N * N):
+        e.P[i] = P0.flat[i]
+    P0 = np.array(e.P, dtype=float).reshape(N, N)       # as stored in float32
+    H = np.zeros(N)
+    H[IA], H[IA + 2] = 0.3, 1.0
+    R = 0.04
+    assert e._scalar(0.1, (IA, IA + 2), (0.3, 1.0), R)
+    S = H @ P0 @ H + R
+    K = P0 @ H / S
+    I_KH = np.eye(N) - np.outer(K, H)
+    P_ref = I_KH @ P0 @ I_KH.T + R * np.outer(K, K)
+    P1 = np.array(e.P, dtype=float).reshape(N, N)
+    assert np.allclose(P1, P_ref, rtol=1e-4, atol=1e-4) and np.allclose(P1, P1.T)
+    assert np.all(np.linalg.eigvalsh(P1) > 0)
+    assert np.allclose(np.array(e.x), K * 0.1, atol=1e-6)
+
+
+def test_gating_rejects_an_outlier():
+    e = Ekf()
+    for i in range(N):
+        e.P[i * N + i] = 1.0
+    assert not e._scalar(100.0, (IP,), (1.0,), 1.0) and e.rejected == 1
+    assert all(x == 0.0 for x in e.x)
+
+
+def test_ekf_in_micropython(micropython):
+    code = ("from mcu_twin.nav.ekf import Ekf\nimport math\ne = Ekf()\n"
+            "e.init(0.0, 0.874, 0.2517, 300.0, 0.0, 0.0, 2.27, (0.0, 0.0, 0.0), (2.0, 2.0, 5.0), 0.05, (1e-3, 1e-3, 1e-2), 1e-6, 1e-3)\n"
+            "for k in range(1, 101):\n    e.predict(k * 0.01, (0.0, 0.0, 0.01), (0.1, 0.0, -9.81))\n"
+            "e.update_gps(0.95, 0.874 + 1e-7, 0.2517, 300.5)\n"
+            "print('%.10f %.10f %.6f %.8f' % (e.lat, e.lon, e.h, e.P[0]))")
+    out = micropython.exec(code).split()
+    g = {}
+    import io, contextlib
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        exec(code, g)
+    ref = buf.getvalue().split()
+    assert out[:3] == ref[:3] and abs(float(out[3]) - float(ref[3])) < 1e-6
