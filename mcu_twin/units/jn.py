@@ -13,7 +13,9 @@ Interrupt-like callbacks copy CAN frames into the unit's data structure;
   is applied at its epoch (receipt - ``gps_latency_s``) against the filter's
   position history, and the GPS speed over ground (TYPE 16) of that epoch
   against the velocity history (above 2 m/s); the magnetometer heading (tilt-compensated, +declination)
-  at 10 Hz once the filter has reached its time; then the data message.
+  at 10 Hz once the filter has reached its time (the sample is ~10 ms old on
+  average; the 0-10 ms jitter of its age, times the yaw rate, is added to the
+  heading noise); then the data message.
 * No new CAN time frame for > 100 ms: "Sensor data lost - reset unit"; when
   data return the filter coasts over the gap and "EKF start" is sent again.
 * Output fields: the RS-232 UART always carries the thesis layout (SPEC 6.1:
@@ -35,6 +37,7 @@ from mcu_twin.nav.ekf import Ekf, IA, IP, IV
 DEG = math.pi / 180.0
 G0 = 9.80665
 FIR_DELAY_S = 0.025
+MAG_AGE_JITTER_S = 0.0029   # [s] the magnetometer sample waits 0..10 ms for the next JSD cycle
 
 EXTENDED_FIELDS = tuple((n, 10 if n in ("LAT[deg]", "LON[deg]") else t) for n, t in sf.THESIS_FIELDS) + (
     ("STD_N[m]", 5), ("STD_E[m]", 5), ("STD_D[m]", 5),
@@ -49,7 +52,7 @@ ST_LOST = 3
 
 
 class Jn:
-    def __init__(self, ports, declination_deg=3.8, gps_latency_s=0.072, mag_latency_s=0.005,
+    def __init__(self, ports, declination_deg=3.8, gps_latency_s=0.072, mag_latency_s=0.010,
                  init_s=60.0, mode="ekf", layout="thesis", mag_sigma_deg=0.2, lost_ms=100,
                  gps_speed_sigma=0.08):
         self.p = ports
@@ -281,7 +284,11 @@ class Jn:
             me = my * cr - mz * sr
             psi = math.atan2(-me, mn) + self.declination
             self.mag_heading = psi / DEG % 360.0
-            nav.update_heading(psi, self.mag_sigma)
+            # the sample's age jitters by one JSD cycle (uniform 0..10 ms, sigma 2.9 ms): at a yaw rate
+            # that is heading noise of its own
+            rate = (self.gyr[1] * sr + self.gyr[2] * cr) / cp * DEG
+            jit = rate * MAG_AGE_JITTER_S
+            nav.update_heading(psi, math.sqrt(self.mag_sigma * self.mag_sigma + jit * jit))
 
     def _output(self, now_us):
         e = self.ekf
