@@ -15,9 +15,12 @@ must ask of the hardware next, with the hardware's answer:
                 M                      timer start
                 C ok<B> code<B>        CAN send result (and error code, if any)
 
-Ports: 0-2 gyro UARTs, 3 magnetometer, 4 GPS.  ``HalRecorder.attach(rig)``
-wraps a JsdRig's ports (host side); ``hil/mpy_jsd_replay.py`` is the replayer
-that runs inside MicroPython.
+                K id<H> data<8>        CAN frame to the firmware (JN)
+
+Ports: 0-2 gyro UARTs, 3 magnetometer, 4 GPS (JSD); 5 UART, 6 VCP (JN).
+``HalRecorder.attach(rig)`` wraps a JsdRig's ports, ``attach_jn(system_rig)``
+the JN's (host side); ``hil/mpy_jsd_replay.py`` / ``hil/mpy_jn_replay.py`` on
+``hil/mpy_replay_ports.py`` are the replayers that run inside MicroPython.
 """
 import struct
 
@@ -111,3 +114,34 @@ class HalRecorder:
             self._add(b"B" + struct.pack("<BI", k, baud))
             inner(baud)
         return set_baud
+
+    def attach_jn(self, srig):
+        """Wrap a SystemRig's JN ports (call before the JN's ``start``)."""
+        p, unit, clock = srig.ports, srig.jn, srig.clock
+        can_cb = p.can._rx_cb
+
+        def can_rx(can_id, data, n):
+            self._add(b"K" + struct.pack("<H", can_id) + bytes(data[:8]))
+            can_cb(can_id, data, n)
+        p.can._rx_cb = can_rx
+        for k, port in ((5, p.uart), (6, p.vcp)):
+            if port._rx_cb is not None:
+                port._rx_cb = self._wrap_rx(k, port._rx_cb)
+            port.write = self._wrap_write(k, port.write)
+        inner_start = p.systick.start
+
+        def start(period_us, cb):
+            self._add(b"M")
+
+            def tick(timer):
+                self._add(b"T")
+                cb(timer)
+            inner_start(period_us, tick)
+        p.systick.start = start
+
+        def service():
+            self._add(b"V" + struct.pack("<q", clock.now_ns // 1000))
+            unit.service(clock.now_ns // 1000)
+        srig._service = service
+        for port in (p.can, p.uart, p.vcp, p.systick):
+            port.after = service

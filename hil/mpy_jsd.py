@@ -43,7 +43,8 @@ def replay(rig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None):
     with MicroPython(heap_bytes) as mp:
         mp.load_package("mcu_twin")
         mp._request({"binfiles": {"/events.bin": base64.b64encode(bytes(rig.hal.buf)).decode()}})
-        script = open(os.path.join(HERE, "mpy_jsd_replay.py")).read()
+        script = (open(os.path.join(HERE, "mpy_replay_ports.py")).read() + "\n"
+                  + open(os.path.join(HERE, "mpy_jsd_replay.py")).read())
         try:
             out = mp.exec("EVENTS = '/events.bin'\nOUT = '/can.bin'\nUNIT_KW = %r\n" % unit_kw + script)
         except MicroPythonError as e:
@@ -66,3 +67,55 @@ def replay(rig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None):
         worst = max(worst, float(np.abs(va - vb).max()))
     return {"events": events, "can_frames": len(mine), "identical_frames": identical,
             "max_abs_diff": worst, "log_bytes": len(rig.hal.buf)}
+
+
+def replay_jn(srig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None):
+    """Replay a SystemRig's recorded JN port traffic into MicroPython; compare the VCP bytes."""
+    if srig.jn_hal is None:
+        raise ValueError("the system rig was not built with record_hal=True")
+    buf = bytes(srig.jn_hal.buf)
+    with open(events_path, "wb") as f:
+        f.write(buf)
+    with MicroPython(heap_bytes) as mp:
+        mp.load_package("mcu_twin")
+        mp._request({"binfiles": {"/jn_events.bin": base64.b64encode(buf).decode()}})
+        script = (open(os.path.join(HERE, "mpy_replay_ports.py")).read() + "\n"
+                  + open(os.path.join(HERE, "mpy_jn_replay.py")).read())
+        try:
+            out = mp.exec("EVENTS = '/jn_events.bin'\nOUT = '/vcp.bin'\nUNIT_KW = %r\n" % (unit_kwargs or {}) + script)
+        except MicroPythonError as e:
+            raise ReplayMismatch(str(e).strip().splitlines()[-1])
+        vcp = base64.b64decode(mp._request({"read": "/vcp.bin"})["out"])
+    ref = _writes(buf, 6)                  # what the CPython JN wrote to its VCP, from the log
+    return {"events": int(out.split()[0]), "vcp_bytes": len(vcp), "identical": vcp == ref,
+            "ref_bytes": len(ref)}
+
+
+def _writes(buf, port):
+    """Concatenated W records of ``port`` in a hal_log."""
+    out, i, n = bytearray(), 0, len(buf)
+    while i < n:
+        tag = buf[i]
+        i += 1
+        if tag == 0x56:
+            i += 8
+        elif tag in (0x52, 0x57):
+            k, m = struct.unpack_from("<BH", buf, i)
+            if tag == 0x57 and k == port:
+                out += buf[i + 3:i + 3 + m]
+            i += 3 + m
+        elif tag == 0x4B:
+            i += 10
+        elif tag in (0x54, 0x4D):
+            pass
+        elif tag in (0x44, 0x50):
+            i += 1
+        elif tag == 0x53:
+            i += 2 + 2 * buf[i + 1]
+        elif tag == 0x42:
+            i += 5
+        elif tag == 0x43:
+            i += 2
+        else:
+            raise ValueError("corrupt hal log at byte %d" % (i - 1))
+    return bytes(out)

@@ -24,8 +24,10 @@ VCP_BAUD = 12_000_000
 
 
 class SystemRig:
-    def __init__(self, scenario, seed=1, noise=True, capture=None, jn_kwargs=None, jsd_kwargs=None, host_port="vcp"):
+    def __init__(self, scenario, seed=1, noise=True, capture=None, jn_kwargs=None, jsd_kwargs=None, host_port="vcp",
+                 record_hal=False):
         self.jsd = JsdRig(scenario, seed, noise=noise, **(jsd_kwargs or {}))
+        self.jsd.unit_kwargs = (jsd_kwargs or {}).get("unit_kwargs")
         self.world = w = self.jsd.world
         clock = w.clock
         self.clock = clock
@@ -54,6 +56,15 @@ class SystemRig:
         (self.vcp_line if host_port == "vcp" else self.uart_line).connect(self._host_rx)
         self.nav_samples = []
         clock.every(1_000_000_000, self._sample_nav, first_ns=1_000_000_000)
+        self.vcp_bytes = bytearray()
+        self.vcp_line.connect(lambda t, d: self.vcp_bytes.extend(d))
+        self.jn_hal = None
+        if record_hal:                       # both units' port traffic, for the MicroPython replay
+            from hil.hal_log import HalRecorder
+            self.jsd.hal = HalRecorder()
+            self.jsd.hal.attach(self.jsd)
+            self.jn_hal = HalRecorder()
+            self.jn_hal.attach_jn(self)
         self.jn.start()
 
     def _service(self):

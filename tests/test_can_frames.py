@@ -9,7 +9,7 @@ from mcu_twin.link import can_frames as cf
 def test_ids_and_layouts_are_the_spec_table():
     assert [f[0] for f in cf.FRAMES] == list(range(0x14B, 0x154))     # thesis 0x14B-0x151 + our 0x152/0x153
     assert cf.FRAMES[4][1] == "q" and cf.FRAMES[3][1] == "slow"
-    assert set(cf.SLOW_TYPES) == {1, 2, 4, 8, 16, 121, 122, 123, 124}     # 124: our status extension
+    assert set(cf.SLOW_TYPES) == {1, 2, 4, 8, 16, 32, 121, 122, 123, 124}     # 32, 124: our extensions
 
 
 def test_byte_layout_by_hand():

@@ -112,3 +112,27 @@ def test_ekf_in_micropython(micropython):
         exec(code, g)
     ref = buf.getvalue().split()
     assert out[:3] == ref[:3] and abs(float(out[3]) - float(ref[3])) < 1e-6
+
+
+def test_magnetometer_jacobian_includes_the_tilt_coupling():
+    """Level, heading 0, field inclined 66.5 deg: a roll error moves the tilt-compensated heading by
+    ~tan(I) times it (the field's vertical part leaks into east), which H must contain."""
+    from mcu_twin.nav import ekf as ek
+    e = Ekf()
+    e.init(0.0, 0.87, 0.25, 300.0, 0.0, 0.0, 0.0, (0.0, 0.0, 0.0), 1.0, 0.1, (1e-3, 1e-3, 1e-3), 1e-6, 1e-3)
+    inc = 66.5 * DEG
+    m_b = (200.0, 0.0, 200.0 * math.tan(inc))
+    ph = np.zeros(N)
+    captured = {}
+    inner = e._scalar
+
+    def spy(z, hidx, hval, r):
+        captured["h"] = dict(zip(hidx, hval))
+        return inner(z, hidx, hval, r)
+    e._scalar = spy
+    e.update_mag(m_b, 0.0, 0.01)
+    h = captured["h"]
+    assert h[IA + 2] == pytest.approx(1.0, abs=1e-4)                  # yaw error: one for one
+    assert abs(h[IA]) == pytest.approx(math.tan(inc), rel=1e-3)       # roll error: tan(I)
+    assert abs(h[IA + 1]) < 1e-4                                      # pitch at heading 0: no coupling
+    assert ek._mag_heading(m_b, 0.0, 0.0) == 0.0

@@ -92,6 +92,29 @@ def cmd_simulate(a):
     return 0
 
 
+def cmd_demo(a):
+    from tools import demo
+    try:
+        sc = scenarios.get(a.scenario)
+    except KeyError as e:
+        raise CliError(str(e).strip("'\""))
+    _parse_set(a.set, sc)
+    duration = sc.default_duration_s if a.duration is None else a.duration
+    if not (duration > 0) or duration > 7 * 86400:
+        raise CliError(f"bad --duration {a.duration!r}: need 0 < S <= 604800 seconds")
+    if a.seed < 0:
+        raise CliError("--seed must be >= 0")
+    if a.mavlink:
+        raise CliError("--mavlink: the MAVLink publisher is not built yet (ROADMAP: mavlink_out)")
+    out = _out_dir(a.out)
+    rep = demo.run(sc, duration, a.seed, out, progress=not a.quiet, mode=a.mode,
+                   mcu_runtime=a.mcu_runtime, plot=not a.no_plots)
+    demo.print_summary(rep, sys.stdout)
+    print(f"wrote {out}/capture.bin, {out}/{rep['log']}, {out}/truth.mat, {out}/report.json"
+          + ("" if a.no_plots else ", track.png, errors.png, headings.png"))
+    return 0
+
+
 def build_parser():
     p = argparse.ArgumentParser(prog="tgins", description="TG-INS: tactical-grade INS twin, world and tools")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
@@ -113,6 +136,19 @@ def build_parser():
     s.add_argument("--out", required=True, help="output directory")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=cmd_simulate)
+    d = sub.add_parser("demo", help="the whole system: world -> JSD -> CAN -> JN -> serial -> host, with a report")
+    d.add_argument("--scenario", default="drive", help="one of: " + ", ".join(scenarios.SCENARIOS))
+    d.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the scenario's)")
+    d.add_argument("--seed", type=int, default=1)
+    d.add_argument("--out", default="out/demo", help="output directory (default out/demo)")
+    d.add_argument("--mode", default="ekf", choices=["ekf", "cf"], help="navigation filter (cf: complementary)")
+    d.add_argument("--mcu-runtime", default="cpython", choices=["cpython", "micropython"],
+                   help="micropython: also run both units in a real MicroPython and compare")
+    d.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario parameter (JSON value)")
+    d.add_argument("--mavlink", default=None, metavar="URL", help="(not built yet) publish MAVLink")
+    d.add_argument("--no-plots", action="store_true")
+    d.add_argument("--quiet", action="store_true", help="no progress bar")
+    d.set_defaults(func=cmd_demo)
     return p
 
 

@@ -43,6 +43,7 @@ SLOW_LAT = const(2)             # [deg]
 SLOW_LON = const(4)             # [deg]
 SLOW_ALT = const(8)             # [m]
 SLOW_SPEED = const(16)          # [m/s]
+SLOW_COURSE = const(32)         # our addition: GPS course over ground [deg], 5 Hz when moving
 SLOW_TEMP_X = const(121)        # accelerometer temperatures [degC], 1 Hz
 SLOW_TEMP_Y = const(122)
 SLOW_TEMP_Z = const(123)
@@ -53,7 +54,7 @@ STATUS_ADC_Z = const(4)
 STATUS_MAG = const(8)
 STATUS_GPS = const(16)
 SLOW_TYPES = {SLOW_GPS_TIME: "gps_time_hhmmss", SLOW_LAT: "lat_deg", SLOW_LON: "lon_deg",
-              SLOW_ALT: "alt_m", SLOW_SPEED: "speed_mps", SLOW_TEMP_X: "temp_x_c",
+              SLOW_ALT: "alt_m", SLOW_SPEED: "speed_mps", SLOW_COURSE: "course_deg", SLOW_TEMP_X: "temp_x_c",
               SLOW_TEMP_Y: "temp_y_c", SLOW_TEMP_Z: "temp_z_c", SLOW_STATUS: "sensor_failures"}
 
 LAYOUT = {}

@@ -73,6 +73,14 @@ def error_dynamics(F, c_nb, f_n, w_in, w_cor, tc_e):
     _block_into(F, IA, IBG, c_nb, -1.0)         # -C_nb
 
 
+def _mag_heading(m, roll, pitch):
+    """Magnetic heading [rad] of body field ``m`` levelled with ``roll``, ``pitch``."""
+    sr, cr, sp, cp = math.sin(roll), math.cos(roll), math.sin(pitch), math.cos(pitch)
+    mn = m[0] * cp + (m[1] * sr + m[2] * cr) * sp
+    me = m[1] * cr - m[2] * sr
+    return math.atan2(-me, mn)
+
+
 def quat_to_dcm(q):
     w, x, y, z = q
     return ((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
@@ -437,6 +445,41 @@ class Ekf:
         d = math.atan2(math.sin(d), math.cos(d))
         tp = math.tan(p_)
         ok = self._scalar(d, (IA, IA + 1, IA + 2), (tp * math.cos(y), tp * math.sin(y), 1.0), sigma * sigma)
+        self._inject()
+        if ok:
+            self.heading_updates += 1
+        return ok
+
+    def update_mag(self, m_b, declination, sigma):
+        """Magnetometer field ``m_b`` (body): the heading it gives through the *estimated* tilt.
+
+        z = psi_m(m_b, C) - psi(C).  Tilt errors reach psi_m amplified by ~tan(inclination), so
+        H is the derivative of z with respect to all three attitude errors, by central
+        differences with the field in NED taken from the measurement (m_n = C m_b) and
+        m_b(phi) = C^T (I - [phi x]) m_n (docs/ekf.md)."""
+        self.flush()
+        c = quat_to_dcm(self.q)
+        r, p_, y = self.euler()
+        mn = [c[i][0] * m_b[0] + c[i][1] * m_b[1] + c[i][2] * m_b[2] for i in range(3)]
+        z0 = _mag_heading(m_b, r, p_) + declination - y
+        z0 = math.atan2(math.sin(z0), math.cos(z0))
+        h = [0.0, 0.0, 0.0]
+        eps = 1e-5
+        for k in range(3):
+            zz = []
+            for sgn in (1.0, -1.0):
+                ph = [0.0, 0.0, 0.0]
+                ph[k] = sgn * eps
+                # (I - [phi x]) m_n, then back into the body with the estimated attitude
+                v = (mn[0] - (ph[1] * mn[2] - ph[2] * mn[1]),
+                     mn[1] - (ph[2] * mn[0] - ph[0] * mn[2]),
+                     mn[2] - (ph[0] * mn[1] - ph[1] * mn[0]))
+                mb = [c[0][i] * v[0] + c[1][i] * v[1] + c[2][i] * v[2] for i in range(3)]
+                d = _mag_heading(mb, r, p_) - _mag_heading(m_b, r, p_)
+                zz.append(math.atan2(math.sin(d), math.cos(d)))
+            # z(phi) = psi_m(m_b(phi)) + D - psi(C): only the data move with the true attitude
+            h[k] = (zz[0] - zz[1]) / (2 * eps)
+        ok = self._scalar(z0, (IA, IA + 1, IA + 2), (h[0], h[1], h[2]), sigma * sigma)
         self._inject()
         if ok:
             self.heading_updates += 1

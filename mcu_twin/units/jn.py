@@ -23,7 +23,8 @@ Interrupt-like callbacks copy CAN frames into the unit's data structure;
   ``layout`` -- "thesis", or "extended": LAT/LON as float64 (type 10) and the
   filter's standard deviations, GPS course and magnetic heading appended
   (143 bytes a message: more than RS-232 can carry at 100 Hz, fine on USB).
-  Position is extrapolated from the filter time to the output time.
+  Position and attitude are extrapolated from the filter time (IMU time, 25 ms
+  behind) to the output time with the velocity and the latest body rate.
 * Host requests 001 (GET info) and 003 (GET status) are answered on the port
   they came from, GET info with that port's layout.
 """
@@ -32,7 +33,7 @@ import math
 from mcu_twin.link import can_frames as cf, serial_frames as sf
 from mcu_twin.nav import earth
 from mcu_twin.nav.align import Align
-from mcu_twin.nav.ekf import Ekf, IA, IP, IV
+from mcu_twin.nav.ekf import Ekf, IA, IP, IV, _qmul, _qrot, quat_to_dcm
 
 DEG = math.pi / 180.0
 G0 = 9.80665
@@ -54,7 +55,7 @@ ST_LOST = 3
 class Jn:
     def __init__(self, ports, declination_deg=3.8, gps_latency_s=0.072, mag_latency_s=0.010,
                  init_s=60.0, mode="ekf", layout="thesis", mag_sigma_deg=0.2, lost_ms=100,
-                 gps_speed_sigma=0.08):
+                 gps_speed_sigma=0.05):
         self.p = ports
         self.declination = declination_deg * DEG
         self.gps_latency = gps_latency_s
@@ -83,8 +84,7 @@ class Jn:
         self.speed_new = False
         self.t_fix = None
         self.gps_rx_us = 0
-        self.gps_prev = None
-        self.gps_course = 0.0
+        self.gps_course = float("nan")  # the receiver's course over ground (TYPE 32), for display; NaN: none yet
         self.have_mag = False
         self.mag_rx_us = 0
         self.mag_pending = False
@@ -151,6 +151,8 @@ class Jn:
             elif v[0] == cf.SLOW_SPEED:
                 self.gps_speed = v[1]
                 self.speed_new = True
+            elif v[0] == cf.SLOW_COURSE:
+                self.gps_course = v[1]
 
     def _systick(self, timer):
         self._tick += 1
@@ -242,7 +244,7 @@ class Jn:
         bg = [b * DEG for b in a.gyro_bias]
         self.ekf.init(t, lat, lon, h, a.roll, a.pitch, a.yaw, bg, sig_pos, 0.05,
                       (max(a.sigma_roll, 2e-4), max(a.sigma_pitch, 2e-4), a.sigma_yaw),
-                      0.5 * DEG / 3600.0, 150e-6 * G0)
+                      0.5 * DEG / 3600.0, 100e-6 * G0)     # accelerometer bias: the sensor spec (docs/simulation.md)
         if self.mode == "cf":
             from mcu_twin.nav.cf import ComplementaryFilter
             self.cf = ComplementaryFilter(self.ekf)
@@ -260,13 +262,6 @@ class Jn:
             t_fix = t + FIR_DELAY_S - (now_us - self.gps_rx_us) / 1e6 - self.gps_latency
             self.t_fix = t_fix
             nav.update_gps(t_fix, self.gps_lat * DEG, self.gps_lon * DEG, self.gps_alt)
-            if self.gps_prev is not None:
-                la0, lo0 = self.gps_prev
-                dn = (self.gps_lat - la0) * DEG * earth.A
-                de = (self.gps_lon - lo0) * DEG * earth.A * math.cos(self.gps_lat * DEG)
-                if dn * dn + de * de > 0.25:
-                    self.gps_course = math.atan2(de, dn) / DEG % 360.0
-            self.gps_prev = (self.gps_lat, self.gps_lon)
         if self.speed_new and self.t_fix is not None:
             self.speed_new = False                # the speed belongs to the epoch of the last fix
             nav.update_speed(self.t_fix, self.gps_speed, self.gps_speed_sigma)
@@ -288,17 +283,26 @@ class Jn:
             # that is heading noise of its own
             rate = (self.gyr[1] * sr + self.gyr[2] * cr) / cp * DEG
             jit = rate * MAG_AGE_JITTER_S
-            nav.update_heading(psi, math.sqrt(self.mag_sigma * self.mag_sigma + jit * jit))
+            sig = math.sqrt(self.mag_sigma * self.mag_sigma + jit * jit)
+            if self.cf is not None:
+                nav.update_heading(psi, sig)
+            else:                             # the EKF models the tilt coupling of the heading itself
+                e.update_mag(self.mag_m, self.declination, sig)
 
     def _output(self, now_us):
         e = self.ekf
         v = self.vals
         t_out = now_us / 1e6
-        dt = t_out - e.t
+        dt = t_out - e.t              # the filter lives at IMU time (FIR delay): bring the output forward
         rm, rn = earth.radii(e.lat)
         lat = e.lat + e.v[0] * dt / (rm + e.h)
         lon = e.lon + e.v[1] * dt / ((rn + e.h) * math.cos(e.lat))
-        r, p_, y = e.euler()
+        q = _qmul(e.q, _qrot((self.gyr[0] * DEG - e.bg[0]) * dt, (self.gyr[1] * DEG - e.bg[1]) * dt,
+                             (self.gyr[2] * DEG - e.bg[2]) * dt))
+        c = quat_to_dcm(q)
+        r = math.atan2(c[2][1], c[2][2])
+        p_ = -math.asin(max(-1.0, min(1.0, c[2][0])))
+        y = math.atan2(c[1][0], c[0][0])
         v[0] = now_us // 1000
         v[1], v[2], v[3] = self.acc
         v[4], v[5], v[6] = self.gyr

@@ -19,7 +19,8 @@ the main loop and does the work.
   tick's DRDY (1 ms + <= 125 us old).
 * Every 10th tick: the decimated sample goes out as CAN frames 0x14B-0x151
   (SPEC 5.1), slow data on 0x14E one TYPE per cycle and only when new, and
-  our lossless 0x152/0x153 latitude/longitude when a fix is new, and our
+  our lossless 0x152/0x153 latitude/longitude when a fix is new, our
+  TYPE 32 GPS course over ground when the receiver gives one, and our
   TYPE 124 status (failed sensors, bit mask) once a second.  A failed ADC's
   axis is reported as 0 g and enters the SEM as its bias, so it does not
   leak into the other axes through the non-orthogonality terms.  The run
@@ -38,9 +39,10 @@ from mcu_twin.dsp import fir, sem, tempcomp
 from mcu_twin.link import can_frames as cf
 
 SLOW_ORDER = (cf.SLOW_TEMP_X, cf.SLOW_TEMP_Y, cf.SLOW_TEMP_Z, cf.SLOW_GPS_TIME,
-              cf.SLOW_LAT, cf.SLOW_LON, cf.SLOW_ALT, cf.SLOW_SPEED, cf.SLOW_STATUS)
-_S_GPS = 0b011111000           # the GPS items of SLOW_ORDER
-_S_STATUS = 0b100000000
+              cf.SLOW_LAT, cf.SLOW_LON, cf.SLOW_ALT, cf.SLOW_SPEED, cf.SLOW_STATUS, cf.SLOW_COURSE)
+_S_GPS = 0b1011111000          # the GPS items of SLOW_ORDER
+_S_STATUS = 0b0100000000
+_S_COURSE = 0b1000000000
 CAN_RETRY_MS = 100
 
 
@@ -221,6 +223,9 @@ class Jsd:
         if new & neo6.NEW_RMC and nm.rmc_valid:
             sv[7] = nm.speed_mps
             self.slow_pending |= 0b10000000
+            if nm.course_ok:
+                sv[9] = nm.course_deg
+                self.slow_pending |= _S_COURSE
 
     # ------------------------------------------------------------------ CAN
     def _send(self, can_id):

@@ -1,0 +1,74 @@
+"""Navigation errors against truth: RMSE, maxima, NEES (the keys of DESIGN.md 4).
+
+Errors are computed over t >= ``t_from`` (90 s: the filter starts at 60 s, 30 s to settle).
+``log`` is a dict of arrays keyed by the info-message field names (time[ms], LAT[deg], ...);
+``truth`` the dict of truth.mat.
+"""
+import math
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+from scipy.stats import chi2
+
+from mcu_twin.nav import earth
+
+
+def _interp(truth, key, t):
+    return np.interp(t, truth["t"], truth[key])
+
+
+def nav_errors(log, truth):
+    """Per-sample errors: t, north/east/down [m], velocity NED [m/s], roll/pitch/yaw [deg]."""
+    t = np.asarray(log["time[ms]"], dtype=float) / 1000.0
+    lat0 = math.radians(float(np.mean(truth["lat_deg"])))
+    rm, rn = earth.radii(lat0)
+    dn = np.radians(np.asarray(log["LAT[deg]"]) - _interp(truth, "lat_deg", t)) * rm
+    de = np.radians(np.asarray(log["LON[deg]"]) - _interp(truth, "lon_deg", t)) * rn * math.cos(lat0)
+    dd = -(np.asarray(log["ALT[m]"]) - _interp(truth, "alt_m", t))
+    vt = np.stack([np.interp(t, truth["t"], truth["vel_ned_mps"][:, k]) for k in range(3)], axis=1)
+    dv = np.stack([log["SPEEDx[m/s]"], log["SPEEDy[m/s]"], log["SPEEDz[m/s]"]], axis=1) - vt
+    att = {}
+    for name, key in (("roll", "roll_deg"), ("pitch", "pitch_deg"), ("yaw", "yaw_deg")):
+        ref = np.degrees(np.interp(t, truth["t"], np.unwrap(np.radians(truth[key]))))
+        att[name] = (np.asarray(log[name.upper() + "[deg]"]) - ref + 180.0) % 360.0 - 180.0
+    return {"t": t, "n": dn, "e": de, "d": dd, "v": dv, **att}
+
+
+def report(log, truth, t_from=90.0):
+    """The DESIGN.md 4 metrics."""
+    e = nav_errors(log, truth)
+    s = e["t"] >= t_from
+    rms = lambda x: float(np.sqrt(np.mean(np.square(x[s]))))     # noqa: E731
+    h = np.hypot(e["n"], e["e"])
+    return {"pos_h_rmse_m": rms(h), "pos_v_rmse_m": rms(e["d"]),
+            "vel_rmse_mps": float(np.sqrt(np.mean(np.sum(e["v"][s] ** 2, axis=1)))),
+            "roll_rmse_deg": rms(e["roll"]), "pitch_rmse_deg": rms(e["pitch"]), "yaw_rmse_deg": rms(e["yaw"]),
+            "pos_h_max_m": float(h[s].max())}
+
+
+def nees(samples, truth, t_from=90.0, prob=0.95):
+    """NEES of (position, velocity, attitude) errors under the filter's own 9x9 covariance.
+
+    ``samples``: (t, lat, lon, h, v_ned, q_nb (w, x, y, z), P9) as the system rig records them;
+    attitude error phi with C_true = (I + [phi x]) C_est (docs/ekf.md).  Returns the values and
+    the fraction inside the two-sided ``prob`` chi-square band with 9 degrees of freedom.
+    """
+    vals = []
+    for t, lat, lon, h, v, q, P in samples:
+        if t < t_from:
+            continue
+        rm, rn = earth.radii(lat)
+        dp = [(math.radians(_interp(truth, "lat_deg", t)) - lat) * (rm + h),
+              (math.radians(_interp(truth, "lon_deg", t)) - lon) * (rn + h) * math.cos(lat),
+              -(_interp(truth, "alt_m", t) - h)]
+        dv = [np.interp(t, truth["t"], truth["vel_ned_mps"][:, k]) - v[k] for k in range(3)]
+        eul = [np.interp(t, truth["t"], np.unwrap(np.radians(truth[k]))) for k in ("yaw_deg", "pitch_deg", "roll_deg")]
+        c_t = Rotation.from_euler("ZYX", eul).as_matrix()
+        c_e = Rotation.from_quat([q[1], q[2], q[3], q[0]]).as_matrix()
+        phi = Rotation.from_matrix(c_t @ c_e.T).as_rotvec()
+        d = np.array(dp + dv + list(phi))
+        vals.append(float(d @ np.linalg.solve(P, d)))
+    vals = np.array(vals)
+    lo, hi = chi2.ppf((1 - prob) / 2, 9), chi2.ppf(1 - (1 - prob) / 2, 9)
+    frac = float(np.mean((vals >= lo) & (vals <= hi))) if len(vals) else float("nan")
+    return vals, frac, (float(lo), float(hi))

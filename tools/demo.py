@@ -1,0 +1,97 @@
+"""``tgins demo``: the whole system in simulation (DESIGN.md 4).
+
+world -> JSD twin -> CAN -> JN twin -> serial bytes -> host decoder, on the
+deterministic clock.  Writes into DIR:
+* ``capture.bin``: exactly the bytes the unit sent on its USB VCP port (the
+  extended layout; ``uart_capture.bin``: the RS-232 port, thesis layout);
+* ``log_YYYY-mm-dd_hhmmss.mat``: the decoded data, one array per announced field
+  (tools/matlog.py), named by the recording's start (the scenario's UTC start);
+* ``truth.mat``, ``report.json`` (DESIGN.md 4 keys + counters), plots
+  ``track.png``, ``errors.png`` (with the filter's 3-sigma), ``headings.png``.
+With ``mcu_runtime="micropython"`` both units also run inside a real
+MicroPython on the identical port traffic (hil/mpy_jsd.py) and their output
+must be identical.
+"""
+import datetime
+import json
+import os
+import time
+
+from estimator import metrics
+from hil.system_rig import SystemRig
+from hil.truth import TruthRecorder
+from tools import matlog, plots
+from tools.progress import Progress
+
+
+def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runtime="cpython", plot=True):
+    cap = os.path.join(out_dir, "capture.bin")
+    jn_kw = {"layout": "extended", "declination_deg": scenario.mag.declination_deg, "mode": mode}
+    rig = SystemRig(scenario, seed, capture=cap, jn_kwargs=jn_kw, record_hal=(mcu_runtime == "micropython"))
+    uart_cap = open(os.path.join(out_dir, "uart_capture.bin"), "wb")
+    rig.uart_line.connect(lambda t, d: uart_cap.write(d))
+    truth = TruthRecorder(100)
+    bar = Progress(duration_s, "demo " + scenario.name)
+    bar.enabled = progress
+    rig.world.observers += [truth, lambda w, c: (bar.update(c.t[-1]), rig.capture.flush(), uart_cap.flush())]
+    t0 = time.perf_counter()
+    rig.run(duration_s)
+    wall = time.perf_counter() - t0
+    bar.close()
+    rig.close()
+    uart_cap.close()
+    start = datetime.datetime(*[int(x) for x in scenario.gps.start_utc[:6]])
+    log_path = os.path.join(out_dir, start.strftime("log_%Y-%m-%d_%H%M%S.mat"))
+    names = rig.layout.names if rig.layout else ()
+    log = matlog.save(log_path, names, rig.records)
+    t = truth.save(os.path.join(out_dir, "truth.mat"), {"scenario": scenario.metadata_json(), "seed": seed})
+    rep = {"duration_s": float(duration_s), "realtime_factor": duration_s / wall if wall > 0 else float("inf")}
+    if len(rig.records) and log["time[ms]"][-1] / 1000.0 > 90.0:
+        rep.update(metrics.report(log, t))
+    if rig.nav_samples:
+        _, frac, _ = metrics.nees(rig.nav_samples, t)
+        rep["nees_in_bounds_frac"] = frac
+    jn = rig.jn
+    nav = jn.cf if jn.cf is not None else jn.ekf
+    rep.update({"mode": mode, "seed": seed, "scenario": scenario.name, "data_messages": len(rig.records),
+                "status_messages": [f[1] for _, f in rig.texts if f and f[0] == "004"],
+                "gps_updates": nav.gps_updates, "heading_updates": nav.heading_updates,
+                "speed_updates": getattr(nav, "speed_updates", 0), "rejected_updates": jn.ekf.rejected,
+                "decoder_bad": rig.decoder.bad, "capture_bytes": os.path.getsize(cap),
+                "log": os.path.basename(log_path)})
+    if mcu_runtime == "micropython":
+        from hil import mpy_jsd
+        t1 = time.perf_counter()
+        a = mpy_jsd.replay(rig.jsd, os.path.join(out_dir, "jsd_hal_events.bin"))
+        b = mpy_jsd.replay_jn(rig, os.path.join(out_dir, "jn_hal_events.bin"), unit_kwargs=jn_kw)
+        rep["micropython"] = {"jsd_can_frames": a["can_frames"], "jsd_identical_frames": a["identical_frames"],
+                              "jsd_max_abs_diff": a["max_abs_diff"], "jn_output_identical": b["identical"],
+                              "jn_vcp_bytes": b["vcp_bytes"], "wall_s": time.perf_counter() - t1}
+    with open(os.path.join(out_dir, "report.json"), "w") as f:
+        json.dump(rep, f, indent=1)
+    if plot and len(rig.records):
+        plots.track(log, t, os.path.join(out_dir, "track.png"))
+        plots.errors(log, t, os.path.join(out_dir, "errors.png"))
+        plots.headings(log, t, os.path.join(out_dir, "headings.png"))
+    return rep
+
+
+def print_summary(rep, stream):
+    stream.write("scenario %s  seed %d  %.0f s simulated  %.1fx real time  mode %s\n" % (
+        rep["scenario"], rep["seed"], rep["duration_s"], rep["realtime_factor"], rep["mode"]))
+    stream.write("status: %s\n" % " -> ".join(rep["status_messages"]))
+    rows = [("horizontal position RMSE", "pos_h_rmse_m", "m", 1.0), ("vertical position RMSE", "pos_v_rmse_m", "m", None),
+            ("velocity RMSE", "vel_rmse_mps", "m/s", None), ("roll RMSE", "roll_rmse_deg", "deg", 0.05),
+            ("pitch RMSE", "pitch_rmse_deg", "deg", 0.05), ("yaw RMSE", "yaw_rmse_deg", "deg", 0.3),
+            ("max horizontal error", "pos_h_max_m", "m", None), ("NEES in 95 % band", "nees_in_bounds_frac", "", 0.9)]
+    stream.write("%-26s %10s  %s\n" % ("metric (t >= 90 s)", "value", "goal"))
+    for label, key, unit, goal in rows:
+        if key in rep:
+            g = "" if goal is None else ((">= " if key.startswith("nees") else "<= ") + str(goal))
+            stream.write("%-26s %10.4f %-4s %s\n" % (label, rep[key], unit, g))
+    stream.write("%d data messages, %d GPS / %d speed / %d heading updates, %d rejected\n" % (
+        rep["data_messages"], rep["gps_updates"], rep["speed_updates"], rep["heading_updates"], rep["rejected_updates"]))
+    m = rep.get("micropython")
+    if m:
+        stream.write("MicroPython: JSD %d/%d CAN frames identical, JN output identical: %s (%.1f s)\n" % (
+            m["jsd_identical_frames"], m["jsd_can_frames"], m["jn_output_identical"], m["wall_s"]))

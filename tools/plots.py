@@ -1,0 +1,74 @@
+"""Demo plots: track, errors with the filter's 3-sigma bounds, heading sources (thesis Fig. 48)."""
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt   # noqa: E402
+import numpy as np                # noqa: E402
+
+from estimator import metrics    # noqa: E402
+
+
+def track(log, truth, path):
+    lat0, lon0 = truth["lat_deg"][0], truth["lon_deg"][0]
+    k = 111320.0
+    fig, ax = plt.subplots(figsize=(7, 6))
+    ax.plot((truth["lon_deg"] - lon0) * k * math.cos(math.radians(lat0)), (truth["lat_deg"] - lat0) * k,
+            "k-", lw=2, label="truth")
+    ax.plot((log["LON[deg]"] - lon0) * k * math.cos(math.radians(lat0)), (log["LAT[deg]"] - lat0) * k,
+            "r-", lw=0.8, label="TG-INS (JN output)")
+    ax.set_xlabel("east [m]")
+    ax.set_ylabel("north [m]")
+    ax.axis("equal")
+    ax.legend()
+    ax.set_title("Track")
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+
+def errors(log, truth, path):
+    e = metrics.nav_errors(log, truth)
+    t = e["t"]
+    rows = [("north [m]", e["n"], "STD_N[m]"), ("east [m]", e["e"], "STD_E[m]"), ("down [m]", e["d"], "STD_D[m]"),
+            ("roll [deg]", e["roll"], "STD_ROLL[deg]"), ("pitch [deg]", e["pitch"], "STD_PITCH[deg]"),
+            ("yaw [deg]", e["yaw"], "STD_YAW[deg]")]
+    fig, axs = plt.subplots(len(rows), 1, figsize=(9, 12), sharex=True)
+    for ax, (label, err, std) in zip(axs, rows):
+        ax.plot(t, err, "b-", lw=0.7, label="error")
+        if std in log:
+            ax.plot(t, 3 * log[std], "r--", lw=0.7, label="3 sigma")
+            ax.plot(t, -3 * log[std], "r--", lw=0.7)
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axs[0].legend(loc="upper right")
+    axs[-1].set_xlabel("time [s]")
+    fig.suptitle("Navigation errors against truth, with the filter's 3-sigma bounds")
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+
+def headings(log, truth, path):
+    """Heading sources: navigation, magnetometer, gyro integration, GPS course (thesis Fig. 48)."""
+    t = np.asarray(log["time[ms]"], dtype=float) / 1000.0
+    nav = np.asarray(log["YAW[deg]"])
+    start = np.argmax(nav != 0.0)
+    roll, pitch = np.radians(log["ROLL[deg]"]), np.radians(log["PITCH[deg]"])
+    lat = math.radians(truth["lat_deg"][0])
+    rate = (np.radians(log["GYRy[deg/s]"]) * np.sin(roll) + np.radians(log["GYRz[deg/s]"]) * np.cos(roll)) \
+        / np.cos(pitch) + 7.292115e-5 * math.sin(lat)          # minus the Earth rate's vertical part
+    gyro = np.full_like(nav, np.nan)
+    gyro[start:] = nav[start] + np.degrees(np.concatenate([[0.0], np.cumsum(rate[start + 1:] * np.diff(t[start:]))]))
+    fig, ax = plt.subplots(figsize=(10, 5))
+    ax.plot(truth["t"], truth["yaw_deg"], "k-", lw=2, label="truth")
+    ax.plot(t, nav, "r-", lw=0.8, label="navigation (EKF)")
+    if "MAG_HEADING[deg]" in log:
+        ax.plot(t, log["MAG_HEADING[deg]"], "g.", ms=1, label="magnetometer")
+        ax.plot(t, log["GPS_COURSE[deg]"], "m.", ms=1, label="GPS course")
+    ax.plot(t, gyro % 360.0, "b-", lw=0.8, label="gyro integration")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("heading [deg]")
+    ax.legend()
+    ax.set_title("Heading sources")
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
