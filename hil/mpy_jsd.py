@@ -87,8 +87,48 @@ def replay_jn(srig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None):
             raise ReplayMismatch(str(e).strip().splitlines()[-1])
         vcp = base64.b64decode(mp._request({"read": "/vcp.bin"})["out"])
     ref = _writes(buf, 6)                  # what the CPython JN wrote to its VCP, from the log
-    return {"events": int(out.split()[0]), "vcp_bytes": len(vcp), "identical": vcp == ref,
-            "ref_bytes": len(ref)}
+    cmp = compare_serial(ref, vcp)
+    return dict(cmp, events=int(out.split()[0]), vcp_bytes=len(vcp), ref_bytes=len(ref))
+
+
+def compare_serial(ref, got):
+    """Decode two JN output streams by their info messages and compare message by message:
+    texts exactly, data values within float32 rounding (float64 fields to 1e-12 relative)."""
+    from mcu_twin.link import serial_frames as sf
+
+    def decode(stream):
+        msgs, lay = [], [None]
+
+        def on_text(f):
+            msgs.append(("T", tuple(f)))
+            if f and f[0] == b"002":
+                lay[0] = sf.Layout.from_info(f)
+
+        d = sf.Decoder(on_text=on_text, on_data=lambda b, x: msgs.append(("D", lay[0].unpack(b[:x]))))
+        d.feed(stream)
+        d.flush()
+        return msgs, lay[0], d.bad
+
+    a, lay, bad_a = decode(ref)
+    b, _, bad_b = decode(got)
+    if len(a) != len(b) or bad_a or bad_b:
+        raise ReplayMismatch(f"{len(b)} messages from MicroPython, {len(a)} recorded")
+    worst, identical = 0.0, 0
+    f64 = [t == 10 for t in lay.types] if lay else []
+    for (ka, va), (kb, vb) in zip(a, b):
+        if ka != kb or (ka == "T" and va != vb):
+            raise ReplayMismatch("text messages differ: %r vs %r" % (va, vb))
+        if ka == "D":
+            if va == vb:
+                identical += 1
+                continue
+            for x, y, is64 in zip(va, vb, f64):
+                tol = abs(x) * (1e-12 if is64 else 2.0 ** -23) + 1e-30
+                if abs(x - y) > tol and not (x != x and y != y):        # NaN == NaN here
+                    raise ReplayMismatch("data values differ beyond float32 rounding: %r vs %r" % (x, y))
+                if x == x:
+                    worst = max(worst, abs(x - y) / (abs(x) + 1e-30))
+    return {"messages": len(a), "identical_messages": identical, "within_float32": True, "max_rel_diff": worst}
 
 
 def _writes(buf, port):

@@ -130,7 +130,11 @@ class Ports:
 
 
 class Out:
-    """A serial port whose writes are collected (the JN's UART and VCP) and checked against the log."""
+    """A serial port whose writes are collected (the JN's UART and VCP).
+
+    Writes must come in the same order and with the same lengths as recorded; their bytes are not
+    compared here (float results may differ in the last bit between libm builds) but on the host,
+    value by value (hil/mpy_jsd.py: replay_jn)."""
 
     def __init__(self, log, k):
         self.log = log
@@ -146,7 +150,7 @@ class Out:
         lg.expect(0x57)
         k, n = struct.unpack_from("<BH", lg.d, lg.i)
         lg.i += 3
-        if k != self.k or bytes(lg.d[lg.i:lg.i + n]) != bytes(buf):
-            raise Divergence("port %d write differs at byte %d" % (self.k, lg.i))
+        if k != self.k or n != len(buf):
+            raise Divergence("port %d write of %d bytes, recorded port %d %d bytes" % (self.k, len(buf), k, n))
         lg.i += n
         self.out += buf

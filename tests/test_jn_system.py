@@ -137,4 +137,5 @@ def test_both_units_in_micropython_on_90_s(tmp_path):
     a = mpy_jsd.replay(rig.jsd, str(tmp_path / "jsd.bin"))
     assert a["can_frames"] > 50000 and a["max_abs_diff"] <= 1e-6
     b = mpy_jsd.replay_jn(rig, str(tmp_path / "jn.bin"), unit_kwargs=kw)
-    assert b["identical"] and b["vcp_bytes"] > 400_000          # 30 s of 143-byte messages after the 60 s init
+    assert b["within_float32"] and b["vcp_bytes"] > 400_000     # 30 s of 143-byte messages after the 60 s init
+    assert b["messages"] > 2900 and b["max_rel_diff"] <= 2.0 ** -23       # ~29.5 s of 100 Hz messages

@@ -9,8 +9,9 @@ deterministic clock.  Writes into DIR:
 * ``truth.mat``, ``report.json`` (DESIGN.md 4 keys + counters), plots
   ``track.png``, ``errors.png`` (with the filter's 3-sigma), ``headings.png``.
 With ``mcu_runtime="micropython"`` both units also run inside a real
-MicroPython on the identical port traffic (hil/mpy_jsd.py) and their output
-must be identical.
+MicroPython on the identical port traffic (hil/mpy_jsd.py): the JSD's CAN
+frames and the JN's serial output must equal the CPython run's within float32
+rounding (float64 fields to 1e-12).
 """
 import datetime
 import json
@@ -65,8 +66,9 @@ def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runt
         a = mpy_jsd.replay(rig.jsd, os.path.join(out_dir, "jsd_hal_events.bin"))
         b = mpy_jsd.replay_jn(rig, os.path.join(out_dir, "jn_hal_events.bin"), unit_kwargs=jn_kw)
         rep["micropython"] = {"jsd_can_frames": a["can_frames"], "jsd_identical_frames": a["identical_frames"],
-                              "jsd_max_abs_diff": a["max_abs_diff"], "jn_output_identical": b["identical"],
-                              "jn_vcp_bytes": b["vcp_bytes"], "wall_s": time.perf_counter() - t1}
+                              "jsd_max_abs_diff": a["max_abs_diff"], "jn_within_float32": b["within_float32"],
+                              "jn_messages": b["messages"], "jn_identical_messages": b["identical_messages"],
+                              "jn_max_rel_diff": b["max_rel_diff"], "wall_s": time.perf_counter() - t1}
     with open(os.path.join(out_dir, "report.json"), "w") as f:
         json.dump(rep, f, indent=1)
     if plot and len(rig.records):
@@ -93,5 +95,7 @@ def print_summary(rep, stream):
         rep["data_messages"], rep["gps_updates"], rep["speed_updates"], rep["heading_updates"], rep["rejected_updates"]))
     m = rep.get("micropython")
     if m:
-        stream.write("MicroPython: JSD %d/%d CAN frames identical, JN output identical: %s (%.1f s)\n" % (
-            m["jsd_identical_frames"], m["jsd_can_frames"], m["jn_output_identical"], m["wall_s"]))
+        stream.write("MicroPython: JSD %d/%d CAN frames identical; JN %d/%d messages identical, all within float32 "
+                     "rounding (max relative difference %.2g) (%.1f s)\n" % (
+                         m["jsd_identical_frames"], m["jsd_can_frames"], m["jn_identical_messages"], m["jn_messages"],
+                         m["jn_max_rel_diff"], m["wall_s"]))
