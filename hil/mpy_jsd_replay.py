@@ -1,8 +1,9 @@
+# ruff: noqa: F821 -- runs after hil/mpy_replay_ports.py, which defines Log, the ports and struct
 # Runs INSIDE MicroPython after hil/mpy_replay_ports.py: replays a hal_log into mcu_twin's JSD.
 # Globals set by the caller: EVENTS (path of the log), OUT (path for the CAN frames), UNIT_KW.
 from mcu_twin.units.jsd import Jsd
 
-data = open(EVENTS, "rb").read()                  # noqa: F821 (set by the caller)
+data = open(EVENTS, "rb").read()
 log = Log(data)
 p = Ports()
 p.gyro_uarts = [Uart(log, 0), Uart(log, 1), Uart(log, 2)]
@@ -12,7 +13,7 @@ p.spi = Spi(log)
 p.adc_reset = Pin(log)
 p.can = Can(log)
 p.tick_timer = Timer(log)
-unit = Jsd(p, **UNIT_KW)                          # noqa: F821
+unit = Jsd(p, **UNIT_KW)
 uarts = p.gyro_uarts + [p.mag_uart, p.gps_uart]
 rxbuf = bytearray(512)
 d = data
@@ -40,5 +41,5 @@ while log.i < end:
         unit.adc.on_drdy(axis)
     else:
         raise Divergence("at byte %d: recorded %s, but the firmware did not ask for it" % (log.i - 1, chr(tag)))
-open(OUT, "wb").write(p.can.frames)               # noqa: F821
+open(OUT, "wb").write(p.can.frames)
 print(log.count, len(p.can.frames) // 10)

@@ -122,7 +122,6 @@ def test_magnetometer_jacobian_includes_the_tilt_coupling():
     e.init(0.0, 0.87, 0.25, 300.0, 0.0, 0.0, 0.0, (0.0, 0.0, 0.0), 1.0, 0.1, (1e-3, 1e-3, 1e-3), 1e-6, 1e-3)
     inc = 66.5 * DEG
     m_b = (200.0, 0.0, 200.0 * math.tan(inc))
-    ph = np.zeros(N)
     captured = {}
     inner = e._scalar
 

@@ -1,6 +1,5 @@
 """The navigation unit and the whole system: protocol behaviour, accuracy bars, consistency, MicroPython."""
 import json
-import math
 import os
 
 import numpy as np

@@ -23,7 +23,6 @@ def var_name(field):
 
 def log_arrays(names, records):
     """Dict field name -> numpy array (float64; the time field int64)."""
-    data = np.array(records, dtype=object) if records else np.zeros((0, len(names)))
     out = {}
     for k, n in enumerate(names):
         col = [r[k] for r in records]
