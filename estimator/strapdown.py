@@ -15,46 +15,11 @@ heading source.  Per step k with increments dtheta, dvel over dt:
 import math
 
 from mcu_twin.nav import earth
-
-
-def _qmul(a, b):
-    return (a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
-            a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-            a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
-            a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0])
-
-
-def _qrot(r):
-    """Quaternion of the rotation vector ``r`` [rad]."""
-    a = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
-    if a < 1e-12:
-        return (1.0, 0.5 * r[0], 0.5 * r[1], 0.5 * r[2])
-    s = math.sin(0.5 * a) / a
-    return (math.cos(0.5 * a), r[0] * s, r[1] * s, r[2] * s)
+from mcu_twin.nav.attitude import euler_from_quat, qmul as _qmul, qnormalize, qrot, quat_from_euler, quat_to_dcm  # noqa: F401
 
 
 def _cross(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def quat_to_dcm(q):
-    w, x, y, z = q
-    return ((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
-            (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
-
-
-def quat_from_euler(roll, pitch, yaw):
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
-
-
-def euler_from_quat(q):
-    c = quat_to_dcm(q)
-    return (math.atan2(c[2][1], c[2][2]), -math.asin(max(-1.0, min(1.0, c[2][0]))), math.atan2(c[1][0], c[0][0]))
 
 
 class Strapdown:
@@ -100,10 +65,8 @@ class Strapdown:
         # attitude
         con = _cross(self._dth_prev, dth)
         phi = tuple(dth[i] + con[i] / 12.0 for i in range(3))
-        qn = _qrot(tuple(-z for z in zeta))
-        q = _qmul(qn, _qmul(self.q, _qrot(phi)))
-        nq = math.sqrt(sum(x * x for x in q))
-        self.q = tuple(x / nq for x in q)
+        q = _qmul(qrot(-zeta[0], -zeta[1], -zeta[2]), _qmul(self.q, qrot(*phi)))
+        self.q = qnormalize(q)
         # position (trapezoid)
         h_new = h - 0.5 * (v[2] + v_new[2]) * dt
         h_m = 0.5 * (h + h_new)

@@ -57,16 +57,7 @@ class HalRecorder:
                 self._add(b"P" + bytes((1 if v else 0,)))
             return inner_pin(v)
         p.adc_reset.value = value
-        inner_start = p.tick_timer.start
-
-        def start(period_us, cb):
-            self._add(b"M")
-
-            def tick(timer):
-                self._add(b"T")
-                cb(timer)
-            inner_start(period_us, tick)
-        p.tick_timer.start = start
+        p.tick_timer.start = self._wrap_timer_start(p.tick_timer.start)
         inner_send, last = p.can.send, [0]
         err_cb = p.can._err_cb
 
@@ -96,6 +87,17 @@ class HalRecorder:
             service()
         for adc in rig.world.adcs:
             adc.drdy_cb = drdy
+
+    def _wrap_timer_start(self, inner_start):
+        """Timer start (M) and every tick (T) of the timer it starts."""
+        def start(period_us, cb):
+            self._add(b"M")
+
+            def tick(timer):
+                self._add(b"T")
+                cb(timer)
+            inner_start(period_us, tick)
+        return start
 
     def _wrap_rx(self, k, cb):
         def rx(buf, n):
@@ -128,16 +130,7 @@ class HalRecorder:
             if port._rx_cb is not None:
                 port._rx_cb = self._wrap_rx(k, port._rx_cb)
             port.write = self._wrap_write(k, port.write)
-        inner_start = p.systick.start
-
-        def start(period_us, cb):
-            self._add(b"M")
-
-            def tick(timer):
-                self._add(b"T")
-                cb(timer)
-            inner_start(period_us, tick)
-        p.systick.start = start
+        p.systick.start = self._wrap_timer_start(p.systick.start)
 
         def service():
             self._add(b"V" + struct.pack("<q", clock.now_ns // 1000))

@@ -25,33 +25,16 @@ p.vcp = Out(log, 6)
 p.systick = Timer(log)
 unit = Jn(p, **UNIT_KW)
 unit.start()
-ports = {5: p.uart, 6: p.vcp}
-rxbuf = bytearray(512)
-d = data
-end = len(d)
-while log.i < end:
-    tag = d[log.i]
-    log.i += 1
-    log.count += 1
-    if tag == 0x56:                                   # V
-        t = struct.unpack_from("<q", d, log.i)[0]
-        log.i += 8
-        unit.service(t)
-    elif tag == 0x4B:                                 # K: CAN frame id<H> + 8 bytes
-        cid = d[log.i] | (d[log.i + 1] << 8)
-        frame = bytes(d[log.i + 2:log.i + 10])
-        log.i += 10
-        p.can.cb(cid, frame, 8)
-    elif tag == 0x54:                                 # T
-        p.systick.cb(p.systick)
-    elif tag == 0x52:                                 # R
-        k, n = struct.unpack_from("<BH", d, log.i)
-        log.i += 3
-        for j in range(n):
-            rxbuf[j] = d[log.i + j]
-        log.i += n
-        ports[k].cb(rxbuf, n)
-    else:
-        raise Divergence("at byte %d: recorded %s, but the firmware did not ask for it" % (log.i - 1, chr(tag)))
+
+
+def can_frame(lg):                                    # K: CAN frame id<H> + 8 bytes
+    d = lg.d
+    cid = d[lg.i] | (d[lg.i + 1] << 8)
+    frame = bytes(d[lg.i + 2:lg.i + 10])
+    lg.i += 10
+    p.can.cb(cid, frame, 8)
+
+
+run(log, unit, p.systick, {5: p.uart, 6: p.vcp}, {0x4B: can_frame})
 open(OUT, "wb").write(p.vcp.out)
 print(log.count, len(p.vcp.out))

@@ -15,31 +15,14 @@ p.can = Can(log)
 p.tick_timer = Timer(log)
 unit = Jsd(p, **UNIT_KW)
 uarts = p.gyro_uarts + [p.mag_uart, p.gps_uart]
-rxbuf = bytearray(512)
-d = data
-end = len(d)
-while log.i < end:
-    tag = d[log.i]
-    log.i += 1
-    log.count += 1
-    if tag == 0x56:                                   # V
-        t = struct.unpack_from("<q", d, log.i)[0]
-        log.i += 8
-        unit.service(t)
-    elif tag == 0x52:                                 # R
-        k, n = struct.unpack_from("<BH", d, log.i)
-        log.i += 3
-        for j in range(n):
-            rxbuf[j] = d[log.i + j]
-        log.i += n
-        uarts[k].cb(rxbuf, n)
-    elif tag == 0x54:                                 # T
-        p.tick_timer.cb(p.tick_timer)
-    elif tag == 0x44:                                 # D
-        axis = d[log.i]
-        log.i += 1
-        unit.adc.on_drdy(axis)
-    else:
-        raise Divergence("at byte %d: recorded %s, but the firmware did not ask for it" % (log.i - 1, chr(tag)))
+
+
+def drdy(lg):                                         # D: ADS1282 DRDY edge
+    axis = lg.d[lg.i]
+    lg.i += 1
+    unit.adc.on_drdy(axis)
+
+
+run(log, unit, p.tick_timer, {k: u for k, u in enumerate(uarts)}, {0x44: drdy})
 open(OUT, "wb").write(p.can.frames)
 print(log.count, len(p.can.frames) // 10)

@@ -22,6 +22,15 @@ class Log:
         self.i += 1
         self.count += 1
 
+    def take_write(self):
+        """The next record must be a write (W): returns (port, offset of its bytes, length)."""
+        self.expect(0x57)
+        k, n = struct.unpack_from("<BH", self.d, self.i)
+        self.i += 3
+        off = self.i
+        self.i += n
+        return k, off, n
+
 
 class Uart:
     def __init__(self, log, k):
@@ -33,13 +42,9 @@ class Uart:
         self.cb = cb
 
     def write(self, buf):
-        lg = self.log
-        lg.expect(0x57)
-        k, n = struct.unpack_from("<BH", lg.d, lg.i)
-        lg.i += 3
-        if k != self.k or bytes(lg.d[lg.i:lg.i + n]) != bytes(buf):
+        k, off, n = self.log.take_write()
+        if k != self.k or bytes(self.log.d[off:off + n]) != bytes(buf):
             raise Divergence("UART %d write differs" % self.k)
-        lg.i += n
 
     def set_baud(self, baud):
         lg = self.log
@@ -146,11 +151,38 @@ class Out:
         self.cb = cb
 
     def write(self, buf):
-        lg = self.log
-        lg.expect(0x57)
-        k, n = struct.unpack_from("<BH", lg.d, lg.i)
-        lg.i += 3
+        k, off, n = self.log.take_write()
         if k != self.k or n != len(buf):
             raise Divergence("port %d write of %d bytes, recorded port %d %d bytes" % (self.k, len(buf), k, n))
-        lg.i += n
         self.out += buf
+
+
+def run(log, unit, timer, rx_ports, extra):
+    """Feed the recorded inputs to the firmware until the log ends.
+
+    V: ``unit.service(t)``; T: the timer's callback; R: the rx callback of ``rx_ports[k]``;
+    ``extra``: {tag: handler(log)} for the unit's own inputs (the handler consumes its payload)."""
+    d = log.d
+    end = len(d)
+    rxbuf = bytearray(512)
+    while log.i < end:
+        tag = d[log.i]
+        log.i += 1
+        log.count += 1
+        if tag == 0x56:                                   # V
+            t = struct.unpack_from("<q", d, log.i)[0]
+            log.i += 8
+            unit.service(t)
+        elif tag == 0x54:                                 # T
+            timer.cb(timer)
+        elif tag == 0x52:                                 # R
+            k, n = struct.unpack_from("<BH", d, log.i)
+            log.i += 3
+            for j in range(n):
+                rxbuf[j] = d[log.i + j]
+            log.i += n
+            rx_ports[k].cb(rxbuf, n)
+        elif tag in extra:
+            extra[tag](log)
+        else:
+            raise Divergence("at byte %d: recorded %s, but the firmware did not ask for it" % (log.i - 1, chr(tag)))

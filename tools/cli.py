@@ -42,8 +42,8 @@ def _out_dir(path):
     return path
 
 
-def cmd_simulate(a):
-    from tools import simulate
+def _scenario_args(a):
+    """The scenario, its --set overrides and a checked duration from --scenario/--duration/--seed."""
     try:
         sc = scenarios.get(a.scenario)
     except KeyError as e:
@@ -54,6 +54,12 @@ def cmd_simulate(a):
         raise CliError(f"bad --duration {a.duration!r}: need 0 < S <= 604800 seconds")
     if a.seed < 0:
         raise CliError("--seed must be >= 0")
+    return sc, duration
+
+
+def cmd_simulate(a):
+    from tools import simulate
+    sc, duration = _scenario_args(a)
     runtime = None if a.mcu_runtime == "none" else a.mcu_runtime
     if a.can_log and runtime is None:
         runtime = "cpython"                     # CAN output needs the measurement unit
@@ -94,16 +100,7 @@ def cmd_simulate(a):
 
 def cmd_demo(a):
     from tools import demo
-    try:
-        sc = scenarios.get(a.scenario)
-    except KeyError as e:
-        raise CliError(str(e).strip("'\""))
-    _parse_set(a.set, sc)
-    duration = sc.default_duration_s if a.duration is None else a.duration
-    if not (duration > 0) or duration > 7 * 86400:
-        raise CliError(f"bad --duration {a.duration!r}: need 0 < S <= 604800 seconds")
-    if a.seed < 0:
-        raise CliError("--seed must be >= 0")
+    sc, duration = _scenario_args(a)
     if a.mavlink:
         raise CliError("--mavlink: the MAVLink publisher is not built yet (ROADMAP: mavlink_out)")
     out = _out_dir(a.out)

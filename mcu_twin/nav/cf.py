@@ -11,7 +11,7 @@ the last EKF state and must not be used.
 import math
 
 from mcu_twin.nav import earth
-from mcu_twin.nav.ekf import _qmul, _qrot
+from mcu_twin.nav.attitude import qmul, qnormalize, qrot
 
 
 class ComplementaryFilter:
@@ -51,9 +51,7 @@ class ComplementaryFilter:
         n = self.nav
         _, _, y = n.euler()
         d = math.atan2(math.sin(psi_meas - y), math.cos(psi_meas - y))
-        q = _qmul(_qrot(0.0, 0.0, self.ky * d), n.q)
-        nq = math.sqrt(sum(c * c for c in q))
-        n.q = [c / nq for c in q]
+        n.q = qnormalize(qmul(qrot(0.0, 0.0, self.ky * d), n.q))
         n.bg[2] -= self.kb * d
         self.heading_updates += 1
         return True

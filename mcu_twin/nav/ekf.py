@@ -11,6 +11,7 @@ from array import array
 
 from mcu_twin.compat import const
 from mcu_twin.nav import earth
+from mcu_twin.nav.attitude import euler_from_quat, qmul as _qmul, qnormalize, qrot as _qrot, quat_from_euler, quat_to_dcm
 
 N = const(18)
 IP = const(0)
@@ -79,36 +80,6 @@ def _mag_heading(m, roll, pitch):
     mn = m[0] * cp + (m[1] * sr + m[2] * cr) * sp
     me = m[1] * cr - m[2] * sr
     return math.atan2(-me, mn)
-
-
-def quat_to_dcm(q):
-    w, x, y, z = q
-    return ((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
-            (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
-
-
-def quat_from_euler(roll, pitch, yaw):
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return [cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy]
-
-
-def _qmul(a, b):
-    return [a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
-            a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-            a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
-            a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]]
-
-
-def _qrot(rx, ry, rz):
-    a = math.sqrt(rx * rx + ry * ry + rz * rz)
-    if a < 1e-12:
-        return [1.0, 0.5 * rx, 0.5 * ry, 0.5 * rz]
-    s = math.sin(0.5 * a) / a
-    return [math.cos(0.5 * a), rx * s, ry * s, rz * s]
 
 
 class Ekf:
@@ -226,8 +197,7 @@ class Ekf:
         # attitude: body rotation then navigation-frame rotation
         q = _qmul(self.q, _qrot(wx * dt, wy * dt, wz * dt))
         q = _qmul(_qrot(-(wie[0] + wen[0]) * dt, -(wie[1] + wen[1]) * dt, -(wie[2] + wen[2]) * dt), q)
-        nq = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-        self.q = [q[0] / nq, q[1] / nq, q[2] / nq, q[3] / nq]
+        self.q = qnormalize(q)
         # position (trapezoid in velocity)
         self.lat = lat + 0.5 * (v[0] + v_new[0]) / (rm + h) * dt
         self.lon += 0.5 * (v[1] + v_new[1]) / ((rn + h) * cl) * dt
@@ -496,18 +466,14 @@ class Ekf:
             self.bg[i] += x[IBG + i]
             self.ba[i] += x[IBA + i]
             self.e_gps[i] += x[IE + i]
-        q = _qmul(_qrot(x[IA], x[IA + 1], x[IA + 2]), self.q)
-        nq = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-        self.q = [q[0] / nq, q[1] / nq, q[2] / nq, q[3] / nq]
+        self.q = qnormalize(_qmul(_qrot(x[IA], x[IA + 1], x[IA + 2]), self.q))
         for i in range(N):
             x[i] = 0.0
 
     # ------------------------------------------------------------------ outputs
     def euler(self):
         """(roll, pitch, yaw) [rad], yaw in (-pi, pi]."""
-        c = quat_to_dcm(self.q)
-        return (math.atan2(c[2][1], c[2][2]), -math.asin(max(-1.0, min(1.0, c[2][0]))),
-                math.atan2(c[1][0], c[0][0]))
+        return euler_from_quat(self.q)
 
     def sigma(self, i):
         """Standard deviation of error state ``i``."""

@@ -33,7 +33,8 @@ import math
 from mcu_twin.link import can_frames as cf, serial_frames as sf
 from mcu_twin.nav import earth
 from mcu_twin.nav.align import Align
-from mcu_twin.nav.ekf import Ekf, IA, IP, IV, _qmul, _qrot, quat_to_dcm
+from mcu_twin.nav.attitude import euler_from_dcm, qmul, qrot, quat_to_dcm
+from mcu_twin.nav.ekf import Ekf, IA, IP, IV
 
 DEG = math.pi / 180.0
 G0 = 9.80665
@@ -297,12 +298,9 @@ class Jn:
         rm, rn = earth.radii(e.lat)
         lat = e.lat + e.v[0] * dt / (rm + e.h)
         lon = e.lon + e.v[1] * dt / ((rn + e.h) * math.cos(e.lat))
-        q = _qmul(e.q, _qrot((self.gyr[0] * DEG - e.bg[0]) * dt, (self.gyr[1] * DEG - e.bg[1]) * dt,
-                             (self.gyr[2] * DEG - e.bg[2]) * dt))
-        c = quat_to_dcm(q)
-        r = math.atan2(c[2][1], c[2][2])
-        p_ = -math.asin(max(-1.0, min(1.0, c[2][0])))
-        y = math.atan2(c[1][0], c[0][0])
+        q = qmul(e.q, qrot((self.gyr[0] * DEG - e.bg[0]) * dt, (self.gyr[1] * DEG - e.bg[1]) * dt,
+                           (self.gyr[2] * DEG - e.bg[2]) * dt))
+        r, p_, y = euler_from_dcm(quat_to_dcm(q))
         v[0] = now_us // 1000
         v[1], v[2], v[3] = self.acc
         v[4], v[5], v[6] = self.gyr

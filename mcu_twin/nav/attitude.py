@@ -1,0 +1,52 @@
+"""Attitude maths: Hamilton quaternions (w, x, y, z) for q_nb, DCMs, ZYX Euler angles [rad].
+
+``quat_to_dcm(q)`` is C_nb (body -> NED); ``qmul(a, b)`` composes so that
+C(a . b) = C(a) C(b): a body-frame rotation multiplies on the right, a
+navigation-frame rotation on the left.
+"""
+import math
+
+
+def qmul(a, b):
+    return [a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+            a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+            a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+            a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]]
+
+
+def qrot(rx, ry, rz):
+    """Quaternion of the rotation vector (rx, ry, rz) [rad]."""
+    a = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if a < 1e-12:
+        return [1.0, 0.5 * rx, 0.5 * ry, 0.5 * rz]
+    s = math.sin(0.5 * a) / a
+    return [math.cos(0.5 * a), rx * s, ry * s, rz * s]
+
+
+def qnormalize(q):
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return [q[0] / n, q[1] / n, q[2] / n, q[3] / n]
+
+
+def quat_to_dcm(q):
+    w, x, y, z = q
+    return ((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+            (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
+
+
+def quat_from_euler(roll, pitch, yaw):
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return [cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy]
+
+
+def euler_from_dcm(c):
+    """(roll, pitch, yaw) [rad] of C_nb; yaw in (-pi, pi]."""
+    return (math.atan2(c[2][1], c[2][2]), -math.asin(max(-1.0, min(1.0, c[2][0]))), math.atan2(c[1][0], c[0][0]))
+
+
+def euler_from_quat(q):
+    return euler_from_dcm(quat_to_dcm(q))
