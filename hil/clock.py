@@ -62,9 +62,46 @@ class SimClock:
     def run_until(self, t_end_ns):
         """Run every event with time <= ``t_end_ns``; leave the clock at ``t_end_ns``."""
         heap = self._heap
-        while heap and heap[0][0] <= t_end_ns:
-            t, _, fn, args = heapq.heappop(heap)
-            self.now_ns = t
-            fn(*args)
-            self.events_run += 1
+        pop = heapq.heappop
+        n = 0
+        try:
+            while heap and heap[0][0] <= t_end_ns:
+                t, _, fn, args = pop(heap)
+                self.now_ns = t
+                fn(*args)
+                n += 1
+        finally:
+            self.events_run += n
         self.now_ns = max(self.now_ns, t_end_ns)
+
+
+class SameInstant:
+    """Callbacks due at one instant, requested one after another, run as one clock event.
+
+    A request joins the pending batch only when it is for the same instant and
+    nothing else was scheduled since, so the order of execution is exactly that
+    of separate events (e.g. the DRDY edges of ADCs that share a clock).
+    Same interface as ``SimClock.at``.
+    """
+
+    def __init__(self, clock):
+        self.clock = clock
+        self._t = -1
+        self._seq = -1
+        self._calls = None
+
+    def at(self, t_ns, fn, *args):
+        c = self.clock
+        if t_ns == self._t and c._seq == self._seq:
+            self._calls.append((fn, args))
+            return
+        calls = [(fn, args)]
+        self._calls, self._t = calls, t_ns
+        c.at(t_ns, self._run, calls)
+        self._seq = c._seq
+
+    def _run(self, calls):
+        if calls is self._calls:
+            self._t = -1            # running: later requests make a new event
+        for fn, args in calls:
+            fn(*args)

@@ -76,15 +76,20 @@ class HalRecorder:
         def service():
             self._add(b"V" + struct.pack("<q", rig.world.clock.now_ns // 1000))
             unit.service(rig.world.clock.now_ns // 1000)
+
+        def service_unless_quiet():
+            if not unit.quiet:
+                service()
         rig._service = service
-        for u in uarts:
-            u.after = service
+        rig._service_unless_quiet = service_unless_quiet
+        for k, u in enumerate(uarts):
+            u.after = service_unless_quiet if k < 3 else service
         p.tick_timer.after = service
 
         def drdy(i):
             self._add(b"D" + bytes((i,)))
             unit.adc.on_drdy(i)
-            service()
+            service_unless_quiet()
         for adc in rig.world.adcs:
             adc.drdy_cb = drdy
 

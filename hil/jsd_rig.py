@@ -4,7 +4,8 @@
 ``hal`` bindings of ``hil.ports`` to its devices, and the ``mcu_twin`` JSD on
 them.  After every callback into the firmware (a UART burst, a DRDY edge, a
 timer tick) the rig runs one pass of the firmware's main loop -- a main loop
-that is always idle when an interrupt comes.  The unit's clock is the
+that is always idle when an interrupt comes -- except after a gyro burst or a
+DRDY edge while the unit reports ``quiet`` (that pass would do nothing).  The unit's clock is the
 scenario clock (both boot at t = 0).  CAN frames go to a ``SimCan``: kept in
 ``rig.can.sent``, optionally on a python-can bus and in python-can log
 writers (ASC, BLF, candump .log, chosen by file suffix).
@@ -34,13 +35,32 @@ class JsdRig:
         p.tick_timer = SimTimer(clock)
         self.ports = p
         self.unit = Jsd(p, imu_only=imu_only, boot_wait_us=int(boot_wait_s * 1e6), **(unit_kwargs or {}))
-        service = self._service
-        for u in p.gyro_uarts + [p.mag_uart, p.gps_uart]:
+        unit = self.unit
+        unit_service, clock = unit.service, w.clock
+
+        def service():
+            unit_service(clock.now_ns // 1000)
+
+        def service_unless_quiet():             # after a gyro burst or DRDY: nothing to serve when quiet
+            if not unit.quiet:
+                unit_service(clock.now_ns // 1000)
+        self._service = service
+        self._service_unless_quiet = service_unless_quiet
+        bank = unit.adc
+
+        def drdy(i):
+            bank.on_drdy(i)
+            service_unless_quiet()
+        self._drdy = drdy
+        for u in p.gyro_uarts:
+            u.after = service_unless_quiet
+        for u in (p.mag_uart, p.gps_uart):
             u.after = service
         p.tick_timer.after = service
         for adc in w.adcs:
             adc.drdy_cb = self._drdy
-        clock.every(1_000_000, lambda t: self._service())     # the main loop also runs when nothing interrupts
+        # the main loop also runs when nothing interrupts (time-outs, retries: none while quiet)
+        clock.every(1_000_000, lambda t: self._service_unless_quiet())
         self.hal = None
         if record_hal:                                  # for the MicroPython replay (hil/mpy_jsd.py)
             from hil.hal_log import HalRecorder
@@ -50,13 +70,6 @@ class JsdRig:
         if can_log:
             self.logger = can.Logger(can_log)
             self.can.listeners.append(self.logger)
-
-    def _service(self):
-        self.unit.service(self.world.clock.now_ns // 1000)
-
-    def _drdy(self, i):
-        self.unit.adc.on_drdy(i)
-        self._service()
 
     def run(self, until_s):
         self.world.run(until_s)

@@ -93,7 +93,11 @@ def replay_jn(srig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None):
 
 def compare_serial(ref, got):
     """Decode two JN output streams by their info messages and compare message by message:
-    texts exactly, data values within float32 rounding (float64 fields to 1e-12 relative)."""
+    texts exactly, data values within float32 rounding at the field's scale -- 2^-23 of the
+    field's largest magnitude in the recording (float64 fields: 1e-12).  At the scale, because a
+    value passing through zero (a pitch of 6e-5 deg) carries the absolute 1e-10 deg by which libm's
+    last-bit differences, amplified by the filter, separate the two runs: relative to itself that
+    is 1e-6, relative to the attitude's range nothing."""
     from mcu_twin.link import serial_frames as sf
 
     def decode(stream):
@@ -115,6 +119,12 @@ def compare_serial(ref, got):
         raise ReplayMismatch(f"{len(b)} messages from MicroPython, {len(a)} recorded")
     worst, identical = 0.0, 0
     f64 = [t == 10 for t in lay.types] if lay else []
+    scale = [0.0] * len(f64)
+    for ka, va in a:
+        if ka == "D":
+            for k, x in enumerate(va):
+                if x == x and abs(x) > scale[k]:
+                    scale[k] = abs(x)
     for (ka, va), (kb, vb) in zip(a, b):
         if ka != kb or (ka == "T" and va != vb):
             raise ReplayMismatch("text messages differ: %r vs %r" % (va, vb))
@@ -122,12 +132,13 @@ def compare_serial(ref, got):
             if va == vb:
                 identical += 1
                 continue
-            for x, y, is64 in zip(va, vb, f64):
-                tol = abs(x) * (1e-12 if is64 else 2.0 ** -23) + 1e-30
-                if abs(x - y) > tol and not (x != x and y != y):        # NaN == NaN here
-                    raise ReplayMismatch("data values differ beyond float32 rounding: %r vs %r" % (x, y))
-                if x == x:
-                    worst = max(worst, abs(x - y) / (abs(x) + 1e-30))
+            for k, (x, y) in enumerate(zip(va, vb)):
+                if x != x and y != y:                                    # NaN == NaN here
+                    continue
+                s_k = scale[k] + 1e-30
+                if abs(x - y) > s_k * (1e-12 if f64[k] else 2.0 ** -23):
+                    raise ReplayMismatch("%s differs beyond float32 rounding: %r vs %r" % (lay.names[k], x, y))
+                worst = max(worst, abs(x - y) / s_k)
     return {"messages": len(a), "identical_messages": identical, "within_float32": True, "max_rel_diff": worst}
 
 

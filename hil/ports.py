@@ -22,9 +22,12 @@ class SimUart(hal.Uart):
         rx_line.connect(self._deliver, baud_of=lambda: self.baud)
 
     def _deliver(self, t_ns, data):
-        self._rx(data, len(data))
-        if self.after is not None:
-            self.after()
+        cb = self._rx_cb
+        if cb is not None:
+            cb(data, len(data))
+        after = self.after
+        if after is not None:
+            after()
 
     def write(self, buf):
         self.tx.send(self.clock.now_ns, bytes(buf))
@@ -43,13 +46,12 @@ class SimSpi(hal.Spi):
         self.recorders = None       # per chip select: (MOSI recorder, MISO recorder)
 
     def transfer(self, cs, tx, rx, n):
-        mosi = bytes(tx[:n])
-        r = self.devices[cs].transfer(self.clock.now_ns, mosi)
+        r = self.devices[cs].transfer(self.clock.now_ns, tx, n)
         rx[:n] = r
         self.transfers += 1
         if self.recorders:
             t = self.clock.now_ns
-            self.recorders[cs][0].write(t, mosi)
+            self.recorders[cs][0].write(t, bytes(tx[:n]))
             self.recorders[cs][1].write(t, r)
 
 
@@ -77,20 +79,29 @@ class SimTimer(hal.Timer):
     def __init__(self, clock):
         self.clock = clock
         self._gen = 0
+        self._period_ns = 0
+        self._next_ns = 0
+        self._cb = None
 
     after = None
 
     def start(self, period_us, cb):
         self._gen += 1
-        gen = self._gen
+        self._period_ns = period_us * 1000
+        self._next_ns = self.clock.now_ns + self._period_ns
+        self._cb = cb
+        self.clock.at(self._next_ns, self._fire, self._gen)
 
-        def fire(t):
-            if gen != self._gen:
-                return False
-            cb(self)
-            if self.after is not None:
-                self.after()
-        self.clock.every(period_us * 1000, fire)
+    def _fire(self, gen):
+        if gen != self._gen:
+            return                  # stopped or restarted since
+        self._cb(self)
+        after = self.after
+        if after is not None:
+            after()
+        if gen == self._gen:        # not stopped or restarted by the callback
+            self._next_ns += self._period_ns
+            self.clock.at(self._next_ns, self._fire, gen)
 
     def stop(self):
         self._gen += 1
@@ -103,7 +114,10 @@ class SimCan(hal.Can):
     and hands it to ``listeners`` (e.g. python-can log writers); while a fault
     window is active, or after an error until ``reinit``, it reports
     ``CAN_ERR_NO_ACK``/``CAN_ERR_BUS_OFF`` through the error callback instead.
-    ``deliver(can_id, data)`` passes a frame from the bus to the firmware.
+    ``deliver(can_id, data)`` passes a frame from the bus to the firmware.  With
+    ``remote`` a list, every frame sent is also appended to it with its delivery
+    time at the other nodes (frames leave back to back, ``FRAME_NS`` each): the
+    system rig hands them to the JN on its own clock.
     """
 
     FRAME_NS = 130_000     # one 8-byte standard frame at 1 Mbit/s incl. stuffing and interframe space
@@ -113,7 +127,7 @@ class SimCan(hal.Can):
     def __init__(self, clock, bus=None, fault_windows=()):
         super().__init__()
         self.clock, self.bus = clock, bus
-        self.peers = []    # other SimCan nodes on the same simulated bus
+        self.remote = None  # or a list: (delivery time [ns], id, bytes) for the other nodes (their clock)
         self.busy_until = 0
         self.faults = [(int(a * 1e9), int((a + d) * 1e9)) for a, d in fault_windows]
         self.listeners = []
@@ -122,6 +136,8 @@ class SimCan(hal.Can):
         self.reinits = 0
 
     def _faulted(self):
+        if not self.faults:
+            return False
         t = self.clock.now_ns
         return any(a <= t < b for a, b in self.faults)
 
@@ -134,10 +150,9 @@ class SimCan(hal.Can):
         payload = bytes(data[:n])
         t = self.clock.now_ns
         self.sent.append((t, can_id, payload))
-        if self.peers:                               # frames leave one after another on the bus
+        if self.remote is not None:                   # frames leave one after another on the bus
             self.busy_until = max(self.busy_until, t) + self.FRAME_NS
-            for peer in self.peers:
-                self.clock.at(self.busy_until, peer.deliver, can_id, payload)
+            self.remote.append((self.busy_until, can_id, payload))
         if self.bus is not None or self.listeners:
             import can
             msg = can.Message(arbitration_id=can_id, data=payload, is_extended_id=False, timestamp=t / 1e9)

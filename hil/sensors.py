@@ -227,7 +227,7 @@ class MagModel:
         self.hard = np.asarray(params.hard_iron_mgauss, dtype=float)
 
     def mgauss(self, t, c_nb):
-        m = self.m_n.copy()
+        m = self.m_n
         for t0, d, vec in self.p.disturbances:
             if t0 <= t < t0 + d:
                 m = m + np.asarray(vec, dtype=float)

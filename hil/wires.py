@@ -8,6 +8,10 @@ passed (an idle-line interrupt, one character time later).  A receiver at a
 different baud rate gets garbage of the corresponding length, as a real UART
 would (framing errors): deterministic, derived from the bytes.
 """
+from collections import deque
+
+import numpy as np
+
 from hil.clock import NS_PER_S
 
 
@@ -22,28 +26,79 @@ class UartLine:
         self.recorders = []
         self.receivers = []     # (baud_getter, callback(t_ns, data))
         self.bytes_sent = 0
+        self._series = deque()       # pending (idle-line time [ns], burst) of send_series
 
     def set_baud(self, baud):
         self.baud = int(baud)
         self.char_ns = self.bits * NS_PER_S / self.baud
 
-    def send(self, t_ns, data):
-        """Transmit ``data`` starting no earlier than ``t_ns``; returns the end time [ns]."""
-        if not data:
-            return t_ns
+    def _start(self, t_ns, data):
+        """Occupy the line for ``data`` from ``t_ns`` (or when it is free) and record it; returns its end [ns]."""
         start = max(int(t_ns), self.busy_until_ns)
         end = start + int(round(len(data) * self.char_ns))
         self.busy_until_ns = end
         self.bytes_sent += len(data)
         for r in self.recorders:
             r.write(start, data, self.baud)
-        if self.receivers:
-            idle = end + int(round(self.char_ns))
-            for baud_of, cb in self.receivers:
-                rx_baud = baud_of()
-                payload = bytes(data) if rx_baud == self.baud else garble(data, self.baud, rx_baud)
-                self.clock.at(max(idle, self.clock.now_ns), cb, idle, payload)
         return end
+
+    def _idle(self, end):
+        return end + int(round(self.char_ns))      # idle-line interrupt: one character time later
+
+    def _payload(self, data, rx_baud):
+        if rx_baud != self.baud:
+            return garble(data, self.baud, rx_baud)
+        return data if type(data) is bytes else bytes(data)
+
+    def send(self, t_ns, data):
+        """Transmit ``data`` starting no earlier than ``t_ns``; returns the end time [ns].
+        The receivers get it at its idle-line time."""
+        if not data:
+            return t_ns
+        end = self._start(t_ns, data)
+        idle = self._idle(end)
+        for baud_of, cb in self.receivers:
+            self.clock.at(max(idle, self.clock.now_ns), cb, idle, self._payload(data, baud_of()))
+        return end
+
+    def send_series(self, times_ns, bursts):
+        """A free-running device's output: ``send(t, b)`` for each (time, burst), in time order.
+
+        The series owns the line (the gyros' receive-only links): the line time and
+        the recorders are worked out for all the bursts at once, and each burst then
+        costs one clock event -- its delivery at the idle-line time -- with only
+        the next one waiting in the event queue.
+        """
+        n = len(bursts)
+        if not n:
+            return
+        t = np.asarray(times_ns, dtype=np.int64)
+        lens = np.fromiter((len(b) for b in bursts), np.int64, n)
+        dur = np.rint(lens * self.char_ns).astype(np.int64)
+        start = np.maximum(t, self.busy_until_ns)
+        if n > 1 and np.any(start[1:] < start[:-1] + dur[:-1]):      # back to back: wait in turn
+            busy = self.busy_until_ns
+            for k in range(n):
+                start[k] = max(int(t[k]), busy)
+                busy = int(start[k] + dur[k])
+        end = start + dur
+        self.busy_until_ns = int(end[-1])
+        self.bytes_sent += int(lens.sum())
+        for r in self.recorders:
+            r.write_many(start, b"".join(bursts), lens, np.full(n, self.baud))
+        q = self._series
+        was_idle = not q
+        q.extend(zip((end + int(round(self.char_ns))).tolist(), bursts))
+        if was_idle:
+            self.clock.at(max(q[0][0], self.clock.now_ns), self._deliver_series)
+
+    def _deliver_series(self):
+        q = self._series
+        idle, data = q.popleft()
+        for baud_of, cb in self.receivers:
+            cb(idle, self._payload(data, baud_of()))
+        if q:
+            self.clock.at(max(q[0][0], self.clock.now_ns), self._deliver_series)
 
     def connect(self, callback, baud_of=None):
         """Deliver bursts to ``callback(t_ns, data)``; ``baud_of()`` is the receiver's baud."""

@@ -15,7 +15,7 @@ import numpy as np
 
 from mcu_twin.drivers import dsp3100 as dsp_proto, hmr2300 as hmr_proto, neo6 as neo_proto
 from hil import sensors
-from hil.clock import NS_PER_S, SimClock
+from hil.clock import NS_PER_S, SameInstant, SimClock
 from hil.devices.ads1282 import Ads1282, CONV_NS
 from hil.devices.dsp3100 import Dsp3100
 from hil.devices.hmr2300 import Hmr2300
@@ -40,6 +40,9 @@ class World:
         self.adcs = [Ads1282(i, sc.accel, sc.thermal, seed, noise, dead=(f.dead_adc == i),
                              stops_at_s=f.adc_stops_at_s if f.adc_stops_axis == i else None, clock=self.clock)
                      for i in range(3)]
+        drdy = SameInstant(self.clock)                  # one conversion clock: simultaneous DRDY edges
+        for adc in self.adcs:
+            adc.events = drdy
         self.mag_model = sensors.MagModel(sc.mag, sensors.rng_for(seed, "mag"), noise)
         self.mag_tx = UartLine(self.clock, hmr_proto.BAUD, hmr_proto.BITS_PER_CHAR, "mag")
         self.mag_rx = UartLine(self.clock, hmr_proto.BAUD, hmr_proto.BITS_PER_CHAR, "mcu->mag")
@@ -59,7 +62,7 @@ class World:
     # -------------------------------------------------------------- truth access
     def _node(self, t_s):
         c = self.chunk
-        return int(np.clip(round((t_s - c.t[0]) / c.dt), 0, len(c.t) - 1))
+        return min(max(int(round((t_s - c.t[0]) / c.dt)), 0), len(c.t) - 1)
 
     def _mag_counts(self, t_s):
         return self.mag_model.counts(t_s, self.chunk.c_nb[self._node(t_s)])
@@ -90,9 +93,8 @@ class World:
                         self.gyro_recorders[i].write_many(t_ns, frames.tobytes(), np.full(len(t_ns), 5),
                                                           np.full(len(t_ns), dsp_proto.BAUD))
                 else:
-                    line = self.gyro_lines[i]
-                    for t, fr in zip(t_ns.tolist(), frames):
-                        self.clock.at(t, line.send, t, fr.tobytes())
+                    b = frames.tobytes()
+                    self.gyro_lines[i].send_series(t_ns.tolist(), [b[k:k + 5] for k in range(0, len(b), 5)])
             for adc in self.adcs:
                 adc.prepare(self.integ_f, t_end)
             if self.adc_recorders:

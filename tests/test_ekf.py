@@ -135,3 +135,22 @@ def test_magnetometer_jacobian_includes_the_tilt_coupling():
     assert abs(h[IA]) == pytest.approx(math.tan(inc), rel=1e-3)       # roll error: tan(I)
     assert abs(h[IA + 1]) < 1e-4                                      # pitch at heading 0: no coupling
     assert ek._mag_heading(m_b, 0.0, 0.0) == 0.0
+
+
+def _yaw_after_ramp(rate_of_t):
+    """Yaw [rad] after 1 s of 100 Hz point samples of a body z rate (level, at rest, 50 deg N)."""
+    e = Ekf()
+    e.init(0.0, 50.0 * DEG, 14.0 * DEG, 300.0, 0.0, 0.0, 0.0, [0.0] * 3, 1.0, 0.05, (1e-4,) * 3, 1e-6, 1e-3)
+    f = (0.0, 0.0, -earth.gravity(50.0 * DEG, 300.0))
+    for k in range(0, 101):
+        t = k / 100.0
+        e.predict(t, (0.0, 0.0, rate_of_t(t)), f)
+    return e.euler()[2]
+
+
+def test_attitude_integration_has_no_half_sample_lead():
+    """A yaw rate ramping at 0.1 rad/s^2 from t = 0: the filter's yaw at t = 1 s is the integral,
+    0.05 rad.  The rectangle rule with the newer sample leads by rate * dt / 2 = 5e-4 rad (a 5 ms
+    time-tag error: in a turn that is twice the yaw sigma and broke the NEES bar)."""
+    yaw = _yaw_after_ramp(lambda t: 0.1 * t) - _yaw_after_ramp(lambda t: 0.0)
+    assert abs(yaw - 0.05) < 2e-6, yaw

@@ -34,6 +34,27 @@ def test_status_sequence_info_and_requests():
     assert sf.info_message() == rig.jn.info[0]
 
 
+def test_jsd_side_in_a_second_process_gives_the_same_bytes():
+    """parallel=True (world + JSD forked, frames and truth streamed per chunk) against one process:
+    the same VCP bytes, decoded records and truth, also across a resumed run with a host request."""
+    sc = scenarios.get("drive")
+    got = []
+    for parallel in (False, True):
+        rig = SystemRig(sc, seed=2, jn_kwargs={"init_s": 5.0, "layout": "extended"}, parallel=parallel)
+        tr = TruthRecorder(100)
+        rig.world.observers.append(tr)
+        rig.run(12.0)
+        rig.request(1)
+        rig.run(25.0)
+        rig.close()
+        got.append((bytes(rig.vcp_bytes), rig.records, tr.arrays()["lat_deg"], rig.jsd_stats, rig.texts))
+    (b1, r1, lat1, s1, t1), (b2, r2, lat2, s2, t2) = got
+    assert len(b1) > 200_000 and b1 == b2 and repr(r1) == repr(r2) and t1 == t2       # (NaN != NaN: by repr)
+    assert sum(1 for _, f in t2 if f[0] == "002") == 2       # the start-up info and the answer
+    assert np.array_equal(lat1, lat2) and len(lat1) == 2501
+    assert s1 == s2 and s1["can_frames"] > 15000
+
+
 def test_sensor_data_lost_and_recovery():
     sc = scenarios.get("drive")
     rig = SystemRig(sc, seed=2, jn_kwargs={"init_s": 3.0}, jsd_kwargs={"can_faults": ((6.0, 0.5),)})
@@ -66,10 +87,10 @@ def test_accuracy_bars_on_the_default_drive(drives, seed):
     assert rep["pos_h_rmse_m"] <= 1.0, rep
     assert rep["yaw_rmse_deg"] <= 0.3, rep
     assert rep["roll_rmse_deg"] <= 0.05 and rep["pitch_rmse_deg"] <= 0.05, rep
-    # Issue 4's consistency bar is >= 0.9 of epochs in the 95 % band: NOT met.  Measured on seeds
-    # 1/2/3: 0.860/0.847/0.847 (the filter is conservative: 5-14 % of epochs below the band).
-    # This checks the level reached, so a regression shows; the gap is reported, not hidden.
-    assert nees_frac >= 0.8, nees_frac
+    # the filter knows how good it is: NEES inside the 95 % chi-square band for >= 90 % of epochs
+    # (seeds 1-5 measured 0.93-0.97; a 5 ms time-tag error in the attitude, as the rectangle rule
+    # made before the trapezoid, gives 0.86)
+    assert nees_frac >= 0.9, nees_frac
 
 
 def test_a_30_s_gps_outage_adds_at_most_3_m():
@@ -138,3 +159,28 @@ def test_both_units_in_micropython_on_90_s(tmp_path):
     b = mpy_jsd.replay_jn(rig, str(tmp_path / "jn.bin"), unit_kwargs=kw)
     assert b["within_float32"] and b["vcp_bytes"] > 400_000     # 30 s of 143-byte messages after the 60 s init
     assert b["messages"] > 2900 and b["max_rel_diff"] <= 2.0 ** -23       # ~29.5 s of 100 Hz messages
+
+
+def _jn_stream(rows):
+    """Info message + data messages of the extended layout, as the JN writes them."""
+    from mcu_twin.units.jn import EXTENDED_FIELDS
+    enc = sf.DataEncoder(sf.Layout(EXTENDED_FIELDS))
+    return sf.info_message(EXTENDED_FIELDS) + b"".join(bytes(enc.encode(r)) for r in rows)
+
+
+def test_output_comparison_is_float32_rounding_at_the_field_scale():
+    """The MicroPython check passes last-bit noise of a value crossing zero, and catches a real
+    difference: 1e-5 of the field's range in one pitch value."""
+    from mcu_twin.units.jn import EXTENDED_FIELDS
+    n = len(EXTENDED_FIELDS)
+    rows = [[10 * k] + [float(k + 1)] * (n - 1) for k in range(50)]      # time[ms] is an integer
+    k_pitch = [f for f, _ in EXTENDED_FIELDS].index("PITCH[deg]")
+    rows[3][k_pitch] = 6.0e-5
+    ref = _jn_stream(rows)
+    noisy = [list(r) for r in rows]
+    noisy[3][k_pitch] = 6.0e-5 * (1 + 2e-6)              # 1e-10 deg: far below float32 of a 50 deg range
+    assert mpy_jsd.compare_serial(ref, _jn_stream(noisy))["within_float32"]
+    bad = [list(r) for r in rows]
+    bad[20][k_pitch] += 50.0 * 1e-5
+    with pytest.raises(mpy_jsd.ReplayMismatch, match="PITCH"):
+        mpy_jsd.compare_serial(ref, _jn_stream(bad))

@@ -19,7 +19,7 @@ def rig20():
 
 def test_micropython_jsd_equals_cpython_on_20_s(rig20, tmp_path):
     res = mpy_jsd.replay(rig20, str(tmp_path / "ev.bin"))
-    assert res["events"] == rig20.hal.events > 300000
+    assert res["events"] == rig20.hal.events > 250000             # port events incl. main-loop passes
     assert res["can_frames"] == len(rig20.can.sent) > 12000          # ~6.4 frames per 10 ms cycle
     assert res["max_abs_diff"] <= 1e-6                      # float32 rounding at most (observed: identical)
 

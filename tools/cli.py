@@ -105,7 +105,7 @@ def cmd_demo(a):
         raise CliError("--mavlink: the MAVLink publisher is not built yet (ROADMAP: mavlink_out)")
     out = _out_dir(a.out)
     rep = demo.run(sc, duration, a.seed, out, progress=not a.quiet, mode=a.mode,
-                   mcu_runtime=a.mcu_runtime, plot=not a.no_plots)
+                   mcu_runtime=a.mcu_runtime, plot=not a.no_plots, processes=a.processes)
     demo.print_summary(rep, sys.stdout)
     print(f"wrote {out}/capture.bin, {out}/{rep['log']}, {out}/truth.mat, {out}/report.json"
           + ("" if a.no_plots else ", track.png, errors.png, headings.png"))
@@ -143,6 +143,8 @@ def build_parser():
                    help="micropython: also run both units in a real MicroPython and compare")
     d.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario parameter (JSON value)")
     d.add_argument("--mavlink", default=None, metavar="URL", help="(not built yet) publish MAVLink")
+    d.add_argument("--processes", type=int, default=2, choices=[1, 2],
+                   help="2 (default): world + JSD in a second process, identical output (1 with --mcu-runtime micropython)")
     d.add_argument("--no-plots", action="store_true")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
     d.set_defaults(func=cmd_demo)

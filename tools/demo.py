@@ -25,10 +25,15 @@ from tools import matlog, plots
 from tools.progress import Progress
 
 
-def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runtime="cpython", plot=True):
+def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runtime="cpython", plot=True,
+        processes=2):
+    """``processes=2``: the JSD side in a second process (the same bytes, ~1.3x faster on two cores);
+    the MicroPython check needs one."""
     cap = os.path.join(out_dir, "capture.bin")
     jn_kw = {"layout": "extended", "declination_deg": scenario.mag.declination_deg, "mode": mode}
-    rig = SystemRig(scenario, seed, capture=cap, jn_kwargs=jn_kw, record_hal=(mcu_runtime == "micropython"))
+    mpy = mcu_runtime == "micropython"
+    rig = SystemRig(scenario, seed, capture=cap, jn_kwargs=jn_kw, record_hal=mpy,
+                    parallel=(processes > 1 and not mpy))
     uart_cap = open(os.path.join(out_dir, "uart_capture.bin"), "wb")
     rig.uart_line.connect(lambda t, d: uart_cap.write(d))
     truth = TruthRecorder(100)

@@ -36,6 +36,7 @@ class Ads1282:
     def __init__(self, axis, acc, thermal, seed, noise=True, dead=False, stops_at_s=None, clock=None):
         rng = sensors.rng_for(seed, f"adc{axis}")
         self.axis, self.acc, self.thermal, self.clock = axis, acc, thermal, clock
+        self.events = clock        # where DRDY edges are scheduled (the world shares one SameInstant)
         # the three ADCs share one 4.096 MHz clock: conversions at the same instants (SPEC 3.2)
         self.phase_ns = int(sensors.rng_for(seed, "adc-clock").integers(0, CONV_NS))
         self.row = np.linalg.inv(sensors.sem_ts(acc.sem))[axis]
@@ -133,7 +134,11 @@ class Ads1282:
         start, old, new = self.settle
         k = n - start
         if k >= proto.SETTLE_CONVERSIONS:
-            return self._input_code(n, new)
+            if new == 1 or new == 2:        # settled on an input: the prepared code (inlined ``code``)
+                c = self.ch[new - 1]
+                i = n - self.n0
+                return int(c[i if i < len(c) else len(c) - 1])
+            return 0
         a = max(0, k) / proto.SETTLE_CONVERSIONS
         return int(round((1 - a) * self._input_code(n, old) + a * self._input_code(n, new)))
 
@@ -156,14 +161,23 @@ class Ads1282:
             self.power_up()
             self._restart_filter(t_high_ns, 1)
 
-    def transfer(self, t_ns, tx):
-        """One chip-select assertion: MOSI bytes ``tx`` at ``t_ns`` -> MISO bytes."""
-        n = len(tx)
-        if not self.answering(t_ns):
+    def transfer(self, t_ns, tx, n=None):
+        """One chip-select assertion: MOSI bytes ``tx[:n]`` (default: all) at ``t_ns`` -> MISO bytes."""
+        if n is None:
+            n = len(tx)
+        until = 0 if self.dead else self.stops_at_ns
+        if until is not None and t_ns >= until:
             return b"\xff" * n
+        out = self.out
+        if len(out) == 4 and n == 4:    # the hot paths: the latched word read on DRDY ...
+            self.out = b""
+            return out
+        if n == 1 and not out and tx[0] == proto.CMD_RDATA and self.drdy_cb is not None:
+            self._rdata(t_ns)           # ... and a lone RDATA
+            return b"\x00"
         rx = bytearray(n)
         i = 0
-        if self.out:                    # a latched word is being shifted out
+        if out:                         # a latched word is being shifted out
             m = min(n, len(self.out))
             rx[:m] = self.out[:m]
             self.out = self.out[m:]
@@ -184,13 +198,7 @@ class Ads1282:
             elif cmd in (proto.CMD_SYNC, proto.CMD_SYNC | 1):
                 self._restart_filter(t_ns, self._mux())
             elif cmd == proto.CMD_RDATA:
-                nxt = self.latest_conversion(t_ns) + 1
-                self.latched = nxt
-                t_drdy = self.conversion_time_ns(nxt)
-                if self.clock is not None and self.drdy_cb is not None:
-                    self.clock.at(t_drdy, self._drdy_fall, nxt)
-                else:
-                    self.out = _word(self.value_at(nxt))
+                self._rdata(t_ns)
             elif cmd & 0xE0 in (proto.CMD_RREG, proto.CMD_WREG) and i < n:
                 addr, count = cmd & 0x1F, (tx[i] & 0x1F) + 1
                 i += 1
@@ -211,8 +219,17 @@ class Ads1282:
                         i += 1
         return bytes(rx)
 
+    def _rdata(self, t_ns):
+        """RDATA: latch the next conversion; DRDY falls at its instant (or, unwired, it is ready now)."""
+        nxt = self.latest_conversion(t_ns) + 1
+        self.latched = nxt
+        if self.clock is not None and self.drdy_cb is not None:
+            self.events.at(self.conversion_time_ns(nxt), self._drdy_fall, nxt)
+        else:
+            self.out = _word(self.value_at(nxt))
+
     def _drdy_fall(self, n):
-        self.out = _word(self.value_at(n))
+        self.out = (self.value_at(n) & 0xFFFFFFFF).to_bytes(4, "big")
         self.drdy_cb(self.axis)
 
 

@@ -82,32 +82,48 @@ class Decimator:
         self.acc = array("f", [0.0] * (self.k * nch))
         self.out = array("f", [0.0] * nch)
         self.n = 0                                                 # index of the next input sample
+        # input n = q d + p contributes to outputs j = q + m (m = 0, 1, ...) with tap
+        # h[m d + d - 1 - p]: the taps of each phase p, fixed once
+        d, nt = decimation, self.n_taps
+        self.phase_taps = tuple(tuple(self.h[o] for o in range(d - 1 - p, nt, d)) for p in range(d))
 
     def push(self, x):
         n = self.n
         d = self.d
         k = self.k
-        nt = self.n_taps
-        h = self.h
-        acc = self.acc
         nch = self.nch
-        # outputs j are due at input index n_j = j*d + d - 1; pending: n_j in [n, n + nt - 1]
-        j = n // d
-        nj = j * d + d - 1
-        while nj - n < nt:
-            c = h[nj - n]
-            base = (j % k) * nch
-            for ch in range(nch):
-                acc[base + ch] += c * x[ch]
-            j += 1
-            nj += d
+        acc = self.acc
+        q = n // d
+        p = n - q * d
+        j = q % k
+        if nch == 6:                        # the JSD's 3 accelerations + 3 rates, unrolled
+            x0, x1, x2, x3, x4, x5 = x[0], x[1], x[2], x[3], x[4], x[5]
+            for c in self.phase_taps[p]:
+                b = j * 6
+                acc[b] += c * x0
+                acc[b + 1] += c * x1
+                acc[b + 2] += c * x2
+                acc[b + 3] += c * x3
+                acc[b + 4] += c * x4
+                acc[b + 5] += c * x5
+                j += 1
+                if j == k:
+                    j = 0
+        else:
+            for c in self.phase_taps[p]:
+                b = j * nch
+                for ch in range(nch):
+                    acc[b + ch] += c * x[ch]
+                j += 1
+                if j == k:
+                    j = 0
         self.n = n + 1
-        if n % d == d - 1:                                          # output j = n // d is complete
-            base = ((n // d) % k) * nch
+        if p == d - 1:                                              # output q is complete
+            b = (q % k) * nch
             out = self.out
             for ch in range(nch):
-                out[ch] = acc[base + ch]
-                acc[base + ch] = 0.0
+                out[ch] = acc[b + ch]
+                acc[b + ch] = 0.0
             return True
         return False
 

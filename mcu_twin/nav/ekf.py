@@ -32,7 +32,9 @@ class EkfParams:
     def __init__(self):
         self.q_g = (0.0648 * DEG / 60.0) ** 2          # gyro ARW^2 [rad^2/s]
         self.q_a = (0.012671 / 60.0) ** 2              # accelerometer VRW^2 [(m/s)^2/s]
-        self.q_bg = (0.05 * DEG / 3600.0) ** 2         # gyro bias random walk [(rad/s)^2/s]
+        # gyro bias random walk [(rad/s)^2/s]: the DSP-3100's flicker (B = 0.347 deg/h) as the random
+        # walk of equal Allan deviation at tau = 250 s, K = 0.664 B sqrt(3 / tau) = 0.025 deg/h/sqrt(s)
+        self.q_bg = (0.025 * DEG / 3600.0) ** 2
         self.q_ba = (5e-6 * 9.80665) ** 2 / 30.0       # accelerometer bias random walk [(m/s^2)^2/s]
         self.gps_tc_slow = 100.0                       # [s]
         self.gps_sig_slow = (0.3, 0.3, 1.0)            # [m] N, E, D
@@ -100,6 +102,9 @@ class Ekf:
         self.bg = [0.0, 0.0, 0.0]
         self.ba = [0.0, 0.0, 0.0]
         self.e_gps = [0.0, 0.0, 0.0]
+        self.w_prev = [0.0, 0.0, 0.0]       # the previous IMU sample: body rate [rad/s], specific force [m/s^2]
+        self.f_prev = [0.0, 0.0, 0.0]
+        self.have_prev = False
         self.t = 0.0
         self.h_t = array("d", [0.0] * HIST)
         self.h_lat = array("d", [0.0] * HIST)
@@ -160,6 +165,7 @@ class Ekf:
         self.h_n = 0
         self._acc_T = 0.0
         self._acc_n = 0
+        self.have_prev = False
         self.running = True
         self._push_history()
 
@@ -167,7 +173,11 @@ class Ekf:
     def predict(self, t, w_b, f_b):
         """Advance to time ``t`` [s] with body rate ``w_b`` [rad/s] and specific force ``f_b`` [m/s^2]."""
         dt = t - self.t
-        if dt <= 0.0:
+        if dt <= 0.0:                      # a sample at the filter's time: the start of the next interval
+            for i in range(3):
+                self.w_prev[i] = w_b[i]
+                self.f_prev[i] = f_b[i]
+            self.have_prev = True
             return
         self.t = t
         lat, h, v = self.lat, self.h, self.v
@@ -176,12 +186,26 @@ class Ekf:
         om = earth.OMEGA_E
         wie = (om * cl, 0.0, -om * sl)
         wen = (v[1] / (rn + h), -v[0] / (rm + h), -v[1] * sl / cl / (rn + h))
-        wx = w_b[0] - self.bg[0]
-        wy = w_b[1] - self.bg[1]
-        wz = w_b[2] - self.bg[2]
-        fx = f_b[0] - self.ba[0]
-        fy = f_b[1] - self.ba[1]
-        fz = f_b[2] - self.ba[2]
+        # the samples are point values at their times (FIR-smoothed): over [t_prev, t] the mean is
+        # the trapezoid of the two (a rectangle with the newer one would lead by dt/2 -- 5 ms of yaw in a turn)
+        wp, fp = self.w_prev, self.f_prev
+        if not self.have_prev:
+            for i in range(3):
+                wp[i] = w_b[i]
+                fp[i] = f_b[i]
+            self.have_prev = True
+        wx = 0.5 * (w_b[0] + wp[0]) - self.bg[0]
+        wy = 0.5 * (w_b[1] + wp[1]) - self.bg[1]
+        wz = 0.5 * (w_b[2] + wp[2]) - self.bg[2]
+        fx = 0.5 * (f_b[0] + fp[0]) - self.ba[0]
+        fy = 0.5 * (f_b[1] + fp[1]) - self.ba[1]
+        fz = 0.5 * (f_b[2] + fp[2]) - self.ba[2]
+        for i in range(3):
+            wp[i] = w_b[i]
+            fp[i] = f_b[i]
+        # the specific force in the mid-interval body frame: f + (theta x f) / 2, theta = w dt
+        hx, hy, hz = 0.5 * wx * dt, 0.5 * wy * dt, 0.5 * wz * dt
+        fx, fy, fz = fx + hy * fz - hz * fy, fy + hz * fx - hx * fz, fz + hx * fy - hy * fx
         c = quat_to_dcm(self.q)
         fn = (c[0][0] * fx + c[0][1] * fy + c[0][2] * fz,
               c[1][0] * fx + c[1][1] * fy + c[1][2] * fz,

@@ -8,8 +8,9 @@ Interrupt-like callbacks copy CAN frames into the unit's data structure;
 * Status "Waiting for data of sensors" until CAN data flows; then the info
   message and "Start init 60 second"; after ``init_s`` of static data the
   alignment (nav/align.py) initialises the filter: "EKF start" (or "CF start").
-* Every SysTick (10 ms): the newest inertial sample (JSD run time - 25 ms FIR
-  delay) advances the filter; a new GPS fix (lossless 0x152/0x153 + altitude)
+* Every SysTick (10 ms): the newest inertial sample advances the filter (its
+  time: JSD run time - 25 ms FIR delay - 0.8 ms sensor age net of the whole-ms
+  time stamp, ``IMU_DELAY_S``); a new GPS fix (lossless 0x152/0x153 + altitude)
   is applied at its epoch (receipt - ``gps_latency_s``) against the filter's
   position history, and the GPS speed over ground (TYPE 16) of that epoch
   against the velocity history (above 2 m/s); the magnetometer heading (tilt-compensated, +declination)
@@ -38,7 +39,13 @@ from mcu_twin.nav.ekf import Ekf, IA, IP, IV
 
 DEG = math.pi / 180.0
 G0 = 9.80665
-FIR_DELAY_S = 0.025
+FIR_DELAY_S = 0.025        # [s] the JSD's 51-tap FIR at 1 kHz: (51 - 1) / 2 ms
+# [s] the gyro sample a JSD tick uses is the DSP-3100's mean over its 1 ms period (centre 0.5 ms before
+# its sample instant), received 0.29 ms later (5 bytes + idle at 230400 baud) and then waiting 0-1 ms
+# (mean 0.5) for the tick; the accelerations are 1.0 ms old (read on the previous tick's DRDY)
+SENSOR_AGE_S = 0.0013
+# [s] IMU time = JSD run time (whole ms, the tick is on average 0.5 ms later) - FIR delay - sensor age
+IMU_DELAY_S = FIR_DELAY_S + SENSOR_AGE_S - 0.0005
 MAG_AGE_JITTER_S = 0.0029   # [s] the magnetometer sample waits 0..10 ms for the next JSD cycle
 
 EXTENDED_FIELDS = tuple((n, 10 if n in ("LAT[deg]", "LON[deg]") else t) for n, t in sf.THESIS_FIELDS) + (
@@ -55,7 +62,7 @@ ST_LOST = 3
 
 class Jn:
     def __init__(self, ports, declination_deg=3.8, gps_latency_s=0.072, mag_latency_s=0.010,
-                 init_s=60.0, mode="ekf", layout="thesis", mag_sigma_deg=0.2, lost_ms=100,
+                 init_s=60.0, mode="ekf", layout="thesis", mag_sigma_deg=0.1, lost_ms=100,
                  gps_speed_sigma=0.05):
         self.p = ports
         self.declination = declination_deg * DEG
@@ -63,6 +70,8 @@ class Jn:
         self.mag_latency = mag_latency_s
         self.init_s = init_s
         self.mode = mode
+        # heading noise [rad]: the HMR-2300's 0.1 mGauss noise over the 197 mGauss horizontal field is
+        # 0.03 deg; 0.1 deg leaves a factor 3 for the calibration residuals of a real installation
         self.mag_sigma = mag_sigma_deg * DEG
         self.gps_speed_sigma = gps_speed_sigma
         self.lost_ms = lost_ms
@@ -199,7 +208,7 @@ class Jn:
                 self._output(now_us)
             return
         self.new_sample = False
-        t = self.jsd_ms / 1000.0 - FIR_DELAY_S
+        t = self.jsd_ms / 1000.0 - IMU_DELAY_S
         w = (self.gyr[0] * DEG, self.gyr[1] * DEG, self.gyr[2] * DEG)
         f = (self.acc[0] * G0, self.acc[1] * G0, self.acc[2] * G0)
         if st == ST_WAITING:
@@ -260,7 +269,7 @@ class Jn:
         e = self.ekf
         if self.gps_new:
             self.gps_new = False
-            t_fix = t + FIR_DELAY_S - (now_us - self.gps_rx_us) / 1e6 - self.gps_latency
+            t_fix = t + IMU_DELAY_S - (now_us - self.gps_rx_us) / 1e6 - self.gps_latency
             self.t_fix = t_fix
             nav.update_gps(t_fix, self.gps_lat * DEG, self.gps_lon * DEG, self.gps_alt)
         if self.speed_new and self.t_fix is not None:
@@ -269,7 +278,7 @@ class Jn:
         if self.have_mag and self.mag_count >= 10 and not self.mag_pending:
             self.mag_count = 0
             self.mag_pending = True
-            self.mag_t = t + FIR_DELAY_S - (now_us - self.mag_rx_us) / 1e6 - self.mag_latency
+            self.mag_t = t + IMU_DELAY_S - (now_us - self.mag_rx_us) / 1e6 - self.mag_latency
             self.mag_m = (self.mag[0], self.mag[1], self.mag[2])
         if self.mag_pending and e.t >= self.mag_t:
             self.mag_pending = False

@@ -65,6 +65,7 @@ class Jsd:
         self.y3 = array("f", [0.0] * 3)
         self.u3 = array("f", [0.0] * 3)
         self.tau = array("f", [0.0] * 3)
+        self.d_acc = [0.0, 0.0, 0.0]      # dA(tau) per axis [V], double as computed (SPEC 4.1)
         self.temp_c = array("f", [0.0] * 3)
         self.slow_val = array("f", [0.0] * len(SLOW_ORDER))
         self.lat = 0.0                 # double: the lossless frames
@@ -86,6 +87,7 @@ class Jsd:
         self.cycles_skipped = 0
         self.frames_sent = 0
         self.now_us = 0
+        self.quiet = False
         for i in range(3):
             ports.gyro_uarts[i].on_rx(self._gyro_rx_handler(i))
         if not imu_only:
@@ -149,6 +151,10 @@ class Jsd:
         if not self.can_ok and now_ms - self.can_retry_ms >= CAN_RETRY_MS:
             self.can_retry_ms = now_ms
             self.can_ok = True          # try again; the next error stops it again
+        # nothing for the main loop to do until the next tick or a driver/CAN callback: a gyro
+        # burst or DRDY edge alone changes no state the main loop serves (hosts may skip that pass)
+        self.quiet = (self.synced and self.can_ok and (self.mag is None or self.mag.state != hmr2300.ST_CONFIG)
+                      and (self.gps is None or self.gps.state >= neo6.G_RUNNING))
 
     def _on_tick(self, now_us):
         self.ticks += 1
@@ -158,6 +164,8 @@ class Jsd:
             for i in range(3):
                 if (adc.temp_new >> i) & 1:
                     self.tau[i] = adc.temp_count[i] * ads1282.LSB_V
+                    # dA(tau) [V] changes only with the temperature (1 Hz): once per reading, not per tick
+                    self.d_acc[i] = tempcomp.delta_a(self.temp_d[i], self.tau[i] - self.tau_ref)
                     self.temp_c[i] = adc.temp_count[i] * ads1282.HSCA_T - ads1282.KELVIN_OFFSET
                     self.slow_val[i] = self.temp_c[i]
                     self.slow_pending |= 1 << i
@@ -168,15 +176,16 @@ class Jsd:
         if self.gps is not None and self.gps.nmea.new:
             self._gps_update()
         working = 0b111 & ~adc.failed
-        if adc.state != ads1282.S_RUN or (self.temp_have & working) != working or not self._gyros_ready():
+        g = self.gyro
+        if (adc.state != ads1282.S_RUN or (self.temp_have & working) != working
+                or g[0].good == 0 or g[1].good == 0 or g[2].good == 0):
             return
         y3 = self.y3
         bias = self.sem_acc[1]
+        d_acc = self.d_acc
         for i in range(3):
             if (working >> i) & 1:
-                v = adc.acc_count[i] * ads1282.LSB_V
-                v -= tempcomp.delta_a(self.temp_d[i], self.tau[i] - self.tau_ref)
-                y3[i] = v / ads1282.V_PER_G
+                y3[i] = (adc.acc_count[i] * ads1282.LSB_V - d_acc[i]) / ads1282.V_PER_G
             else:
                 y3[i] = bias[i]          # a failed axis adds nothing to the others through the SEM
         sem.apply(self.sem_acc, y3, self.u3)
@@ -201,10 +210,6 @@ class Jsd:
         if self.gps is not None and self.gps.state == neo6.G_FAILED:
             st |= cf.STATUS_GPS
         return st
-
-    def _gyros_ready(self):
-        g = self.gyro
-        return g[0].good > 0 and g[1].good > 0 and g[2].good > 0
 
     def _gps_update(self):
         nm = self.gps.nmea
