@@ -41,8 +41,9 @@ VCP_BAUD = 12_000_000
 class SystemRig:
     def __init__(self, scenario, seed=1, noise=True, capture=None, jn_kwargs=None, jsd_kwargs=None, host_port="vcp",
                  record_hal=False, parallel=False):
-        if parallel and record_hal:
-            raise ValueError("the MicroPython replay needs the JSD side in this process (parallel=False)")
+        if parallel and (record_hal or (jsd_kwargs or {}).get("can_log") or (jsd_kwargs or {}).get("can_bus")):
+            raise ValueError("the MicroPython replay and CAN logs/buses need the JSD side in this process "
+                             "(parallel=False)")
         self.jsd = JsdRig(scenario, seed, noise=noise, **(jsd_kwargs or {}))
         self.jsd.unit_kwargs = (jsd_kwargs or {}).get("unit_kwargs")
         self.world = w = self.jsd.world
@@ -137,7 +138,10 @@ class SystemRig:
         conn = self._conn
         conn.send(("run", until_s))
         while True:
-            msg = conn.recv()
+            try:
+                msg = conn.recv()
+            except EOFError:
+                msg = ("error", "the process ended without a word")
             if msg[0] == "chunk":
                 _, t_ns, frames, chunk = msg
                 self._advance(t_ns, frames)
