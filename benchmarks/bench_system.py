@@ -4,7 +4,7 @@ Prints, from one run: the real-time factor of the whole system under CPython, in
 the JSD side in a second process (identical output), and of the world alone and world + JSD for the
 split; the MicroPython replay speed of both units, and the cost
 of one JN 10 ms cycle (filter prediction + covariance every 10th + GPS/heading updates + output)
-measured inside MicroPython on the recorded traffic.  Usage: python benchmarks/bench_system.py [S]
+measured inside MicroPython on the recorded traffic.  Usage: python benchmarks/bench_system.py [S [ROUNDS]]
 """
 import os
 import sys
@@ -36,11 +36,18 @@ def main():
     dur = float(sys.argv[1]) if len(sys.argv) > 1 else 120.0
     sc = scenarios.get("drive")
     kw = {"layout": "extended", "declination_deg": sc.mag.declination_deg}
+    rounds = int(sys.argv[2]) if len(sys.argv) > 2 else 3
+    best = {}
     with tempfile.TemporaryDirectory() as d:
-        s = simulate.run(scenarios.get("drive"), dur, 1, d, progress=False)
-        t_jsd, _ = _timed(lambda: JsdRig(scenarios.get("drive"), 1).run(dur))
-        t_one, one = _timed(lambda: _system(dur, kw, False))
-        t_two, two = _timed(lambda: _system(dur, kw, True))
+        for _ in range(rounds):            # the four runs side by side, best of each over the rounds
+            for name, fn in (("world", lambda: simulate.run(scenarios.get("drive"), dur, 1, d, progress=False)),
+                             ("jsd", lambda: JsdRig(scenarios.get("drive"), 1).run(dur)),
+                             ("one", lambda: _system(dur, kw, False)),
+                             ("two", lambda: _system(dur, kw, True))):
+                t, out = _timed(fn)
+                if name not in best or t < best[name][0]:
+                    best[name] = (t, out)
+        (t_world, _), (t_jsd, _), (t_one, one), (t_two, two) = (best[k] for k in ("world", "jsd", "one", "two"))
         same = bytes(one.vcp_bytes) == bytes(two.vcp_bytes)
         rig = _system(dur, kw, False, record_hal=True)            # the port traffic for the replays (not timed)
         t_mj, a = _timed(lambda: mpy_jsd.replay(rig.jsd, os.path.join(d, "jsd.bin")))
@@ -49,7 +56,8 @@ def main():
     run_s = dur - 60.0
     print(f"drive, {dur:.0f} s simulated (EKF from 60 s); CPython {sys.version.split()[0]}, MicroPython 1.27 WebAssembly,"
           f" {os.cpu_count()} CPUs")
-    print(f"  world alone:                          {s['realtime_factor']:8.1f} x real time")
+    print(f"  (CPython runs: best of {rounds} rounds, run side by side)")
+    print(f"  world alone:                          {dur / t_world:8.1f} x real time")
     print(f"  world + JSD:                          {dur / t_jsd:8.1f} x real time")
     print(f"  whole system, one process:            {dur / t_one:8.1f} x real time")
     print(f"  whole system, JSD side in a 2nd one:  {dur / t_two:8.1f} x real time   (goal >= 30x; "
