@@ -73,25 +73,22 @@ class HalRecorder:
             return ok
         p.can.send = send
 
-        def service():
-            self._add(b"V" + struct.pack("<q", rig.world.clock.now_ns // 1000))
-            unit.service(rig.world.clock.now_ns // 1000)
+        self._wrap_service(unit)
+        inner_drdy = unit.adc.on_drdy
 
-        def service_unless_quiet():
-            if not unit.quiet:
-                service()
-        rig._service = service
-        rig._service_unless_quiet = service_unless_quiet
-        for k, u in enumerate(uarts):
-            u.after = service_unless_quiet if k < 3 else service
-        p.tick_timer.after = service
-
-        def drdy(i):
+        def on_drdy(i):
             self._add(b"D" + bytes((i,)))
-            unit.adc.on_drdy(i)
-            service_unless_quiet()
-        for adc in rig.world.adcs:
-            adc.drdy_cb = drdy
+            inner_drdy(i)
+        unit.adc.on_drdy = on_drdy
+
+    def _wrap_service(self, unit):
+        """Every main-loop pass (V), wherever the rig calls it from."""
+        inner = unit.service
+
+        def service(now_us):
+            self._add(b"V" + struct.pack("<q", now_us))
+            inner(now_us)
+        unit.service = service
 
     def _wrap_timer_start(self, inner_start):
         """Timer start (M) and every tick (T) of the timer it starts."""
@@ -124,7 +121,7 @@ class HalRecorder:
 
     def attach_jn(self, srig):
         """Wrap a SystemRig's JN ports (call before the JN's ``start``)."""
-        p, unit, clock = srig.ports, srig.jn, srig.clock
+        p, unit = srig.ports, srig.jn
         can_cb = p.can._rx_cb
 
         def can_rx(can_id, data, n):
@@ -136,10 +133,4 @@ class HalRecorder:
                 port._rx_cb = self._wrap_rx(k, port._rx_cb)
             port.write = self._wrap_write(k, port.write)
         p.systick.start = self._wrap_timer_start(p.systick.start)
-
-        def service():
-            self._add(b"V" + struct.pack("<q", clock.now_ns // 1000))
-            unit.service(clock.now_ns // 1000)
-        srig._service = service
-        for port in (p.can, p.uart, p.vcp, p.systick):
-            port.after = service
+        self._wrap_service(unit)

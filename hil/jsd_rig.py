@@ -36,31 +36,27 @@ class JsdRig:
         self.ports = p
         self.unit = Jsd(p, imu_only=imu_only, boot_wait_us=int(boot_wait_s * 1e6), **(unit_kwargs or {}))
         unit = self.unit
-        unit_service, clock = unit.service, w.clock
 
         def service():
-            unit_service(clock.now_ns // 1000)
+            unit.service(clock.now_ns // 1000)
 
         def service_unless_quiet():             # after a gyro burst or DRDY: nothing to serve when quiet
             if not unit.quiet:
-                unit_service(clock.now_ns // 1000)
-        self._service = service
-        self._service_unless_quiet = service_unless_quiet
+                unit.service(clock.now_ns // 1000)
         bank = unit.adc
 
         def drdy(i):
             bank.on_drdy(i)
             service_unless_quiet()
-        self._drdy = drdy
         for u in p.gyro_uarts:
             u.after = service_unless_quiet
         for u in (p.mag_uart, p.gps_uart):
             u.after = service
         p.tick_timer.after = service
         for adc in w.adcs:
-            adc.drdy_cb = self._drdy
+            adc.drdy_cb = drdy
         # the main loop also runs when nothing interrupts (time-outs, retries: none while quiet)
-        clock.every(1_000_000, lambda t: self._service_unless_quiet())
+        clock.every(1_000_000, lambda t: service_unless_quiet())
         self.hal = None
         if record_hal:                                  # for the MicroPython replay (hil/mpy_jsd.py)
             from hil.hal_log import HalRecorder
