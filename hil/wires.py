@@ -32,19 +32,6 @@ class UartLine:
         self.baud = int(baud)
         self.char_ns = self.bits * NS_PER_S / self.baud
 
-    def _start(self, t_ns, data):
-        """Occupy the line for ``data`` from ``t_ns`` (or when it is free) and record it; returns its end [ns]."""
-        start = max(int(t_ns), self.busy_until_ns)
-        end = start + int(round(len(data) * self.char_ns))
-        self.busy_until_ns = end
-        self.bytes_sent += len(data)
-        for r in self.recorders:
-            r.write(start, data, self.baud)
-        return end
-
-    def _idle(self, end):
-        return end + int(round(self.char_ns))      # idle-line interrupt: one character time later
-
     def _payload(self, data, rx_baud):
         if rx_baud != self.baud:
             return garble(data, self.baud, rx_baud)
@@ -55,8 +42,13 @@ class UartLine:
         The receivers get it at its idle-line time."""
         if not data:
             return t_ns
-        end = self._start(t_ns, data)
-        idle = self._idle(end)
+        start = max(int(t_ns), self.busy_until_ns)
+        end = start + int(round(len(data) * self.char_ns))
+        self.busy_until_ns = end
+        self.bytes_sent += len(data)
+        for r in self.recorders:
+            r.write(start, data, self.baud)
+        idle = end + int(round(self.char_ns))         # idle-line interrupt: one character time later
         for baud_of, cb in self.receivers:
             self.clock.at(max(idle, self.clock.now_ns), cb, idle, self._payload(data, baud_of()))
         return end

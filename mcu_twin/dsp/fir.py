@@ -95,28 +95,16 @@ class Decimator:
         acc = self.acc
         q = n // d
         p = n - q * d
-        j = q % k
-        if nch == 6:                        # the JSD's 3 accelerations + 3 rates, unrolled
-            x0, x1, x2, x3, x4, x5 = x[0], x[1], x[2], x[3], x[4], x[5]
-            for c in self.phase_taps[p]:
-                b = j * 6
-                acc[b] += c * x0
-                acc[b + 1] += c * x1
-                acc[b + 2] += c * x2
-                acc[b + 3] += c * x3
-                acc[b + 4] += c * x4
-                acc[b + 5] += c * x5
-                j += 1
-                if j == k:
-                    j = 0
-        else:
-            for c in self.phase_taps[p]:
-                b = j * nch
-                for ch in range(nch):
-                    acc[b + ch] += c * x[ch]
-                j += 1
-                if j == k:
-                    j = 0
+        taps = self.phase_taps[p]
+        end = k * nch
+        for ch in range(nch):               # each pending output once: acc[(q + m) % k][ch] += h * x[ch]
+            xc = x[ch]
+            b = (q % k) * nch + ch
+            for c in taps:
+                acc[b] += c * xc
+                b += nch
+                if b >= end:
+                    b -= end
         self.n = n + 1
         if p == d - 1:                                              # output q is complete
             b = (q % k) * nch

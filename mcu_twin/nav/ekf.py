@@ -173,12 +173,10 @@ class Ekf:
     def predict(self, t, w_b, f_b):
         """Advance to time ``t`` [s] with body rate ``w_b`` [rad/s] and specific force ``f_b`` [m/s^2]."""
         dt = t - self.t
-        if dt <= 0.0:                      # a sample at the filter's time: the start of the next interval
-            for i in range(3):
-                self.w_prev[i] = w_b[i]
-                self.f_prev[i] = f_b[i]
-            self.have_prev = True
-            return
+        if dt <= 0.0 or not self.have_prev:    # a sample at the filter's time (or the first one)
+            self._keep_sample(w_b, f_b)        # starts the next interval
+            if dt <= 0.0:
+                return
         self.t = t
         lat, h, v = self.lat, self.h, self.v
         rm, rn = earth.radii(lat)
@@ -189,20 +187,13 @@ class Ekf:
         # the samples are point values at their times (FIR-smoothed): over [t_prev, t] the mean is
         # the trapezoid of the two (a rectangle with the newer one would lead by dt/2 -- 5 ms of yaw in a turn)
         wp, fp = self.w_prev, self.f_prev
-        if not self.have_prev:
-            for i in range(3):
-                wp[i] = w_b[i]
-                fp[i] = f_b[i]
-            self.have_prev = True
         wx = 0.5 * (w_b[0] + wp[0]) - self.bg[0]
         wy = 0.5 * (w_b[1] + wp[1]) - self.bg[1]
         wz = 0.5 * (w_b[2] + wp[2]) - self.bg[2]
         fx = 0.5 * (f_b[0] + fp[0]) - self.ba[0]
         fy = 0.5 * (f_b[1] + fp[1]) - self.ba[1]
         fz = 0.5 * (f_b[2] + fp[2]) - self.ba[2]
-        for i in range(3):
-            wp[i] = w_b[i]
-            fp[i] = f_b[i]
+        self._keep_sample(w_b, f_b)
         # the specific force in the mid-interval body frame: f + (theta x f) / 2, theta = w dt
         hx, hy, hz = 0.5 * wx * dt, 0.5 * wy * dt, 0.5 * wz * dt
         fx, fy, fz = fx + hy * fz - hz * fy, fy + hz * fx - hx * fz, fz + hx * fy - hy * fx
@@ -242,6 +233,13 @@ class Ekf:
         self._push_history()
         if self._acc_n >= COV_STEPS:
             self._propagate()
+
+    def _keep_sample(self, w_b, f_b):
+        """The sample that starts the next interval (the trapezoid's earlier end)."""
+        for i in range(3):
+            self.w_prev[i] = w_b[i]
+            self.f_prev[i] = f_b[i]
+        self.have_prev = True
 
     def _push_history(self):
         i = self.h_i
