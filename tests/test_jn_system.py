@@ -184,3 +184,21 @@ def test_output_comparison_is_float32_rounding_at_the_field_scale():
     bad[20][k_pitch] += 50.0 * 1e-5
     with pytest.raises(mpy_jsd.ReplayMismatch, match="PITCH"):
         mpy_jsd.compare_serial(ref, _jn_stream(bad))
+
+
+def test_a_failing_jsd_side_process_is_reported_not_hung():
+    """The JSD side raises in the forked process: the JN side gets its traceback as an error."""
+    sc = scenarios.get("drive")
+    rig = SystemRig(sc, seed=2, jn_kwargs={"init_s": 5.0}, parallel=True)
+    unit, calls = rig.jsd.unit, [0]
+    inner = unit._on_tick
+
+    def failing_tick(now_us):
+        calls[0] += 1
+        if calls[0] > 3000:
+            raise ZeroDivisionError("injected")
+        inner(now_us)
+    unit._on_tick = failing_tick                 # inherited by the fork
+    with pytest.raises(RuntimeError, match="ZeroDivisionError: injected"):
+        rig.run(20.0)
+    assert rig._child is None                    # closed and joined
