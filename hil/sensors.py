@@ -24,8 +24,6 @@ import math
 import zlib
 
 import numpy as np
-from scipy.optimize import nnls
-from scipy.signal import lfilter
 
 from mcu_twin.drivers import ads1282, dsp3100, hmr2300
 from mcu_twin.nav import earth
@@ -50,6 +48,7 @@ def flicker_bank(B, tau_lo=1.0, tau_hi=2e4, per_decade=2):
     """(tc, sigma) pairs whose summed Allan deviation is 0.664*B over [tau_lo, tau_hi]."""
     if B <= 0:
         return []
+    from scipy.optimize import nnls            # here, not at import: scipy costs ~0.8 s of every CLI start
     tcs = np.logspace(math.log10(tau_lo) - 0.5, math.log10(tau_hi) + 0.5,
                       int((math.log10(tau_hi) - math.log10(tau_lo) + 1) * per_decade) + 1)
     taus = np.logspace(math.log10(tau_lo), math.log10(tau_hi), 60)
@@ -79,6 +78,7 @@ class ErrorProcess:
         self.rw = 0.0
 
     def sample(self, n):
+        from scipy.signal import lfilter
         out = np.full(n, self.bias)
         if self.N > 0:
             out += self.rng_white.normal(0.0, self.N / math.sqrt(self.dt), n)

@@ -148,3 +148,12 @@ def test_world_run_resumes_where_it_stopped(tmp_path):
     assert got["once"] == got["twice"]
     with pytest.raises(ValueError):
         World(scenarios.get("drive"), 9).traj.cursor().advance_to(0)
+
+
+def test_the_command_line_answers_bad_input_before_importing_scipy():
+    """The argument checks need none of the numerics: scipy (~0.8 s to import) is not loaded for them."""
+    code = ("import sys\nfrom tools import cli\nrc = cli.main(['demo', '--duration', '0', '--out', 'x'])\n"
+            "print(rc, 'scipy' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=os.path.join(os.path.dirname(__file__), ".."))
+    assert out.stdout.split() == ["2", "False"], out.stdout + out.stderr

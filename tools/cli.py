@@ -58,8 +58,8 @@ def _scenario_args(a):
 
 
 def cmd_simulate(a):
+    sc, duration = _scenario_args(a)           # bad input is told before the heavy imports
     from tools import simulate
-    sc, duration = _scenario_args(a)
     runtime = None if a.mcu_runtime == "none" else a.mcu_runtime
     if a.can_log and runtime is None:
         runtime = "cpython"                     # CAN output needs the measurement unit
@@ -99,11 +99,11 @@ def cmd_simulate(a):
 
 
 def cmd_demo(a):
-    from tools import demo
-    sc, duration = _scenario_args(a)
+    sc, duration = _scenario_args(a)           # bad input is told before the heavy imports
     if a.mavlink:
         raise CliError("--mavlink: the MAVLink publisher is not built yet (ROADMAP: mavlink_out)")
     out = _out_dir(a.out)
+    from tools import demo
     rep = demo.run(sc, duration, a.seed, out, progress=not a.quiet, mode=a.mode,
                    mcu_runtime=a.mcu_runtime, plot=not a.no_plots, processes=a.processes)
     demo.print_summary(rep, sys.stdout)
