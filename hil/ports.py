@@ -79,29 +79,21 @@ class SimTimer(hal.Timer):
     def __init__(self, clock):
         self.clock = clock
         self._gen = 0
-        self._period_ns = 0
-        self._next_ns = 0
-        self._cb = None
 
     after = None
 
     def start(self, period_us, cb):
         self._gen += 1
-        self._period_ns = period_us * 1000
-        self._next_ns = self.clock.now_ns + self._period_ns
-        self._cb = cb
-        self.clock.at(self._next_ns, self._fire, self._gen)
+        gen = self._gen
 
-    def _fire(self, gen):
-        if gen != self._gen:
-            return                  # stopped or restarted since
-        self._cb(self)
-        after = self.after
-        if after is not None:
-            after()
-        if gen == self._gen:        # not stopped or restarted by the callback
-            self._next_ns += self._period_ns
-            self.clock.at(self._next_ns, self._fire, gen)
+        def fire(t):
+            if gen != self._gen:
+                return False                # stopped or restarted since
+            cb(self)
+            after = self.after
+            if after is not None:
+                after()
+        self.clock.every(period_us * 1000, fire)
 
     def stop(self):
         self._gen += 1

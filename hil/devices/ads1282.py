@@ -134,11 +134,7 @@ class Ads1282:
         start, old, new = self.settle
         k = n - start
         if k >= proto.SETTLE_CONVERSIONS:
-            if new == 1 or new == 2:        # settled on an input: the prepared code (inlined ``code``)
-                c = self.ch[new - 1]
-                i = n - self.n0
-                return int(c[i if i < len(c) else len(c) - 1])
-            return 0
+            return self._input_code(n, new)
         a = max(0, k) / proto.SETTLE_CONVERSIONS
         return int(round((1 - a) * self._input_code(n, old) + a * self._input_code(n, new)))
 
@@ -165,8 +161,7 @@ class Ads1282:
         """One chip-select assertion: MOSI bytes ``tx[:n]`` (default: all) at ``t_ns`` -> MISO bytes."""
         if n is None:
             n = len(tx)
-        until = 0 if self.dead else self.stops_at_ns
-        if until is not None and t_ns >= until:
+        if not self.answering(t_ns):
             return b"\xff" * n
         out = self.out
         if len(out) == 4 and n == 4:    # the hot paths: the latched word read on DRDY ...
@@ -229,7 +224,7 @@ class Ads1282:
             self.out = _word(self.value_at(nxt))
 
     def _drdy_fall(self, n):
-        self.out = (self.value_at(n) & 0xFFFFFFFF).to_bytes(4, "big")
+        self.out = _word(self.value_at(n))
         self.drdy_cb(self.axis)
 
 
