@@ -5,7 +5,8 @@
 them.  After every callback into the firmware (a UART burst, a DRDY edge, a
 timer tick) the rig runs one pass of the firmware's main loop -- a main loop
 that is always idle when an interrupt comes -- except after a gyro burst or a
-DRDY edge while the unit reports ``quiet`` (that pass would do nothing).  The unit's clock is the
+DRDY edge while the unit reports ``quiet`` (that pass would do nothing); until the unit has
+synchronised its 1 kHz tick, an idle pass runs every 1 ms as well (time-outs, retries).  The unit's clock is the
 scenario clock (both boot at t = 0).  CAN frames go to a ``SimCan``: kept in
 ``rig.can.sent``, optionally on a python-can bus and in python-can log
 writers (ASC, BLF, candump .log, chosen by file suffix).
@@ -47,7 +48,8 @@ class JsdRig:
 
         def drdy(i):
             bank.on_drdy(i)
-            service_unless_quiet()
+            if not unit.quiet:
+                unit.service(clock.now_ns // 1000)
         for u in p.gyro_uarts:
             u.after = service_unless_quiet
         for u in (p.mag_uart, p.gps_uart):
@@ -55,8 +57,9 @@ class JsdRig:
         p.tick_timer.after = service
         for adc in w.adcs:
             adc.drdy_cb = drdy
-        # the main loop also runs when nothing interrupts (time-outs, retries: none while quiet)
-        clock.every(1_000_000, lambda t: service_unless_quiet())
+        # the main loop also runs when nothing interrupts (time-outs, retries: none while quiet),
+        # every 1 ms until the 1 kHz tick runs -- from then on the tick's pass is that pass
+        clock.every(1_000_000, lambda t: False if unit.synced else service_unless_quiet())
         self.hal = None
         if record_hal:                                  # for the MicroPython replay (hil/mpy_jsd.py)
             from hil.hal_log import HalRecorder

@@ -19,7 +19,8 @@ class SimUart(hal.Uart):
         self.baud = baud
         if tx_line is not None:
             tx_line.set_baud(baud)
-        rx_line.connect(self._deliver, baud_of=lambda: self.baud)
+        # a receive-only port keeps its baud: the line need not ask it for every burst
+        rx_line.connect(self._deliver, baud_of=None if tx_line is None and baud == rx_line.baud else lambda: self.baud)
 
     def _deliver(self, t_ns, data):
         cb = self._rx_cb
@@ -42,13 +43,12 @@ class SimSpi(hal.Spi):
 
     def __init__(self, clock, devices):
         self.clock, self.devices = clock, devices
-        self.transfers = 0
+        self._transfer = [d.transfer for d in devices]
         self.recorders = None       # per chip select: (MOSI recorder, MISO recorder)
 
     def transfer(self, cs, tx, rx, n):
-        r = self.devices[cs].transfer(self.clock.now_ns, tx, n)
+        r = self._transfer[cs](self.clock.now_ns, tx, n)
         rx[:n] = r
-        self.transfers += 1
         if self.recorders:
             t = self.clock.now_ns
             self.recorders[cs][0].write(t, bytes(tx[:n]))

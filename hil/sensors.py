@@ -218,27 +218,53 @@ TEMP_V_PER_K = ads1282.V_PER_K
 
 
 class MagModel:
-    """Body-frame field [counts] from attitude: soft . (C_bn (m_n + disturbance)) + hard + noise."""
+    """Body-frame field [counts] from attitude: soft . (C_bn (m_n + disturbance)) + hard + noise.
+
+    One sample at a time (the HMR-2300's 10-100 Hz stream), so in plain floats: the same sums
+    as the matrix form, without numpy's per-call cost on 3-vectors."""
 
     def __init__(self, params, rng, noise=True):
         self.p, self.rng, self.noise = params, rng, noise
         self.m_n = params.field_ned_mgauss()
         self.soft = np.asarray(params.soft_iron, dtype=float)
         self.hard = np.asarray(params.hard_iron_mgauss, dtype=float)
+        self._m_n = tuple(self.m_n.tolist())
+        self._soft = tuple(tuple(r) for r in self.soft.tolist())
+        self._hard = tuple(self.hard.tolist())
+        self._dist = tuple((float(t0), float(d), tuple(float(v) for v in vec)) for t0, d, vec in params.disturbances)
+
+    def _field(self, t, c_nb):
+        """(x, y, z) [mGauss] in the body frame at time ``t`` [s], attitude ``c_nb`` (3x3, body to NED)."""
+        mx, my, mz = self._m_n
+        for t0, d, (dx, dy, dz) in self._dist:
+            if t0 <= t < t0 + d:
+                mx += dx
+                my += dy
+                mz += dz
+        (a, b, c), (d_, e, f), (g, h, i) = c_nb.tolist()
+        bx = a * mx + d_ * my + g * mz                 # C_bn m = C_nb^T m
+        by = b * mx + e * my + h * mz
+        bz = c * mx + f * my + i * mz
+        (s00, s01, s02), (s10, s11, s12), (s20, s21, s22) = self._soft
+        hx, hy, hz = self._hard
+        x = s00 * bx + s01 * by + s02 * bz + hx
+        y = s10 * bx + s11 * by + s12 * bz + hy
+        z = s20 * bx + s21 * by + s22 * bz + hz
+        if self.noise:
+            nx, ny, nz = self.rng.normal(0.0, self.p.noise_mgauss, 3).tolist()
+            x += nx
+            y += ny
+            z += nz
+        return x, y, z
 
     def mgauss(self, t, c_nb):
-        m = self.m_n
-        for t0, d, vec in self.p.disturbances:
-            if t0 <= t < t0 + d:
-                m = m + np.asarray(vec, dtype=float)
-        b = self.soft @ (c_nb.T @ m) + self.hard
-        if self.noise:
-            b = b + self.rng.normal(0.0, self.p.noise_mgauss, 3)
-        return b
+        return np.array(self._field(t, c_nb))
 
     def counts(self, t, c_nb):
-        m = self.mgauss(t, c_nb) / hmr2300.MGAUSS_PER_COUNT
-        return tuple(max(MAG_MIN, min(MAG_MAX, int(round(v)))) for v in m.tolist())
+        x, y, z = self._field(t, c_nb)
+        q = hmr2300.MGAUSS_PER_COUNT
+        return (max(MAG_MIN, min(MAG_MAX, int(round(x / q)))), max(MAG_MIN, min(MAG_MAX, int(round(y / q)))),
+                max(MAG_MIN, min(MAG_MAX, int(round(z / q)))))
 
 
 class GpsFixModel:

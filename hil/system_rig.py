@@ -20,7 +20,9 @@ they run in this process and get the chunk (the ``world`` they are handed is
 this process's idle copy), and ``rig.jsd`` is not the live JSD side:
 ``rig.jsd_stats`` has its counters after ``close``.
 """
+import collections
 import multiprocessing
+import queue
 import traceback
 import types
 
@@ -35,6 +37,9 @@ from mcu_twin.nav.ekf import N
 from mcu_twin.units.jn import Jn
 
 BAUD = 115200
+CHUNK_S = 2.0             # world chunk [s]: the JN catches up after each; short, so that with two processes
+                          # the pipeline fills and drains quickly (the output does not depend on it)
+PIPELINE_CHUNKS = 3       # parallel: chunks the JSD side may be ahead of the JN side
 VCP_BAUD = 12_000_000
 
 
@@ -49,6 +54,7 @@ class SystemRig:
         self.world = w = self.jsd.world
         self.clock = clock = SimClock()             # the JN side's clock
         self.parallel = parallel
+        self.chunk_s = CHUNK_S
         self._child = None
         self.jsd_stats = None
         p = types.SimpleNamespace()
@@ -131,56 +137,65 @@ class SystemRig:
     def run(self, until_s):
         """Simulate up to ``until_s`` [s], continuing from where the last call stopped."""
         if not self.parallel:
-            self.jsd.run(until_s)
+            self.jsd.world.run(until_s, self.chunk_s)
             return
         if self._child is None:
             self._start_child()
-        conn = self._conn
-        conn.send(("run", until_s))
+        pending = collections.deque()       # chunks handed to the JSD side, the JN not yet through them
+        for inputs in self.world.produce(until_s, self.chunk_s):
+            self._inbox.put(("chunk", inputs))
+            pending.append(inputs.chunk)
+            if len(pending) > PIPELINE_CHUNKS:
+                self._take(pending.popleft())
+        while pending:
+            self._take(pending.popleft())
+
+    def _take(self, chunk):
+        """The JSD side's frames of the oldest pending chunk onto the JN clock; the observers."""
+        msg = self._receive()
+        if msg[0] != "frames":
+            self.close()
+            raise RuntimeError("JSD side failed:\n" + msg[1])
+        self._advance(msg[1], msg[2])
+        self.world.chunk = chunk
+        for ob in self.world.observers:
+            if ob != self._catch_up:
+                ob(self.world, chunk)
+
+    def _receive(self):
         while True:
             try:
-                msg = conn.recv()
-            except EOFError:
-                msg = ("error", "the process ended without a word")
-            if msg[0] == "chunk":
-                _, t_ns, frames, chunk = msg
-                self._advance(t_ns, frames)
-                for ob in self.world.observers:
-                    if ob != self._catch_up:
-                        ob(self.world, chunk)
-            elif msg[0] == "ran":
-                return
-            else:
-                self.close()
-                raise RuntimeError("JSD side failed:\n" + msg[1])
+                return self._outbox.get(timeout=1.0)
+            except queue.Empty:
+                if not self._child.is_alive():
+                    return ("error", "the process ended without a word")
 
     def _start_child(self):
         ctx = multiprocessing.get_context("fork")
-        self._conn, child_conn = ctx.Pipe()
-        self._child = ctx.Process(target=self._jsd_side, args=(child_conn,), daemon=True)
+        self._inbox, self._outbox = ctx.Queue(), ctx.Queue()     # queues: neither side waits for the other to read
+        self._child = ctx.Process(target=self._jsd_side, daemon=True)
         self._child.start()
-        child_conn.close()
 
-    def _jsd_side(self, conn):
-        """The forked process: world + JSD, each chunk's CAN frames and truth sent to the JN side."""
-        frames = self._can_frames
+    def _jsd_side(self):
+        """The forked process: each chunk's inputs through the world's events and the JSD, its CAN
+        frames back to the JN side."""
+        frames, outbox = self._can_frames, self._outbox
 
-        def send_chunk(world, chunk):
-            conn.send(("chunk", world.clock.now_ns, list(frames), chunk))
+        def send_frames(world, chunk):
+            outbox.put(("frames", world.clock.now_ns, list(frames)))
             frames.clear()
-        self.world.observers[:] = [send_chunk]
+        self.world.observers[:] = [send_frames]
         try:
             while True:
-                cmd = conn.recv()
-                if cmd[0] == "run":
-                    self.jsd.run(cmd[1])
-                    conn.send(("ran",))
+                cmd = self._inbox.get()
+                if cmd[0] == "chunk":
+                    self.world.consume(cmd[1])
                 else:
                     self.jsd.close()
-                    conn.send(("stats", self._jsd_counters()))
+                    outbox.put(("stats", self._jsd_counters()))
                     return
         except Exception:
-            conn.send(("error", traceback.format_exc()))
+            outbox.put(("error", traceback.format_exc()))
 
     def _jsd_counters(self):
         u, w = self.jsd.unit, self.world
@@ -189,13 +204,15 @@ class SystemRig:
 
     def close(self):
         if self._child is not None:
-            try:
-                self._conn.send(("stop",))
-                msg = self._conn.recv()
-                self.jsd_stats = msg[1] if msg[0] == "stats" else None
-            except (EOFError, OSError):
-                pass
+            self._inbox.put(("stop",))
+            msg = self._receive()
+            self.jsd_stats = msg[1] if msg[0] == "stats" else None
             self._child.join(10)
+            if self._child.is_alive():
+                self._child.kill()
+            for q in (self._inbox, self._outbox):
+                q.cancel_join_thread()      # chunks a failed side never took: do not wait at exit to flush them
+                q.close()
             self._child = None
         else:
             self.jsd.close()

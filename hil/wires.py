@@ -26,7 +26,8 @@ class UartLine:
         self.recorders = []
         self.receivers = []     # (baud_getter, callback(t_ns, data))
         self.bytes_sent = 0
-        self._series = deque()       # pending (idle-line time [ns], burst) of send_series
+        self._series = deque()       # pending (idle-line time [ns], burst) of queue_series
+        self._deliver_next = self._deliver_series
 
     def set_baud(self, baud):
         self.baud = int(baud)
@@ -50,51 +51,61 @@ class UartLine:
             r.write(start, data, self.baud)
         idle = end + int(round(self.char_ns))         # idle-line interrupt: one character time later
         for baud_of, cb in self.receivers:
-            self.clock.at(max(idle, self.clock.now_ns), cb, idle, self._payload(data, baud_of()))
+            self.clock.at(max(idle, self.clock.now_ns), cb, idle, self._payload(data, self.baud if baud_of is None else baud_of()))
         return end
 
-    def send_series(self, times_ns, bursts):
-        """A free-running device's output: ``send(t, b)`` for each (time, burst), in time order.
+    def plan_series(self, times_ns, length):
+        """Line timing of a free-running device's bursts of ``length`` bytes, started at ``times_ns``
+        (in time order): (first start bits [ns] array, idle-line times [ns] list).
 
-        The series owns the line (the gyros' receive-only links): the line time and
-        the recorders are worked out for all the bursts at once, and each burst then
-        costs one clock event -- its delivery at the idle-line time -- with only
-        the next one waiting in the event queue.
-        """
-        n = len(bursts)
-        if not n:
-            return
+        The series owns the line (the gyros' receive-only links), so its timing is worked out
+        for all the bursts at once, vectorised, apart from the clock: ``World.produce`` plans,
+        ``queue_series`` delivers (possibly a forked copy of this line, whose own
+        ``busy_until_ns`` then stays behind)."""
         t = np.asarray(times_ns, dtype=np.int64)
-        lens = np.fromiter((len(b) for b in bursts), np.int64, n)
-        dur = np.rint(lens * self.char_ns).astype(np.int64)
+        n = len(t)
+        dur = int(round(length * self.char_ns))
         start = np.maximum(t, self.busy_until_ns)
-        if n > 1 and np.any(start[1:] < start[:-1] + dur[:-1]):      # back to back: wait in turn
+        if n > 1 and np.any(start[1:] < start[:-1] + dur):      # back to back: wait in turn
             busy = self.busy_until_ns
             for k in range(n):
                 start[k] = max(int(t[k]), busy)
-                busy = int(start[k] + dur[k])
-        end = start + dur
-        self.busy_until_ns = int(end[-1])
-        self.bytes_sent += int(lens.sum())
+                busy = int(start[k]) + dur
+        if n:
+            self.busy_until_ns = int(start[-1]) + dur
+        return start, (start + (dur + int(round(self.char_ns)))).tolist()
+
+    def queue_series(self, plan, blob, length):
+        """Send the planned bursts (``blob``: their bytes back to back): the recorders get them all
+        at once, and each burst then costs one clock event -- its delivery at the idle-line
+        time -- with only the next one waiting in the event queue."""
+        start, idle = plan
+        n = len(idle)
+        if not n:
+            return
+        self.bytes_sent += n * length
         for r in self.recorders:
-            r.write_many(start, b"".join(bursts), lens, np.full(n, self.baud))
+            r.write_many(start, blob, np.full(n, length), np.full(n, self.baud))
         q = self._series
         was_idle = not q
-        q.extend(zip((end + int(round(self.char_ns))).tolist(), bursts))
+        q.extend(zip(idle, [blob[k:k + length] for k in range(0, n * length, length)]))
         if was_idle:
-            self.clock.at(max(q[0][0], self.clock.now_ns), self._deliver_series)
+            self.clock.at(max(q[0][0], self.clock.now_ns), self._deliver_next)
 
     def _deliver_series(self):
         q = self._series
         idle, data = q.popleft()
         for baud_of, cb in self.receivers:
-            cb(idle, self._payload(data, baud_of()))
+            cb(idle, data if baud_of is None or baud_of() == self.baud else garble(data, self.baud, baud_of()))
         if q:
-            self.clock.at(max(q[0][0], self.clock.now_ns), self._deliver_series)
+            clock = self.clock
+            t = q[0][0]
+            clock.at(t if t > clock.now_ns else clock.now_ns, self._deliver_next)
 
     def connect(self, callback, baud_of=None):
-        """Deliver bursts to ``callback(t_ns, data)``; ``baud_of()`` is the receiver's baud."""
-        self.receivers.append((baud_of or (lambda: self.baud), callback))
+        """Deliver bursts to ``callback(t_ns, data)``; ``baud_of()`` is the receiver's baud
+        (None: always the line's)."""
+        self.receivers.append((baud_of, callback))
 
 
 def garble(data, tx_baud, rx_baud):

@@ -54,6 +54,7 @@ class World:
         self.gps = Neo6(self.clock, self.gps_tx, self._gps_fix, sc.gps, sensors.rng_for(seed, "gps-faults"))
         self.gps_rx.connect(self.gps.receive, baud_of=self.gps.rx_baud)
         self.chunk = None
+        self._nodes = None         # (first node time [s], node spacing [s], last index) of self.chunk
         self._cursor = None
         self.gyro_recorders = None
         self.adc_recorders = None
@@ -61,8 +62,8 @@ class World:
 
     # -------------------------------------------------------------- truth access
     def _node(self, t_s):
-        c = self.chunk
-        return min(max(int(round((t_s - c.t[0]) / c.dt)), 0), len(c.t) - 1)
+        t0, dt, last = self._nodes
+        return min(max(int(round((t_s - t0) / dt)), 0), last)
 
     def _mag_counts(self, t_s):
         return self.mag_model.counts(t_s, self.chunk.c_nb[self._node(t_s)])
@@ -75,6 +76,15 @@ class World:
     def run(self, until_s, chunk_s=10.0):
         """Simulate up to ``until_s`` [s] of scenario time, continuing from where the last
         call stopped; observers get ``observer(world, chunk)`` after each chunk."""
+        for inputs in self.produce(until_s, chunk_s):
+            self.consume(inputs)
+
+    def produce(self, until_s, chunk_s=10.0):
+        """The open-loop half of ``run``: per chunk, the truth and the vectorised device output
+        (gyro frames with their line timing, ADC conversions) as a ``ChunkInputs``.
+
+        Nothing here depends on the clock's events, so another process can produce while this
+        one (or another copy of the world forked from it) consumes (``hil.system_rig``)."""
         if self._cursor is None:
             self._cursor = self.traj.cursor()
         cur = self._cursor
@@ -82,30 +92,40 @@ class World:
         steps = int(round(chunk_s / cur.dt))
         while cur.k < k_end:
             chunk = cur.advance_to(min(k_end, cur.k + steps))
-            self.chunk = chunk
             self.integ_w.extend(chunk)
             self.integ_f.extend(chunk)
             t_end = chunk.t[-1]
-            for i, g in enumerate(self.gyros):
+            gyro = []
+            for g, line in zip(self.gyros, self.gyro_lines):
                 t_ns, frames, _ = g.frames(self.integ_w, t_end)
-                if self.gyro_mode == "record":
-                    if self.gyro_recorders:
-                        self.gyro_recorders[i].write_many(t_ns, frames.tobytes(), np.full(len(t_ns), 5),
-                                                          np.full(len(t_ns), dsp_proto.BAUD))
-                else:
-                    b = frames.tobytes()
-                    self.gyro_lines[i].send_series(t_ns.tolist(), [b[k:k + 5] for k in range(0, len(b), 5)])
-            for adc in self.adcs:
-                adc.prepare(self.integ_f, t_end)
-            if self.adc_recorders:
-                self._record_adc(chunk)
+                blob = frames.tobytes()
+                plan = line.plan_series(t_ns, dsp_proto.FRAME_LEN) if self.gyro_mode == "deliver" else None
+                gyro.append((t_ns, blob, plan))
+            adc = [a.signal(self.integ_f, t_end) for a in self.adcs]
             # events in the chunk's last LOOKAHEAD_NS wait for the next chunk, so a device that
             # looks a little ahead (an ADC latching its next conversion) always finds truth prepared;
             # at the end of a run() they run, and a later run() continues after them
             t_run = int(round(t_end * NS_PER_S)) - (0 if cur.k >= k_end else LOOKAHEAD_NS)
-            self.clock.run_until(t_run)
-            for ob in self.observers:
-                ob(self, chunk)
+            yield ChunkInputs(chunk, gyro, adc, t_run)
+
+    def consume(self, inputs):
+        """The event half of ``run``: hand a chunk's device output to the lines and ADCs, run the
+        clock through the chunk, call the observers."""
+        chunk = self.chunk = inputs.chunk
+        self._nodes = (float(chunk.t[0]), float(chunk.dt), len(chunk.t) - 1)
+        for i, (t_ns, blob, plan) in enumerate(inputs.gyro):
+            if plan is not None:
+                self.gyro_lines[i].queue_series(plan, blob, dsp_proto.FRAME_LEN)
+            elif self.gyro_recorders:
+                self.gyro_recorders[i].write_many(t_ns, blob, np.full(len(t_ns), dsp_proto.FRAME_LEN),
+                                                  np.full(len(t_ns), dsp_proto.BAUD))
+        for a, block in zip(self.adcs, inputs.adc):
+            a.absorb(block)
+        if self.adc_recorders:
+            self._record_adc(chunk)
+        self.clock.run_until(inputs.t_run)
+        for ob in self.observers:
+            ob(self, chunk)
 
     def _record_adc(self, chunk):
         """World alone: every 8th conversion of channel 1 (1 kHz) and one channel-2 conversion a second."""
@@ -126,3 +146,12 @@ class World:
                 continue
             words = (adc.codes(ns, ch) & 0xFFFFFFFF).astype(">u4").tobytes()
             rec.write_many(adc.phase_ns + ns * CONV_NS, words, np.full(len(ns), 4), ch)
+
+
+class ChunkInputs:
+    """What ``World.produce`` hands to ``World.consume`` for one chunk (picklable): the truth
+    ``chunk``, per gyro ``(t_ns, frame bytes, line plan or None)``, per ADC its conversion block,
+    and ``t_run`` [ns], the time up to which the clock runs."""
+
+    def __init__(self, chunk, gyro, adc, t_run):
+        self.chunk, self.gyro, self.adc, self.t_run = chunk, gyro, adc, t_run

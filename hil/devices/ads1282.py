@@ -20,6 +20,8 @@ shift it out MSB first.  Faults: ``dead`` (never answers: MISO stuck high),
 ``stops_at_s`` (stops answering from then on).
 """
 
+from array import array
+
 import numpy as np
 
 from mcu_twin.drivers import ads1282 as proto
@@ -50,11 +52,14 @@ class Ads1282:
                 B=acc.bias_instability_g, K=acc.rrw_g_sqrt_s, bias=rng.normal(0.0, acc.turn_on_bias_g))
             self.temp_rng = sensors.rng_for(seed, f"adc{axis}-temp")
         self.dead, self.stops_at_ns = dead, None if stops_at_s is None else int(stops_at_s * NS_PER_S)
+        # the device answers at times before this [ns]; None: always (0 for a dead ADC)
+        self.answers_until_ns = 0 if dead else self.stops_at_ns
         self.n_next = 1            # next conversion index to compute
         self.err_groups = np.zeros(0)
         self.g_first = 0
         self.n0 = 1
         self.ch = (np.zeros(0, np.int64), np.zeros(0, np.int64))
+        self._read = (array("q"), array("q"))
         self.raw_g = np.zeros(0)
         self.drdy_cb = None
         self.power_up()
@@ -65,9 +70,15 @@ class Ads1282:
 
     def prepare(self, integ_f, t_end_s):
         """Compute the conversions up to ``t_end_s`` (keeps the previous block for boundary reads)."""
+        self.absorb(self.signal(integ_f, t_end_s))
+
+    def signal(self, integ_f, t_end_s):
+        """The conversions not yet computed, up to ``t_end_s``: (first n, channel-1 codes,
+        channel-2 codes, raw reading [g]), or None.  Signal state only (truth, noise,
+        temperature): ``World.produce`` calls it, possibly in another process."""
         n_end = (int(t_end_s * NS_PER_S) - self.phase_ns) // CONV_NS
         if n_end < self.n_next:
-            return
+            return None
         n = np.arange(self.n_next, n_end + 1)
         t = self.conversion_time_ns(n) / NS_PER_S
         f = integ_f.means_contiguous(t[0] - CONV_NS / NS_PER_S, CONV_NS / NS_PER_S, len(n)) / sensors.G0  # [g]
@@ -88,14 +99,24 @@ class Ads1282:
             tau = tau + self.temp_rng.normal(0.0, self.acc.temp_noise_k, len(n)) * sensors.TEMP_V_PER_K
         c1 = sensors.quantize(v_acc, proto.LSB_V, sensors.ADC_MIN, sensors.ADC_MAX)
         c2 = sensors.quantize(tau, proto.LSB_V, sensors.ADC_MIN, sensors.ADC_MAX)
+        first = self.n_next
+        self.n_next = n_end + 1
+        return first, c1, c2, y
+
+    def absorb(self, block):
+        """Take a ``signal`` block as the codes the SPI side answers with."""
+        if block is None:
+            return
+        first, c1, c2, y = block
         # keep the last block too: a read may refer to a conversion just before the boundary
         k = min(len(self.ch[0]), 2 * GROUP * 8)
-        self.n0 = self.n_next - k
+        self.n0 = first - k
         self.ch = (np.concatenate([self.ch[0][len(self.ch[0]) - k:], c1]),
                    np.concatenate([self.ch[1][len(self.ch[1]) - k:], c2]))
         # the raw reading [g] before drift and quantisation (what the error model put in), same indexing
         self.raw_g = np.concatenate([self.raw_g[len(self.raw_g) - k:], y])
-        self.n_next = n_end + 1
+        # the per-read path indexes a Python array: a numpy scalar read costs ~5x more
+        self._read = tuple(array("q", c.astype(np.int64).tobytes()) for c in self.ch)
 
     def codes(self, n, channel):
         """Prepared codes of conversions ``n`` on input channels 1 or 2 (arrays or scalars).
@@ -106,9 +127,13 @@ class Ads1282:
         return np.where(np.asarray(channel) == 1, self.ch[0][i], self.ch[1][i])
 
     def code(self, n, channel):
-        """Scalar ``codes`` (the per-read path: plain indexing, no numpy call overhead)."""
-        c = self.ch[channel - 1]
-        return int(c[min(n - self.n0, len(c) - 1)])
+        """Scalar ``codes`` (the per-read path: plain indexing, no numpy call overhead); channel 0:
+        an input the mux does not connect (0)."""
+        if not channel:
+            return 0
+        c = self._read[channel - 1]
+        i = n - self.n0
+        return c[i] if i < len(c) else c[-1]
 
     def latest_conversion(self, t_ns):
         return (t_ns - self.phase_ns) // CONV_NS
@@ -126,26 +151,18 @@ class Ads1282:
         m = (self.regs[proto.REG_CONFIG1] & proto.CONFIG1_MUX_MASK) >> 4
         return {0: 1, 1: 2}.get(m, 0)
 
-    def _input_code(self, n, mux):
-        return self.code(n, mux) if mux in (1, 2) else 0
-
     def value_at(self, n):
         """Output code of conversion n, with the 64-conversion settling after a change."""
         start, old, new = self.settle
         k = n - start
         if k >= proto.SETTLE_CONVERSIONS:
-            return self._input_code(n, new)
+            return self.code(n, new)
         a = max(0, k) / proto.SETTLE_CONVERSIONS
-        return int(round((1 - a) * self._input_code(n, old) + a * self._input_code(n, new)))
+        return int(round((1 - a) * self.code(n, old) + a * self.code(n, new)))
 
     def _restart_filter(self, t_ns, old_mux):
         n = self.latest_conversion(t_ns) + 1
         self.settle = (n, old_mux, self._mux())
-
-    @property
-    def answers_until_ns(self):
-        """The device answers at times before this [ns]; None: always (0 for a dead ADC)."""
-        return 0 if self.dead else self.stops_at_ns
 
     def answering(self, t_ns):
         until = self.answers_until_ns
@@ -161,7 +178,8 @@ class Ads1282:
         """One chip-select assertion: MOSI bytes ``tx[:n]`` (default: all) at ``t_ns`` -> MISO bytes."""
         if n is None:
             n = len(tx)
-        if not self.answering(t_ns):
+        until = self.answers_until_ns
+        if until is not None and t_ns >= until:
             return b"\xff" * n
         out = self.out
         if len(out) == 4 and n == 4:    # the hot paths: the latched word read on DRDY ...
@@ -216,17 +234,23 @@ class Ads1282:
 
     def _rdata(self, t_ns):
         """RDATA: latch the next conversion; DRDY falls at its instant (or, unwired, it is ready now)."""
-        nxt = self.latest_conversion(t_ns) + 1
+        nxt = (t_ns - self.phase_ns) // CONV_NS + 1          # latest_conversion + 1
         self.latched = nxt
         if self.clock is not None and self.drdy_cb is not None:
-            self.events.at(self.conversion_time_ns(nxt), self._drdy_fall, nxt)
+            self.events.at(self.phase_ns + nxt * CONV_NS, self._drdy_fall, nxt)
         else:
             self.out = _word(self.value_at(nxt))
 
     def _drdy_fall(self, n):
-        self.out = _word(self.value_at(n))
+        start, _, mux = self.settle
+        if n - start >= proto.SETTLE_CONVERSIONS and mux:       # settled on an input: ``code`` inline,
+            c = self._read[mux - 1]                              # the ~3 kHz path
+            i = n - self.n0
+            self.out = ((c[i] if i < len(c) else c[-1]) & 0xFFFFFFFF).to_bytes(4, "big")
+        else:
+            self.out = _word(self.value_at(n))
         self.drdy_cb(self.axis)
 
 
 def _word(code):
-    return (int(code) & 0xFFFFFFFF).to_bytes(4, "big")
+    return (code & 0xFFFFFFFF).to_bytes(4, "big")

@@ -114,6 +114,7 @@ class Ads1282Bank:
         self.spi, self.reset_pin, self.n = spi, reset_pin, n
         self.tx = bytearray(16)
         self.rx = bytearray(16)
+        self.zeros = bytes(4)                 # MOSI while clocking out a word
         self.acc_count = array("i", [0] * n)
         self.temp_count = array("i", [0] * n)
         self.last_answer_us = array("i", [0] * n)
@@ -217,8 +218,10 @@ class Ads1282Bank:
         if self.state != S_RUN:
             self.poll(now_us)
             return
+        failed = self.failed
+        last = self.last_answer_us
         for i in range(self.n):
-            if self._working(i) and now_us - self.last_answer_us[i] >= WATCHDOG_MS * 1000:
+            if not (failed >> i) & 1 and now_us - last[i] >= WATCHDOG_MS * 1000:
                 self.reinit()
                 return
         ph = self.phase
@@ -246,19 +249,16 @@ class Ads1282Bank:
             self.last_answer_us[i] = self.now_us + SETTLE_US
 
     def _rdata_all(self):
+        failed = self.failed
         for i in range(self.n):
-            if self._working(i):
+            if not (failed >> i) & 1:
                 self._cmd(i, CMD_RDATA)
 
     def on_drdy(self, i):
         """DRDY falling edge of ADC ``i``: clock out its 4-byte word."""
-        tx = self.tx
-        tx[0] = 0
-        tx[1] = 0
-        tx[2] = 0
-        tx[3] = 0
-        self.spi.transfer(i, tx, self.rx, 4)
-        v = decode_word(self.rx[0], self.rx[1], self.rx[2], self.rx[3])
+        rx = self.rx
+        self.spi.transfer(i, self.zeros, rx, 4)
+        v = decode_word(rx[0], rx[1], rx[2], rx[3])
         self.last_answer_us[i] = self.now_us
         if self.phase == P_TEMP_READ:
             self.temp_count[i] = v

@@ -19,11 +19,11 @@ THESIS_GYRO = ((0.819243, 0.8761961, 0.856612),
                (0.146973, -0.071954, 0.343574))
 
 
-def apply(params, y, u):
-    """u = T S (y - b) for one 3-vector ``y``; writes ``u`` (no allocation)."""
+def apply(params, y, u, o=0):
+    """u[o:o+3] = T S (y - b) for one 3-vector ``y`` (no allocation)."""
     s, b, a = params
     ex = s[0] * (y[0] - b[0])
     ey = s[1] * (y[1] - b[1])
-    u[0] = ex
-    u[1] = a[0] * ex + ey
-    u[2] = a[1] * ex + a[2] * ey + s[2] * (y[2] - b[2])
+    u[o] = ex
+    u[o + 1] = a[0] * ex + ey
+    u[o + 2] = a[1] * ex + a[2] * ey + s[2] * (y[2] - b[2])

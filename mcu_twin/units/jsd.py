@@ -35,6 +35,7 @@ the main loop and does the work.
 from array import array
 
 from mcu_twin.drivers import ads1282, dsp3100, hmr2300, neo6
+from mcu_twin.drivers.ads1282 import LSB_V, V_PER_G
 from mcu_twin.dsp import fir, sem, tempcomp
 from mcu_twin.link import can_frames as cf
 
@@ -180,25 +181,30 @@ class Jsd:
         if (adc.state != ads1282.S_RUN or (self.temp_have & working) != working
                 or g[0].good == 0 or g[1].good == 0 or g[2].good == 0):
             return
-        y3 = self.y3
-        bias = self.sem_acc[1]
-        d_acc = self.d_acc
-        for i in range(3):
-            if (working >> i) & 1:
-                y3[i] = (adc.acc_count[i] * ads1282.LSB_V - d_acc[i]) / ads1282.V_PER_G
-            else:
-                y3[i] = bias[i]          # a failed axis adds nothing to the others through the SEM
-        sem.apply(self.sem_acc, y3, self.u3)
         x = self.x
-        u3 = self.u3
-        for i in range(3):
-            x[i] = u3[i] if (working >> i) & 1 else 0.0     # ... and is reported as 0 (status: TYPE 124)
-        for i in range(3):
-            y3[i] = self.gyro[i].rate_dps
-        sem.apply(self.sem_gyro, y3, u3)
-        x[3] = u3[0]
-        x[4] = u3[1]
-        x[5] = u3[2]
+        y3 = self.y3
+        d_acc = self.d_acc
+        count = adc.acc_count
+        if working == 0b111:                # the usual case: the SEM straight into the FIR input
+            y3[0] = (count[0] * LSB_V - d_acc[0]) / V_PER_G
+            y3[1] = (count[1] * LSB_V - d_acc[1]) / V_PER_G
+            y3[2] = (count[2] * LSB_V - d_acc[2]) / V_PER_G
+            sem.apply(self.sem_acc, y3, x)
+        else:
+            bias = self.sem_acc[1]
+            for i in range(3):
+                if (working >> i) & 1:
+                    y3[i] = (count[i] * LSB_V - d_acc[i]) / V_PER_G
+                else:
+                    y3[i] = bias[i]          # a failed axis adds nothing to the others through the SEM
+            u3 = self.u3
+            sem.apply(self.sem_acc, y3, u3)
+            for i in range(3):
+                x[i] = u3[i] if (working >> i) & 1 else 0.0     # ... and is reported as 0 (status: TYPE 124)
+        y3[0] = g[0].rate_dps
+        y3[1] = g[1].rate_dps
+        y3[2] = g[2].rate_dps
+        sem.apply(self.sem_gyro, y3, x, 3)
         if self.dec.push(x):
             self._send_cycle(now_us)
 
