@@ -4,9 +4,13 @@ Both units boot at scenario time 0.  The JSD side (world + JSD) and the JN
 side (JN + host) run on two deterministic clocks joined by the CAN bus: the
 JN never sends on CAN, so after each world chunk the frames the JSD sent
 (with their delivery times on the 1 Mbit/s bus) are queued on the JN's clock,
-which then runs up to the world's time.  ``parallel=True`` runs the JSD side
-in a forked process that streams each chunk's frames and truth to this one
-(two CPU cores: the two units at once); the bytes are identical either way.
+which then runs up to the world's time.  ``parallel=True`` splits the work
+over two processes (two CPU cores): this one produces the world's open-loop
+half of each chunk (``World.produce``) and queues it to a forked process that
+runs the chunk's events with the JSD (``World.consume``) and queues its CAN
+frames back; this one feeds them to the JN.  Up to ``PIPELINE_CHUNKS`` chunks
+are in flight, the queues never make either side wait for the other to read,
+and the bytes are identical to one process.
 
 The JN's two serial ports are lines: the RS-232 UART at 115200 baud (thesis
 layout) and the USB VCP (modelled at 12 Mbit/s, ``jn_kwargs["layout"]``).  The

@@ -2,10 +2,15 @@
 
 ``World(scenario, seed)`` builds the three gyros, three ADCs, the
 magnetometer and the GPS receiver with their serial lines.  ``run`` walks the
-trajectory in chunks; per chunk the vectorised devices (gyros, ADCs) compute
-their samples, the clock runs every scheduled event up to the chunk end
-(magnetometer and GPS output, commands from the host, deliveries to
-receivers), and observers see the chunk.
+trajectory in chunks, each in two halves: ``produce`` -- the open-loop,
+vectorised half: truth, the gyros' frames and their line timing, the ADCs'
+conversions -- and ``consume`` -- the closed-loop half: the clock runs every
+scheduled event up to the chunk end (frame deliveries, DRDY edges, SPI
+answers, magnetometer and GPS output, commands from the host), and observers
+see the chunk.  The halves meet only through the picklable ``ChunkInputs``, so
+a forked copy of the world can consume what this one produces
+(``hil.system_rig``, two processes); the bytes are the same either way, and
+whatever the chunk length.
 
 Two ways to take the gyro frames: ``gyro_mode="record"`` writes them straight
 to recorders (the world alone, fast), ``"deliver"`` sends every frame on its

@@ -69,6 +69,33 @@ def test_gyro_checksum_fault_injects_bad_frames(tmp_path):
     assert bad == s["gyro_bad_frames"][0] and bad > 0
 
 
+def test_a_planned_series_waits_in_turn_and_is_delivered_at_idle_line_times():
+    """plan_series/queue_series: bursts closer than their own length go out back to back; each
+    reaches the receiver one character time after its last stop bit, in order; the recorder gets
+    the start times."""
+    clock = SimClock()
+    line = UartLine(clock, 230400, 11)
+    char = 11 * NS_PER_S / 230400                  # 47.7 us per character
+    got, rec = [], []
+
+    class Rec:
+        def write_many(self, t, blob, lens, flags):
+            rec.append((list(t), bytes(blob), list(lens)))
+    line.recorders.append(Rec())
+    line.connect(lambda t, d: got.append((clock.now_ns, t, d)))
+    t = [1_000_000, 1_100_000, 1_200_000, 5_000_000]   # the 2nd and 3rd start before the 1st has ended
+    blob = bytes(range(20))
+    plan = line.plan_series(t, 5)
+    dur = int(round(5 * char))
+    assert list(plan[0]) == [t[0], t[0] + dur, t[0] + 2 * dur, t[3]]
+    line.queue_series(plan, blob, 5)
+    clock.run_until(10_000_000)
+    idle = [s + dur + int(round(char)) for s in plan[0]]
+    assert got == [(i, i, blob[5 * k:5 * k + 5]) for k, i in enumerate(idle)]
+    assert rec == [(list(plan[0]), blob, [5] * 4)] and line.bytes_sent == 20
+    assert line.busy_until_ns == t[3] + dur
+
+
 # ------------------------------------------------------------------ ADS1282
 @pytest.fixture
 def adc_world():

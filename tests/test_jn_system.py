@@ -1,6 +1,8 @@
 """The navigation unit and the whole system: protocol behaviour, accuracy bars, consistency, MicroPython."""
 import json
 import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -35,8 +37,9 @@ def test_status_sequence_info_and_requests():
 
 
 def test_jsd_side_in_a_second_process_gives_the_same_bytes():
-    """parallel=True (world + JSD forked, frames and truth streamed per chunk) against one process:
-    the same VCP bytes, decoded records and truth, also across a resumed run with a host request."""
+    """parallel=True (the world's open-loop half produced in this process, its events and the JSD
+    in a forked one, CAN frames streamed back per chunk) against one process: the same VCP bytes,
+    decoded records and truth, also across a resumed run with a host request."""
     sc = scenarios.get("drive")
     got = []
     for parallel in (False, True):
@@ -53,6 +56,19 @@ def test_jsd_side_in_a_second_process_gives_the_same_bytes():
     assert sum(1 for _, f in t2 if f[0] == "002") == 2       # the start-up info and the answer
     assert np.array_equal(lat1, lat2) and len(lat1) == 2501
     assert s1 == s2 and s1["can_frames"] > 15000
+
+
+def test_the_output_does_not_depend_on_the_chunk_length():
+    """The JN catches up after every world chunk; 2 s (the default) and 7 s chunks give the same bytes."""
+    sc = scenarios.get("drive")
+    out = []
+    for chunk_s in (2.0, 7.0):
+        rig = SystemRig(sc, seed=3, jn_kwargs={"init_s": 5.0}, parallel=False)
+        rig.chunk_s = chunk_s
+        rig.run(15.0)
+        rig.close()
+        out.append(bytes(rig.vcp_bytes))
+    assert len(out[0]) > 80_000 and out[0] == out[1]
 
 
 def test_sensor_data_lost_and_recovery():
@@ -202,3 +218,15 @@ def test_a_failing_jsd_side_process_is_reported_not_hung():
     with pytest.raises(RuntimeError, match="ZeroDivisionError: injected"):
         rig.run(20.0)
     assert rig._child is None                    # closed and joined
+
+
+def test_an_interpreter_whose_jsd_side_failed_still_exits():
+    """Chunks queued for a JSD side that died are dropped at exit, not waited for (it used to hang)."""
+    code = ("from hil import scenarios\nfrom hil.system_rig import SystemRig\n"
+            "rig = SystemRig(scenarios.get('drive'), seed=2, jn_kwargs={'init_s': 5.0}, parallel=True)\n"
+            "def boom(now_us):\n    raise ZeroDivisionError('injected')\n"
+            "rig.jsd.unit._on_tick = boom\n"
+            "try:\n    rig.run(30.0)\nexcept RuntimeError as e:\n    print('failed', 'injected' in str(e))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                         cwd=os.path.join(os.path.dirname(__file__), ".."))
+    assert out.returncode == 0 and out.stdout.split() == ["failed", "True"], out.stdout + out.stderr

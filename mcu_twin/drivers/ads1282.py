@@ -81,6 +81,7 @@ S_VERIFY = const(2)
 S_RUN = const(3)
 MAX_TRIES = const(5)
 WATCHDOG_MS = const(32)
+WATCHDOG_US = const(32000)        # = WATCHDOG_MS [us], the 1 ms tick's comparison
 SETTLE_US = const(8000)           # 64 DRS periods at 8 kHz
 TEMP_PERIOD_MS = const(1000)
 P_ACC = const(0)                  # reading channel 1
@@ -221,7 +222,7 @@ class Ads1282Bank:
         failed = self.failed
         last = self.last_answer_us
         for i in range(self.n):
-            if not (failed >> i) & 1 and now_us - last[i] >= WATCHDOG_MS * 1000:
+            if not (failed >> i) & 1 and now_us - last[i] >= WATCHDOG_US:
                 self.reinit()
                 return
         ph = self.phase
