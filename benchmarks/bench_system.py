@@ -37,7 +37,7 @@ def main():
     sc = scenarios.get("drive")
     kw = {"layout": "extended", "declination_deg": sc.mag.declination_deg}
     rounds = int(sys.argv[2]) if len(sys.argv) > 2 else 3
-    best = {}
+    best, all_t = {}, {}
     with tempfile.TemporaryDirectory() as d:
         for _ in range(rounds):            # the four runs side by side, best of each over the rounds
             for name, fn in (("world", lambda: simulate.run(scenarios.get("drive"), dur, 1, d, progress=False)),
@@ -45,6 +45,7 @@ def main():
                              ("one", lambda: _system(dur, kw, False)),
                              ("two", lambda: _system(dur, kw, True))):
                 t, out = _timed(fn)
+                all_t.setdefault(name, []).append(t)
                 if name not in best or t < best[name][0]:
                     best[name] = (t, out)
         (t_world, _), (t_jsd, _), (t_one, one), (t_two, two) = (best[k] for k in ("world", "jsd", "one", "two"))
@@ -61,7 +62,8 @@ def main():
     print(f"  world + JSD:                          {dur / t_jsd:8.1f} x real time")
     print(f"  whole system, one process:            {dur / t_one:8.1f} x real time")
     print(f"  whole system, JSD side in a 2nd one:  {dur / t_two:8.1f} x real time   (goal >= 30x; "
-          f"output {'identical' if same else 'DIFFERENT'})")
+          f"output {'identical' if same else 'DIFFERENT'}; rounds: "
+          f"{', '.join(f'{dur / t:.1f}' for t in all_t['two'])})")
     print(f"  JSD in MicroPython (replay):          {dur / t_mj:8.1f} x real time  ({a['identical_frames']}/{a['can_frames']} "
           f"CAN frames identical)")
     print(f"  JN in MicroPython (replay):           {dur / t_mn:8.1f} x real time  ({b['identical_messages']}/{b['messages']} "

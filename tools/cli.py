@@ -144,7 +144,8 @@ def build_parser():
     d.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario parameter (JSON value)")
     d.add_argument("--mavlink", default=None, metavar="URL", help="(not built yet) publish MAVLink")
     d.add_argument("--processes", type=int, default=2, choices=[1, 2],
-                   help="2 (default): world + JSD in a second process, identical output (1 with --mcu-runtime micropython)")
+                   help="2 (default): the world's events and the JSD in a second process, identical output "
+                        "(1 with --mcu-runtime micropython)")
     d.add_argument("--no-plots", action="store_true")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
     d.set_defaults(func=cmd_demo)

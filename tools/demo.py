@@ -27,8 +27,8 @@ from tools.progress import Progress
 
 def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runtime="cpython", plot=True,
         processes=2):
-    """``processes=2``: the JSD side in a second process (the same bytes, ~1.3x faster on two cores);
-    the MicroPython check needs one."""
+    """``processes=2``: the world's events and the JSD in a second process (the same bytes, ~1.2-1.35x
+    faster on two cores); the MicroPython check needs one."""
     cap = os.path.join(out_dir, "capture.bin")
     jn_kw = {"layout": "extended", "declination_deg": scenario.mag.declination_deg, "mode": mode}
     mpy = mcu_runtime == "micropython"
