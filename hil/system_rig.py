@@ -147,7 +147,7 @@ class SystemRig:
             self._start_child()
         pending = collections.deque()       # chunks handed to the JSD side, the JN not yet through them
         for inputs in self.world.produce(until_s, self.chunk_s):
-            self._inbox.put(("chunk", inputs))
+            self._inbox.put(("chunk", inputs.for_events()))
             pending.append(inputs.chunk)
             if len(pending) > PIPELINE_CHUNKS:
                 self._take(pending.popleft())
@@ -177,6 +177,7 @@ class SystemRig:
     def _start_child(self):
         ctx = multiprocessing.get_context("fork")
         self._inbox, self._outbox = ctx.Queue(), ctx.Queue()     # queues: neither side waits for the other to read
+        _widen_pipe(self._inbox)
         self._child = ctx.Process(target=self._jsd_side, daemon=True)
         self._child.start()
 
@@ -224,3 +225,15 @@ class SystemRig:
         if self.capture is not None:
             self.capture.close()
             self.capture = None
+
+
+def _widen_pipe(q, size=1 << 20):
+    """Let a chunk sit whole in the queue's pipe (Linux: up to fs.pipe-max-size, 1 MiB by default).
+
+    With the default 64 KiB the parent's feeder thread pushes a ~1 MB chunk through in pieces, and
+    needs the GIL -- busy with the JN -- for each piece, so the JSD side waited ~5 ms per chunk."""
+    try:
+        import fcntl
+        fcntl.fcntl(q._writer.fileno(), fcntl.F_SETPIPE_SZ, size)
+    except (ImportError, AttributeError, OSError):
+        pass                                  # not Linux, or not allowed: the default pipe works, slower

@@ -25,7 +25,7 @@ from hil.devices.ads1282 import Ads1282, CONV_NS
 from hil.devices.dsp3100 import Dsp3100
 from hil.devices.hmr2300 import Hmr2300
 from hil.devices.neo6 import Neo6
-from hil.trajectory import RunningIntegral
+from hil.trajectory import RunningIntegral, TruthChunk
 from hil.wires import UartLine
 
 
@@ -160,3 +160,15 @@ class ChunkInputs:
 
     def __init__(self, chunk, gyro, adc, t_run):
         self.chunk, self.gyro, self.adc, self.t_run = chunk, gyro, adc, t_run
+
+    def for_events(self):
+        """The same inputs with only what ``consume`` reads, for another process: the truth the
+        magnetometer and GPS models sample, the ADC codes as int32 (their range), without the raw
+        readings (a diagnostic: ``Ads1282.raw_g`` then stays empty).  ~0.8 MB per 2 s chunk
+        instead of 1.8, so that one fits whole in the pipe (``hil.system_rig``)."""
+        c = self.chunk
+        truth = TruthChunk(c.k0, c.dt, c.t, c.lat, c.lon, c.h, c.vel_n, None, None, None, c.c_nb,
+                           None, None, None, None)
+        adc = [None if b is None else (b[0], b[1].astype(np.int32), b[2].astype(np.int32), None)
+               for b in self.adc]
+        return ChunkInputs(truth, self.gyro, adc, self.t_run)

@@ -113,8 +113,9 @@ class Ads1282:
         self.n0 = first - k
         self.ch = (np.concatenate([self.ch[0][len(self.ch[0]) - k:], c1]),
                    np.concatenate([self.ch[1][len(self.ch[1]) - k:], c2]))
-        # the raw reading [g] before drift and quantisation (what the error model put in), same indexing
-        self.raw_g = np.concatenate([self.raw_g[len(self.raw_g) - k:], y])
+        # the raw reading [g] before drift and quantisation (what the error model put in), same
+        # indexing; not kept when the block came without it (``ChunkInputs.for_events``)
+        self.raw_g = np.zeros(0) if y is None else np.concatenate([self.raw_g[len(self.raw_g) - k:], y])
         # the per-read path indexes a Python array: a numpy scalar read costs ~5x more
         self._read = tuple(array("q", c.astype(np.int64).tobytes()) for c in self.ch)
 
