@@ -97,6 +97,50 @@ def test_every_intact_message_after_damage_is_recovered(items):
     assert all(any(m == x for x in it) for m in intact), (len(intact), len(decoded))
 
 
+class _BytewiseDecoder(sf.Decoder):
+    """The decoder fed strictly one byte at a time through its state machine (the body included):
+    the oracle for ``feed``'s run-at-once path."""
+
+    def feed(self, data, n=-1):
+        for i in range(len(data) if n < 0 else n):
+            if not self._advance(data[i]):
+                self._rescan()
+
+
+def _decode_with(dec_cls, pieces):
+    got = []
+    d = dec_cls(on_text=lambda f: got.append(("T", tuple(f))), on_data=lambda b, x: got.append(("D", bytes(b[:x]))))
+    for p in pieces:
+        d.feed(p)
+    d.flush()
+    return got, (d.text, d.data, d.bad)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(_msg, st.sampled_from(["intact", "flip", "truncate", "junk_before"]),
+                          st.binary(max_size=30), st.integers(0, 10**6)), min_size=1, max_size=6),
+       st.lists(st.integers(1, 200), max_size=20))
+def test_feeding_in_any_pieces_equals_feeding_byte_by_byte(items, cuts):
+    """Damaged streams cut anywhere (inside bodies too): the same messages and counters as the
+    byte-at-a-time state machine."""
+    stream = b""
+    for msg, damage, junk, r in items:
+        b = bytearray(msg)
+        if damage == "flip":
+            b[r % len(b)] ^= 1 << (r % 8)
+        elif damage == "truncate":
+            b = b[:r % len(b)]
+        elif damage == "junk_before":
+            b = junk + b
+        stream += bytes(b)
+    pieces, i = [], 0
+    for c in cuts:
+        pieces.append(stream[i:i + c])
+        i += c
+    pieces.append(stream[i:])
+    assert _decode_with(sf.Decoder, pieces) == _decode_with(_BytewiseDecoder, [stream])
+
+
 @settings(max_examples=200, deadline=None)
 @given(st.binary(max_size=600))
 def test_random_bytes_never_crash(junk):

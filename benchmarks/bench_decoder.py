@@ -1,0 +1,55 @@
+"""Host decoder speed: MB/s of a JN capture through ``serial_frames.Decoder`` (DESIGN 5: >= 20 MB/s).
+
+Side by side in one run: the decoder as shipped (a message body taken as one run) and the same state
+machine fed strictly byte by byte (what it did before), over the VCP capture of a simulated drive
+(the extended layout, 143-byte data messages at 100 Hz), best of ROUNDS.
+Usage: python benchmarks/bench_decoder.py [SECONDS [ROUNDS]]
+"""
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+from hil import scenarios                    # noqa: E402
+from hil.system_rig import SystemRig         # noqa: E402
+from mcu_twin.link import serial_frames as sf   # noqa: E402
+
+
+class BytewiseDecoder(sf.Decoder):
+    def feed(self, data, n=-1):
+        for i in range(len(data) if n < 0 else n):
+            if not self._advance(data[i]):
+                self._rescan()
+
+
+def _rate(cls, capture, piece):
+    d = cls(on_text=lambda f: None, on_data=lambda b, x: None)
+    t0 = time.perf_counter()
+    for i in range(0, len(capture), piece):
+        d.feed(capture[i:i + piece])
+    d.flush()
+    return len(capture) / (time.perf_counter() - t0) / 1e6, d.data
+
+
+def main():
+    dur = float(sys.argv[1]) if len(sys.argv) > 1 else 90.0
+    rounds = int(sys.argv[2]) if len(sys.argv) > 2 else 3
+    sc = scenarios.get("drive")
+    rig = SystemRig(sc, 1, jn_kwargs={"layout": "extended", "declination_deg": sc.mag.declination_deg, "init_s": 5.0})
+    rig.run(dur)
+    rig.close()
+    cap = bytes(rig.vcp_bytes)
+    print(f"capture: {len(cap) / 1e6:.2f} MB ({dur:.0f} s of the drive, VCP, extended layout)")
+    for piece, what in ((len(cap), "whole capture at once (a file)"), (4096, "4 KiB reads (a port)")):
+        best = {}
+        for _ in range(rounds):
+            for cls in (sf.Decoder, BytewiseDecoder):
+                r, n = _rate(cls, cap, piece)
+                best[cls] = max(best.get(cls, 0.0), r)
+        print(f"  {what}: {best[sf.Decoder]:.1f} MB/s (byte by byte: {best[BytewiseDecoder]:.1f} MB/s, "
+              f"{best[sf.Decoder] / best[BytewiseDecoder]:.1f}x; goal >= 20 MB/s), {n} data messages")
+
+
+if __name__ == "__main__":
+    main()
