@@ -261,10 +261,8 @@ class MagModel:
         return np.array(self._field(t, c_nb))
 
     def counts(self, t, c_nb):
-        x, y, z = self._field(t, c_nb)
         q = hmr2300.MGAUSS_PER_COUNT
-        return (max(MAG_MIN, min(MAG_MAX, int(round(x / q)))), max(MAG_MIN, min(MAG_MAX, int(round(y / q)))),
-                max(MAG_MIN, min(MAG_MAX, int(round(z / q)))))
+        return tuple(max(MAG_MIN, min(MAG_MAX, int(round(v / q)))) for v in self._field(t, c_nb))
 
 
 class GpsFixModel:

@@ -179,8 +179,7 @@ class Ads1282:
         """One chip-select assertion: MOSI bytes ``tx[:n]`` (default: all) at ``t_ns`` -> MISO bytes."""
         if n is None:
             n = len(tx)
-        until = self.answers_until_ns
-        if until is not None and t_ns >= until:
+        if not self.answering(t_ns):
             return b"\xff" * n
         out = self.out
         if len(out) == 4 and n == 4:    # the hot paths: the latched word read on DRDY ...
@@ -235,21 +234,15 @@ class Ads1282:
 
     def _rdata(self, t_ns):
         """RDATA: latch the next conversion; DRDY falls at its instant (or, unwired, it is ready now)."""
-        nxt = (t_ns - self.phase_ns) // CONV_NS + 1          # latest_conversion + 1
+        nxt = self.latest_conversion(t_ns) + 1
         self.latched = nxt
         if self.clock is not None and self.drdy_cb is not None:
-            self.events.at(self.phase_ns + nxt * CONV_NS, self._drdy_fall, nxt)
+            self.events.at(self.conversion_time_ns(nxt), self._drdy_fall, nxt)
         else:
             self.out = _word(self.value_at(nxt))
 
     def _drdy_fall(self, n):
-        start, _, mux = self.settle
-        if n - start >= proto.SETTLE_CONVERSIONS and mux:       # settled on an input: ``code`` inline,
-            c = self._read[mux - 1]                              # the ~3 kHz path
-            i = n - self.n0
-            self.out = ((c[i] if i < len(c) else c[-1]) & 0xFFFFFFFF).to_bytes(4, "big")
-        else:
-            self.out = _word(self.value_at(n))
+        self.out = _word(self.value_at(n))
         self.drdy_cb(self.axis)
 
 

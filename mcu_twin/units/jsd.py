@@ -185,17 +185,15 @@ class Jsd:
         y3 = self.y3
         d_acc = self.d_acc
         count = adc.acc_count
+        y3[0] = (count[0] * LSB_V - d_acc[0]) / V_PER_G
+        y3[1] = (count[1] * LSB_V - d_acc[1]) / V_PER_G
+        y3[2] = (count[2] * LSB_V - d_acc[2]) / V_PER_G
         if working == 0b111:                # the usual case: the SEM straight into the FIR input
-            y3[0] = (count[0] * LSB_V - d_acc[0]) / V_PER_G
-            y3[1] = (count[1] * LSB_V - d_acc[1]) / V_PER_G
-            y3[2] = (count[2] * LSB_V - d_acc[2]) / V_PER_G
             sem.apply(self.sem_acc, y3, x)
         else:
             bias = self.sem_acc[1]
             for i in range(3):
-                if (working >> i) & 1:
-                    y3[i] = (count[i] * LSB_V - d_acc[i]) / V_PER_G
-                else:
+                if not (working >> i) & 1:
                     y3[i] = bias[i]          # a failed axis adds nothing to the others through the SEM
             u3 = self.u3
             sem.apply(self.sem_acc, y3, u3)
