@@ -27,7 +27,7 @@ class UartLine:
         self.receivers = []     # (baud_getter, callback(t_ns, data))
         self.bytes_sent = 0
         self._series = deque()       # pending (idle-line time [ns], burst) of queue_series
-        self._deliver_next = self._deliver_series
+        self._deliver_next = self._deliver_series     # bound once: it is scheduled once per burst
 
     def set_baud(self, baud):
         self.baud = int(baud)
@@ -98,9 +98,7 @@ class UartLine:
         for baud_of, cb in self.receivers:
             cb(idle, data if baud_of is None or baud_of() == self.baud else garble(data, self.baud, baud_of()))
         if q:
-            clock = self.clock
-            t = q[0][0]
-            clock.at(t if t > clock.now_ns else clock.now_ns, self._deliver_next)
+            self.clock.at(max(q[0][0], self.clock.now_ns), self._deliver_next)
 
     def connect(self, callback, baud_of=None):
         """Deliver bursts to ``callback(t_ns, data)``; ``baud_of()`` is the receiver's baud

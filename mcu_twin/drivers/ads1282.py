@@ -81,7 +81,7 @@ S_VERIFY = const(2)
 S_RUN = const(3)
 MAX_TRIES = const(5)
 WATCHDOG_MS = const(32)
-WATCHDOG_US = const(32000)        # = WATCHDOG_MS [us], the 1 ms tick's comparison
+WATCHDOG_US = const(WATCHDOG_MS * 1000)   # [us], what the 1 ms tick compares with
 SETTLE_US = const(8000)           # 64 DRS periods at 8 kHz
 TEMP_PERIOD_MS = const(1000)
 P_ACC = const(0)                  # reading channel 1
