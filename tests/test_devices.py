@@ -166,6 +166,27 @@ def test_ads1282_mux_settling_and_temperature(adc_world):
     assert adc.code(n + 5, 2) == pytest.approx(settled, abs=3000)
 
 
+def test_the_drdy_word_is_the_output_code_of_its_conversion():
+    """The DRDY edge's word (its settled read is written out inline) is value_at's: with noise (so
+    that neighbouring conversions differ), on both inputs, before, across and after the settling,
+    and past the prepared conversions (the last one held)."""
+    w = World(scenarios.get("drive"), seed=3)
+    w.run(1.0)
+    adc = w.adcs[2]
+    adc.drdy_cb = lambda axis: None
+    t = w.clock.now_ns - 50 * NS_PER_MS         # the conversions from there on are all prepared
+    n = adc.latest_conversion(t)
+    adc.transfer(t, bytes([adsp.CMD_SDATAC]))
+    checked = set()
+    for config1 in (adsp.CONFIG1_CH2, adsp.CONFIG1_CH1):
+        adc.transfer(t, bytes([adsp.CMD_WREG | adsp.REG_CONFIG1, 0, config1]))
+        for m in list(range(n - 2, n + 2 * adsp.SETTLE_CONVERSIONS)) + [n + 10**9]:
+            adc._drdy_fall(m)
+            assert adc.out == (adc.value_at(m) & 0xFFFFFFFF).to_bytes(4, "big"), (config1, m)
+            checked.add(adc.out)
+    assert len(checked) > 40        # the words differ (the noise is held over groups of 8 conversions)
+
+
 def test_ads1282_dead_and_stopping():
     sc = scenarios.get("drive")
     sc.faults.dead_adc = 0

@@ -179,7 +179,10 @@ class Ads1282:
         """One chip-select assertion: MOSI bytes ``tx[:n]`` (default: all) at ``t_ns`` -> MISO bytes."""
         if n is None:
             n = len(tx)
-        if not self.answering(t_ns):
+        # answering(), _rdata's conversion arithmetic and _drdy_fall's settled read are written out
+        # inline: they run 3-6 times per simulated ms, and the calls cost 6 % of the JSD side's events
+        until = self.answers_until_ns
+        if until is not None and t_ns >= until:
             return b"\xff" * n
         out = self.out
         if len(out) == 4 and n == 4:    # the hot paths: the latched word read on DRDY ...
@@ -234,15 +237,21 @@ class Ads1282:
 
     def _rdata(self, t_ns):
         """RDATA: latch the next conversion; DRDY falls at its instant (or, unwired, it is ready now)."""
-        nxt = self.latest_conversion(t_ns) + 1
+        nxt = (t_ns - self.phase_ns) // CONV_NS + 1          # latest_conversion + 1
         self.latched = nxt
         if self.clock is not None and self.drdy_cb is not None:
-            self.events.at(self.conversion_time_ns(nxt), self._drdy_fall, nxt)
+            self.events.at(self.phase_ns + nxt * CONV_NS, self._drdy_fall, nxt)
         else:
             self.out = _word(self.value_at(nxt))
 
     def _drdy_fall(self, n):
-        self.out = _word(self.value_at(n))
+        start, _, mux = self.settle
+        if n - start >= proto.SETTLE_CONVERSIONS and mux:       # settled on an input: ``code`` inline,
+            c = self._read[mux - 1]                              # the ~3 kHz path
+            i = n - self.n0
+            self.out = ((c[i] if i < len(c) else c[-1]) & 0xFFFFFFFF).to_bytes(4, "big")
+        else:
+            self.out = _word(self.value_at(n))
         self.drdy_cb(self.axis)
 
 
