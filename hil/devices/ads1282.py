@@ -68,10 +68,6 @@ class Ads1282:
     def conversion_time_ns(self, n):
         return self.phase_ns + n * CONV_NS
 
-    def prepare(self, integ_f, t_end_s):
-        """Compute the conversions up to ``t_end_s`` (keeps the previous block for boundary reads)."""
-        self.absorb(self.signal(integ_f, t_end_s))
-
     def signal(self, integ_f, t_end_s):
         """The conversions not yet computed, up to ``t_end_s``: (first n, channel-1 codes,
         channel-2 codes, raw reading [g]), or None.  Signal state only (truth, noise,
