@@ -16,18 +16,12 @@ from hil.system_rig import SystemRig         # noqa: E402
 from mcu_twin.link import serial_frames as sf   # noqa: E402
 
 
-class BytewiseDecoder(sf.Decoder):
-    def feed(self, data, n=-1):
-        for i in range(len(data) if n < 0 else n):
-            if not self._advance(data[i]):
-                self._rescan()
-
-
-def _rate(cls, capture, piece):
-    d = cls(on_text=lambda f: None, on_data=lambda b, x: None)
+def _rate(feed_name, capture, piece):
+    d = sf.Decoder(on_text=lambda f: None, on_data=lambda b, x: None)
+    feed = getattr(d, feed_name)
     t0 = time.perf_counter()
     for i in range(0, len(capture), piece):
-        d.feed(capture[i:i + piece])
+        feed(capture[i:i + piece])
     d.flush()
     return len(capture) / (time.perf_counter() - t0) / 1e6, d.data
 
@@ -44,11 +38,11 @@ def main():
     for piece, what in ((len(cap), "whole capture at once (a file)"), (4096, "4 KiB reads (a port)")):
         best = {}
         for _ in range(rounds):
-            for cls in (sf.Decoder, BytewiseDecoder):
-                r, n = _rate(cls, cap, piece)
-                best[cls] = max(best.get(cls, 0.0), r)
-        print(f"  {what}: {best[sf.Decoder]:.1f} MB/s (byte by byte: {best[BytewiseDecoder]:.1f} MB/s, "
-              f"{best[sf.Decoder] / best[BytewiseDecoder]:.1f}x; goal >= 20 MB/s), {n} data messages")
+            for name in ("feed", "feed_bytewise"):
+                r, n = _rate(name, cap, piece)
+                best[name] = max(best.get(name, 0.0), r)
+        print(f"  {what}: {best['feed']:.1f} MB/s (byte by byte: {best['feed_bytewise']:.1f} MB/s, "
+              f"{best['feed'] / best['feed_bytewise']:.1f}x; goal >= 20 MB/s), {n} data messages")
 
 
 if __name__ == "__main__":

@@ -48,8 +48,7 @@ class JsdRig:
 
         def drdy(i):
             bank.on_drdy(i)
-            if not unit.quiet:
-                unit.service(clock.now_ns // 1000)
+            service_unless_quiet()
         for u in p.gyro_uarts:
             u.after = service_unless_quiet
         for u in (p.mag_uart, p.gps_uart):

@@ -97,21 +97,11 @@ def test_every_intact_message_after_damage_is_recovered(items):
     assert all(any(m == x for x in it) for m in intact), (len(intact), len(decoded))
 
 
-class _BytewiseDecoder(sf.Decoder):
-    """The decoder fed strictly one byte at a time through its state machine (the body included):
-    the oracle for ``feed``'s run-at-once path."""
-
-    def feed(self, data, n=-1):
-        for i in range(len(data) if n < 0 else n):
-            if not self._advance(data[i]):
-                self._rescan()
-
-
-def _decode_with(dec_cls, pieces):
+def _decode_with(feed_name, pieces):
     got = []
-    d = dec_cls(on_text=lambda f: got.append(("T", tuple(f))), on_data=lambda b, x: got.append(("D", bytes(b[:x]))))
+    d = sf.Decoder(on_text=lambda f: got.append(("T", tuple(f))), on_data=lambda b, x: got.append(("D", bytes(b[:x]))))
     for p in pieces:
-        d.feed(p)
+        getattr(d, feed_name)(p)
     d.flush()
     return got, (d.text, d.data, d.bad)
 
@@ -138,7 +128,7 @@ def test_feeding_in_any_pieces_equals_feeding_byte_by_byte(items, cuts):
         pieces.append(stream[i:i + c])
         i += c
     pieces.append(stream[i:])
-    assert _decode_with(sf.Decoder, pieces) == _decode_with(_BytewiseDecoder, [stream])
+    assert _decode_with("feed", pieces) == _decode_with("feed_bytewise", [stream])
 
 
 @settings(max_examples=200, deadline=None)

@@ -199,6 +199,13 @@ class Decoder:
                 self._rescan()
             i += 1
 
+    def feed_bytewise(self, data, n=-1):
+        """``feed`` strictly one byte at a time through the state machine, the body included: the
+        reference the run-at-once path is tested and benchmarked against."""
+        for i in range(len(data) if n < 0 else n):
+            if not self._advance(data[i]):
+                self._rescan()
+
     def flush(self):
         """End of the stream (a capture file): give up the pending candidate and re-scan its bytes."""
         while self.state != _S_IDLE:
