@@ -5,13 +5,24 @@ the JSD side in a second process (identical output), and of the world alone and 
 split; the MicroPython replay speed of both units, and the cost
 of one JN 10 ms cycle (filter prediction + covariance every 10th + GPS/heading updates + output)
 measured inside MicroPython on the recorded traffic.  Usage: python benchmarks/bench_system.py [S [ROUNDS]]
+
+The CPython rows run the modules ``tgins compile`` compiled (hil/compiled.py; TGINS_PURE_PYTHON=1: not);
+each round also runs the whole system with two processes in pure Python, in a fresh interpreter, so
+the two are measured side by side.
 """
+import hashlib
 import os
+import subprocess
 import sys
 import tempfile
 import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+from hil import compiled                    # noqa: E402
+
+if __name__ == "__main__":
+    compiled.activate()                     # before anything imports the hot modules
 
 from hil import mpy_jsd, scenarios          # noqa: E402
 from hil.jsd_rig import JsdRig              # noqa: E402
@@ -32,24 +43,50 @@ def _system(dur, kw, parallel, record_hal=False):
     return rig
 
 
+def _fresh_two(dur, pure):
+    """The two-process whole system in a fresh interpreter (as ``tgins demo`` runs it): (seconds,
+    hash of the VCP bytes).  A fork of this long-lived process, which holds the earlier rows' results,
+    runs slower."""
+    env = dict(os.environ, **{compiled.PURE_ENV: "1" if pure else ""})
+    r = subprocess.run([sys.executable, __file__, "--time-two", str(dur)], env=env, capture_output=True, text=True)
+    if r.returncode:
+        raise RuntimeError(r.stderr.strip().splitlines()[-1])
+    t, h = r.stdout.split()
+    return float(t), h
+
+
+def _time_two(dur):
+    import scipy.signal  # noqa: F401  (imported before the timing, as in the same-process rows)
+    sc = scenarios.get("drive")
+    t, rig = _timed(lambda: _system(dur, {"layout": "extended", "declination_deg": sc.mag.declination_deg}, True))
+    print(t, hashlib.sha1(bytes(rig.vcp_bytes)).hexdigest())
+
+
 def main():
+    if sys.argv[1:2] == ["--time-two"]:
+        return _time_two(float(sys.argv[2]))
     dur = float(sys.argv[1]) if len(sys.argv) > 1 else 120.0
     sc = scenarios.get("drive")
     kw = {"layout": "extended", "declination_deg": sc.mag.declination_deg}
     rounds = int(sys.argv[2]) if len(sys.argv) > 2 else 3
     best, all_t = {}, {}
     with tempfile.TemporaryDirectory() as d:
-        for _ in range(rounds):            # the four runs side by side, best of each over the rounds
+        for _ in range(rounds):            # the runs side by side, best of each over the rounds
             for name, fn in (("world", lambda: simulate.run(scenarios.get("drive"), dur, 1, d, progress=False)),
                              ("jsd", lambda: JsdRig(scenarios.get("drive"), 1).run(dur)),
                              ("one", lambda: _system(dur, kw, False)),
-                             ("two", lambda: _system(dur, kw, True))):
+                             ("two", lambda: _fresh_two(dur, False)),
+                             ("pure", lambda: _fresh_two(dur, True))):
                 t, out = _timed(fn)
+                if name in ("two", "pure"):
+                    t = out[0]
                 all_t.setdefault(name, []).append(t)
                 if name not in best or t < best[name][0]:
                     best[name] = (t, out)
-        (t_world, _), (t_jsd, _), (t_one, one), (t_two, two) = (best[k] for k in ("world", "jsd", "one", "two"))
-        same = bytes(one.vcp_bytes) == bytes(two.vcp_bytes)
+        (t_world, _), (t_jsd, _), (t_one, one), (t_two, two), (t_pure, pure) = (
+            best[k] for k in ("world", "jsd", "one", "two", "pure"))
+        h_one = hashlib.sha1(bytes(one.vcp_bytes)).hexdigest()
+        same = all(h == h_one for k in ("two", "pure") for _, (_, h) in [best[k]])
         rig = _system(dur, kw, False, record_hal=True)            # the port traffic for the replays (not timed)
         t_mj, a = _timed(lambda: mpy_jsd.replay(rig.jsd, os.path.join(d, "jsd.bin")))
         t_mn, b = _timed(lambda: mpy_jsd.replay_jn(rig, os.path.join(d, "jn.bin"), unit_kwargs=kw))
@@ -57,13 +94,18 @@ def main():
     run_s = dur - 60.0
     print(f"drive, {dur:.0f} s simulated (EKF from 60 s); CPython {sys.version.split()[0]}, MicroPython 1.27 WebAssembly,"
           f" {os.cpu_count()} CPUs")
-    print(f"  (CPython runs: best of {rounds} rounds, run side by side)")
+    n_c = len(compiled.loaded())
+    print(f"  (CPython runs: best of {rounds} rounds, run side by side; "
+          f"{f'{n_c} hot modules compiled (tgins compile)' if n_c else 'pure Python: nothing compiled'};"
+          f" two processes: a fresh interpreter per run)")
     print(f"  world alone:                          {dur / t_world:8.1f} x real time")
     print(f"  world + JSD:                          {dur / t_jsd:8.1f} x real time")
     print(f"  whole system, one process:            {dur / t_one:8.1f} x real time")
     print(f"  whole system, JSD side in a 2nd one:  {dur / t_two:8.1f} x real time   (goal >= 30x; "
           f"output {'identical' if same else 'DIFFERENT'}; rounds: "
           f"{', '.join(f'{dur / t:.1f}' for t in all_t['two'])})")
+    print(f"  ... the same, pure Python:            {dur / t_pure:8.1f} x real time   (rounds: "
+          f"{', '.join(f'{dur / t:.1f}' for t in all_t['pure'])}; compiled/pure {t_pure / t_two:.2f}x)")
     print(f"  JSD in MicroPython (replay):          {dur / t_mj:8.1f} x real time  ({a['identical_frames']}/{a['can_frames']} "
           f"CAN frames identical)")
     print(f"  JN in MicroPython (replay):           {dur / t_mn:8.1f} x real time  ({b['identical_messages']}/{b['messages']} "

@@ -76,9 +76,11 @@ class ErrorProcess:
             x0 = rng.normal(0.0, sig)   # stationary start
             self.bank.append((phi, sig * math.sqrt(1.0 - phi * phi), np.array([phi * x0]), r))
         self.rw = 0.0
+        from scipy.signal import lfilter            # here, not at import (CLI start) nor per chunk (the run)
+        self._lfilter = lfilter
 
     def sample(self, n):
-        from scipy.signal import lfilter
+        lfilter = self._lfilter
         out = np.full(n, self.bias)
         if self.N > 0:
             out += self.rng_white.normal(0.0, self.N / math.sqrt(self.dt), n)

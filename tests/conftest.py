@@ -1,3 +1,5 @@
+import os
+
 import pytest
 
 
@@ -8,3 +10,8 @@ def micropython():
     mp.load_package()
     yield mp
     mp.close()
+
+
+# The suite runs the pure-Python modules whatever 'tgins compile' left in the cache; test_compiled.py
+# builds its own copies and compares them with these.
+os.environ.setdefault("TGINS_PURE_PYTHON", "1")

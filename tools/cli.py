@@ -8,7 +8,7 @@ import json
 import os
 import sys
 
-from hil import scenarios
+from hil import compiled
 
 
 class CliError(Exception):
@@ -44,6 +44,7 @@ def _out_dir(path):
 
 def _scenario_args(a):
     """The scenario, its --set overrides and a checked duration from --scenario/--duration/--seed."""
+    from hil import scenarios
     try:
         sc = scenarios.get(a.scenario)
     except KeyError as e:
@@ -112,7 +113,30 @@ def cmd_demo(a):
     return 0
 
 
+def cmd_compile(a):
+    if a.status:
+        for name, path in compiled.status():
+            print(f"{name:28s} {'compiled: ' + path if path else 'pure Python (source changed or not compiled)'}")
+        return 0
+    todo = [n for n, p in compiled.status() if p is None]
+    if todo:
+        print(f"compiling {len(todo)} modules with Cython into {compiled.cache_dir()} (about a minute on 2 cores) ...",
+              flush=True)
+        try:
+            compiled.build(jobs=a.jobs)
+        except compiled.CompileError as e:
+            raise CliError(str(e))
+    n = len(compiled.HOT_MODULES)
+    print(f"{n - len(todo)} of {n} hot modules were compiled already, {len(todo)} compiled now; "
+          f"'tgins demo' and 'tgins simulate' load them (--pure-python: not)")
+    return 0
+
+
+_PURE_HELP = "run the pure-Python modules even where 'tgins compile' has compiled them"
+
+
 def build_parser():
+    from hil import scenarios
     p = argparse.ArgumentParser(prog="tgins", description="TG-INS: tactical-grade INS twin, world and tools")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     s = sub.add_parser("simulate", help="the world alone: truth + raw device byte streams")
@@ -132,6 +156,7 @@ def build_parser():
                    help="run the JSD firmware twin on the world (micropython: also replayed in a real MicroPython)")
     s.add_argument("--out", required=True, help="output directory")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--pure-python", action="store_true", help=_PURE_HELP)
     s.set_defaults(func=cmd_simulate)
     d = sub.add_parser("demo", help="the whole system: world -> JSD -> CAN -> JN -> serial -> host, with a report")
     d.add_argument("--scenario", default="drive", help="one of: " + ", ".join(scenarios.SCENARIOS))
@@ -148,13 +173,21 @@ def build_parser():
                         "(1 with --mcu-runtime micropython)")
     d.add_argument("--no-plots", action="store_true")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
+    d.add_argument("--pure-python", action="store_true", help=_PURE_HELP)
     d.set_defaults(func=cmd_demo)
+    c = sub.add_parser("compile", help="compile the simulation's hot modules with Cython (same sources, ~1.25x faster)")
+    c.add_argument("--status", action="store_true", help="list which modules have a compiled copy of their current source")
+    c.add_argument("--jobs", type=int, default=None, help="parallel compiler jobs (default: CPUs)")
+    c.set_defaults(func=cmd_compile)
     return p
 
 
 
 
 def main(argv=None):
+    args = sys.argv[1:] if argv is None else list(argv)
+    if args[:1] in (["demo"], ["simulate"]) and "--pure-python" not in args:
+        compiled.activate()         # before the parser imports the hot modules (hil/compiled.py)
     parser = build_parser()
     try:
         a = parser.parse_args(argv)

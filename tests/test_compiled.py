@@ -1,0 +1,85 @@
+"""hil/compiled.py: Cython copies of the hot modules -- same bytes as pure Python, never stale."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from hil import compiled
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _env(**kw):
+    env = {k: v for k, v in os.environ.items() if k != compiled.PURE_ENV}
+    env.update(kw)
+    env["PYTHONPATH"] = REPO + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def _py(code, env, cwd=None):
+    r = subprocess.run([sys.executable, "-c", code], env=env, cwd=cwd, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return r.stdout.strip()
+
+
+def _write_pkg(root, body):
+    os.makedirs(os.path.join(root, "tgc_pkg"), exist_ok=True)
+    open(os.path.join(root, "tgc_pkg", "__init__.py"), "w").close()
+    with open(os.path.join(root, "tgc_pkg", "hot.py"), "w") as f:
+        f.write(body)
+
+
+def test_a_compiled_copy_is_loaded_only_while_it_matches_its_source(tmp_path):
+    root, cache = str(tmp_path / "src"), str(tmp_path / "cache")
+    _write_pkg(root, "def f(x):\n    return 3 * x\n")
+    mods = ("tgc_pkg.hot",)
+    assert compiled.build(mods, root=root, directory=cache) == ["tgc_pkg.hot"]
+    assert compiled.build(mods, root=root, directory=cache) == []          # up to date: nothing to do
+    probe = ("import sys; sys.path.insert(0, %r); from hil import compiled; "
+             "print(compiled.activate(%r, root=%r, directory=%r)); import tgc_pkg.hot as h; "
+             "print(h.f(2), h.__file__.endswith(compiled.EXT_SUFFIX))") % (root, mods, root, cache)
+    assert _py(probe, _env()).splitlines() == ["['tgc_pkg.hot']", "6 True"]
+    assert _py(probe, _env(TGINS_PURE_PYTHON="1")).splitlines() == ["[]", "6 False"]
+    _write_pkg(root, "def f(x):\n    return 5 * x\n")                        # edited: the copy is stale
+    assert compiled.status(mods, root=root, directory=cache) == [("tgc_pkg.hot", None)]
+    assert _py(probe, _env()).splitlines() == ["[]", "10 False"]
+
+
+def test_a_failed_compilation_is_one_line_with_the_log(tmp_path):
+    root, cache = str(tmp_path / "src"), str(tmp_path / "cache")
+    _write_pkg(root, "def f(x):\n    return (3 * x\n")
+    with pytest.raises(compiled.CompileError) as e:
+        compiled.build(("tgc_pkg.hot",), root=root, directory=cache)
+    msg = str(e.value)
+    assert "\n" not in msg and "last-build.log" in msg
+    assert os.path.getsize(os.path.join(cache, "last-build.log")) > 0
+    assert compiled.status(("tgc_pkg.hot",), root=root, directory=cache) == [("tgc_pkg.hot", None)]
+
+
+def test_the_compiled_demo_writes_the_same_bytes_as_pure_python(tmp_path):
+    """All hot modules compiled (the real build, ~1 min), then `tgins demo` past the alignment
+    (EKF running) with and without them: identical capture and identical figures."""
+    cache = str(tmp_path / "cache")
+    env = _env(TGINS_COMPILED_DIR=cache)
+    r = subprocess.run([sys.executable, "-m", "tools.cli", "compile"], env=env, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert f"0 of {len(compiled.HOT_MODULES)} hot modules were compiled already" in r.stdout
+    status = _py("from hil import compiled; print(sum(p is not None for _, p in compiled.status()))", env)
+    assert int(status) == len(compiled.HOT_MODULES)
+    reports, captures = {}, {}
+    for mode in ("compiled", "pure"):
+        out = str(tmp_path / mode)
+        cmd = [sys.executable, "-m", "tools.cli", "demo", "--duration", "100", "--no-plots", "--quiet", "--out", out]
+        r = subprocess.run(cmd + (["--pure-python"] if mode == "pure" else []), env=env, capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        with open(os.path.join(out, "report.json")) as f:
+            reports[mode] = json.load(f)
+        with open(os.path.join(out, "capture.bin"), "rb") as f:
+            captures[mode] = f.read()
+    assert reports["pure"]["compiled_modules"] == 0
+    assert reports["compiled"]["compiled_modules"] >= len(compiled.HOT_MODULES) - 2     # all the run imports
+    assert len(captures["pure"]) > 100_000 and captures["compiled"] == captures["pure"]
+    for key in ("pos_h_rmse_m", "yaw_rmse_deg", "nees_in_bounds_frac", "data_messages", "gps_updates"):
+        assert reports["compiled"][key] == reports["pure"][key]
