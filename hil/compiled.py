@@ -3,8 +3,9 @@
 The simulation spends its time in ~75 small Python calls per simulated millisecond (the device
 models, the event loop, the firmware twin: docs/speed.md).  Cython compiles the *unchanged*
 sources -- no type annotations, no ``.pxd`` files, Python semantics kept (float32 through
-``array('f')``, Python ints and floats) -- into extension modules that run the same calls
-1.25-1.45x faster, with byte-identical output (tests/test_compiled.py).  The firmware source
+``array('f')``, Python ints and floats) -- into extension modules that run the same calls with
+less interpreter overhead (the JSD side's events ~1.25x faster, ``tgins demo`` 1.18-1.30x), with
+byte-identical output (tests/test_compiled.py).  The firmware source
 stays what MicroPython runs; only the CPython host loads the compiled copies.
 
 ``tgins compile`` (``build``) compiles them into a cache directory, one file per module named

@@ -66,8 +66,11 @@ def test_the_compiled_demo_writes_the_same_bytes_as_pure_python(tmp_path):
     r = subprocess.run([sys.executable, "-m", "tools.cli", "compile"], env=env, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert f"0 of {len(compiled.HOT_MODULES)} hot modules were compiled already" in r.stdout
-    status = _py("from hil import compiled; print(sum(p is not None for _, p in compiled.status()))", env)
-    assert int(status) == len(compiled.HOT_MODULES)
+    r = subprocess.run([sys.executable, "-m", "tools.cli", "compile", "--status"], env=env, capture_output=True,
+                       text=True)
+    lines = r.stdout.strip().splitlines()
+    assert r.returncode == 0 and len(lines) == len(compiled.HOT_MODULES)
+    assert all(" compiled: " + cache in line for line in lines)
     reports, captures = {}, {}
     for mode in ("compiled", "pure"):
         out = str(tmp_path / mode)
@@ -83,3 +86,9 @@ def test_the_compiled_demo_writes_the_same_bytes_as_pure_python(tmp_path):
     assert len(captures["pure"]) > 100_000 and captures["compiled"] == captures["pure"]
     for key in ("pos_h_rmse_m", "yaw_rmse_deg", "nees_in_bounds_frac", "data_messages", "gps_updates"):
         assert reports["compiled"][key] == reports["pure"][key]
+
+
+def test_compile_rejects_a_bad_job_count_in_one_line():
+    r = subprocess.run([sys.executable, "-m", "tools.cli", "compile", "--jobs", "0"], env=_env(), capture_output=True,
+                       text=True)
+    assert r.returncode == 2 and r.stderr.strip() == "tgins: error: --jobs must be >= 1"
