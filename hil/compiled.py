@@ -2,10 +2,11 @@
 
 The simulation spends its time in ~75 small Python calls per simulated millisecond (the device
 models, the event loop, the firmware twin: docs/speed.md).  Cython compiles the *unchanged*
-sources -- no type annotations, no ``.pxd`` files, Python semantics kept (float32 through
-``array('f')``, Python ints and floats) -- into extension modules that run the same calls with
-less interpreter overhead (the JSD side's events ~1.25x faster, ``tgins demo`` 1.18-1.30x), with
-byte-identical output (tests/test_compiled.py).  The firmware source
+sources -- no type annotations in them, Python semantics kept (float32 through ``array('f')``,
+Python ints and floats) -- into extension modules that run the same calls with less interpreter
+overhead; the hottest classes (``TYPED_CLASSES``) become extension types whose attributes are
+struct slots holding the same Python objects.  Byte-identical output (tests/test_compiled.py);
+speed: docs/speed.md.  The firmware source
 stays what MicroPython runs; only the CPython host loads the compiled copies.
 
 ``tgins compile`` (``build``) compiles them into a cache directory, one file per module named
@@ -40,6 +41,26 @@ HOT_MODULES = (
     "mcu_twin.units.jsd", "mcu_twin.units.jn",
 )
 
+# Classes compiled as extension types (cdef classes), module -> class names: their attributes become
+# C struct slots of type ``object`` -- the same Python objects, found without a dictionary lookup.
+# Declared by ``_declarations`` from the attributes the class's own code assigns (an augmenting
+# ``.pxd`` beside the compiled copy, written at build time: nothing is declared twice by hand); an
+# instance keeps a ``__dict__`` for anything else set on it from outside.  Only classes without
+# base classes and without class-level attributes qualify.
+TYPED_CLASSES = {
+    "hil.clock": ("SimClock", "SameInstant"),
+    "hil.wires": ("UartLine",),
+    "hil.devices.ads1282": ("Ads1282",),
+    "mcu_twin.dsp.fir": ("Decimator",),
+    "mcu_twin.drivers.dsp3100": ("GyroParser",),
+    "mcu_twin.drivers.ads1282": ("Ads1282Bank",),
+    "mcu_twin.units.jsd": ("Jsd",),
+    "mcu_twin.units.jn": ("Jn",),
+    "mcu_twin.nav.ekf": ("Ekf",),
+    "mcu_twin.nav.align": ("Align",),
+    "mcu_twin.link.serial_frames": ("DataEncoder", "Decoder"),
+}
+
 # Python semantics throughout (no C division, no wraparound, bounds checks on); plain C functions
 # rather than introspectable ones (binding: no ``inspect`` of these functions is needed)
 DIRECTIVES = {"language_level": 3, "binding": False}
@@ -65,9 +86,32 @@ def source_path(name, root=ROOT):
     return os.path.join(root, *name.split(".")) + ".py"
 
 
-def source_key(source):
+def _declarations(source, classes):
+    """The augmenting ``.pxd`` text that makes ``classes`` of ``source`` extension types."""
+    import ast
+    out = []
+    for node in ast.parse(source).body:
+        if not (isinstance(node, ast.ClassDef) and node.name in classes):
+            continue
+        if node.bases or any(isinstance(n, (ast.Assign, ast.AnnAssign)) for n in node.body):
+            raise ValueError(f"{node.name}: base classes or class attributes, cannot be an extension type")
+        attrs = set()
+        for n in ast.walk(node):
+            targets = n.targets if isinstance(n, ast.Assign) else [n.target] if isinstance(n, ast.AugAssign) else []
+            for t in targets:
+                for e in (t.elts if isinstance(t, ast.Tuple) else [t]):
+                    if isinstance(e, ast.Attribute) and isinstance(e.value, ast.Name) and e.value.id == "self":
+                        attrs.add(e.attr)
+        out.append(f"cdef class {node.name}:\n    cdef dict __dict__\n"
+                   + "".join(f"    cdef public object {a}\n" for a in sorted(attrs)))
+    return "".join(out)
+
+
+def source_key(source, name=None):
     """Hash of the source bytes, the compiler settings and the interpreter ABI: the compiled copy's name."""
     h = hashlib.sha256(source)
+    if name in TYPED_CLASSES:
+        h.update(_declarations(source, TYPED_CLASSES[name]).encode())
     h.update(repr(sorted(DIRECTIVES.items())).encode())
     h.update(EXT_SUFFIX.encode())
     h.update(CFLAGS.encode())
@@ -75,7 +119,7 @@ def source_key(source):
 
 
 def compiled_path(name, source, directory=None):
-    return os.path.join(directory or cache_dir(), f"{name}.{source_key(source)}{EXT_SUFFIX}")
+    return os.path.join(directory or cache_dir(), f"{name}.{source_key(source, name)}{EXT_SUFFIX}")
 
 
 def _read(path):
@@ -142,11 +186,14 @@ def build(modules=HOT_MODULES, root=ROOT, directory=None, jobs=None, log=None):
         keys = {}
         for name in todo:
             src = _read(source_path(name, root))
-            keys[name] = source_key(src)
+            keys[name] = source_key(src, name)
             dst = source_path(name, os.path.join(tmp, "src"))
             os.makedirs(os.path.dirname(dst), exist_ok=True)
             with open(dst, "wb") as f:
                 f.write(src)
+            if name in TYPED_CLASSES:
+                with open(dst[:-3] + ".pxd", "w") as f:
+                    f.write(_declarations(src, TYPED_CLASSES[name]))
         cmd = [sys.executable, "-m", "hil.compiled", tmp, str(jobs or os.cpu_count() or 1), *todo]
         env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""),
                    CFLAGS=CFLAGS + " " + os.environ.get("CFLAGS", ""))
@@ -175,7 +222,7 @@ def _compile_worker(tmp, jobs, names):
     src = os.path.join(tmp, "src")
     exts = [Extension(name, [source_path(name, src)]) for name in names]
     exts = cythonize(exts, build_dir=os.path.join(tmp, "c"), compiler_directives=DIRECTIVES, quiet=True,
-                     nthreads=jobs)
+                     nthreads=jobs, include_path=[src])      # the augmenting .pxd files beside the copies
     dist = Distribution({"ext_modules": exts, "script_name": "tgins-compile"})
     cmd = dist.get_command_obj("build_ext")
     cmd.build_lib, cmd.build_temp, cmd.parallel = os.path.join(tmp, "lib"), os.path.join(tmp, "obj"), jobs

@@ -47,6 +47,36 @@ def test_a_compiled_copy_is_loaded_only_while_it_matches_its_source(tmp_path):
     assert _py(probe, _env()).splitlines() == ["[]", "10 False"]
 
 
+def test_a_typed_class_keeps_python_semantics_and_takes_other_attributes(tmp_path, monkeypatch):
+    """A class of TYPED_CLASSES becomes an extension type: its own attributes are struct slots, anything
+    else set on an instance goes to its __dict__, and the arithmetic stays Python's."""
+    root, cache = str(tmp_path / "src"), str(tmp_path / "cache")
+    _write_pkg(root, "class K:\n    def __init__(self, x):\n        self.x, self.n = x, 0\n\n"
+                     "    def step(self):\n        self.n += 1\n        self.x = self.x * 3 + 2 ** 70\n"
+                     "        return self.x // 7, self.x / 7\n")
+    mods = ("tgc_pkg.hot",)
+    monkeypatch.setitem(compiled.TYPED_CLASSES, "tgc_pkg.hot", ("K",))
+    assert "cdef public object n\n    cdef public object x" in compiled._declarations(
+        open(os.path.join(root, "tgc_pkg", "hot.py"), "rb").read(), ("K",))
+    assert compiled.build(mods, root=root, directory=cache) == ["tgc_pkg.hot"]
+    probe = ("import sys; sys.path.insert(0, %r); from hil import compiled; "
+             "compiled.TYPED_CLASSES['tgc_pkg.hot'] = ('K',); compiled.activate(%r, root=%r, directory=%r); "
+             "import tgc_pkg.hot as h; k = h.K(1.5); r = [k.step() for _ in range(3)]; k.extra = 'x'; "
+             "print(type(h.K.__dict__['x']).__name__, r, k.n, k.extra)") % (root, mods, root, cache)
+    pure = ("import sys; sys.path.insert(0, %r); import tgc_pkg.hot as h; k = h.K(1.5); "
+            "r = [k.step() for _ in range(3)]; print(r, k.n)") % root
+    typed = _py(probe, _env())
+    assert typed.startswith("getset_descriptor ")
+    assert typed[len("getset_descriptor "):] == _py(pure, _env(TGINS_PURE_PYTHON="1")) + " x"
+
+
+def test_a_class_with_bases_or_class_attributes_is_not_made_an_extension_type():
+    with pytest.raises(ValueError, match="base classes or class attributes"):
+        compiled._declarations(b"class A(object):\n    pass\n", ("A",))
+    with pytest.raises(ValueError, match="base classes or class attributes"):
+        compiled._declarations(b"class A:\n    after = None\n", ("A",))
+
+
 def test_a_failed_compilation_is_one_line_with_the_log(tmp_path):
     root, cache = str(tmp_path / "src"), str(tmp_path / "cache")
     _write_pkg(root, "def f(x):\n    return (3 * x\n")
