@@ -6,8 +6,8 @@ sources -- no type annotations in them, Python semantics kept (float32 through `
 Python ints and floats) -- into extension modules that run the same calls with less interpreter
 overhead; the hottest classes (``TYPED_CLASSES``) become extension types whose attributes are
 struct slots holding the same Python objects.  Byte-identical output (tests/test_compiled.py);
-speed: docs/speed.md.  The firmware source
-stays what MicroPython runs; only the CPython host loads the compiled copies.
+speed: docs/speed.md.  The firmware source stays what MicroPython runs; only the CPython host
+loads the compiled copies.
 
 ``tgins compile`` (``build``) compiles them into a cache directory, one file per module named
 by a hash of the exact source bytes it was compiled from.  ``activate()`` -- called by
@@ -133,7 +133,7 @@ def status(modules=HOT_MODULES, root=ROOT, directory=None):
     for name in modules:
         try:
             p = compiled_path(name, _read(source_path(name, root)), directory)
-        except OSError:
+        except (OSError, ValueError):       # no source, or a typed class that no longer qualifies
             p = None
         out.append((name, p if p and os.path.exists(p) else None))
     return out
@@ -153,9 +153,7 @@ def activate(modules=HOT_MODULES, root=ROOT, directory=None):
     that will be compiled.  A module imported before this call stays as it was imported."""
     if os.environ.get(PURE_ENV, "") not in ("", "0"):
         return []
-    for f in sys.meta_path:
-        if isinstance(f, _Finder):
-            sys.meta_path.remove(f)
+    sys.meta_path[:] = [f for f in sys.meta_path if not isinstance(f, _Finder)]
     table = {name: p for name, p in status(modules, root, directory) if p and name not in sys.modules}
     if table:
         sys.meta_path.insert(0, _Finder(table))
@@ -167,7 +165,7 @@ def loaded():
     return [m for m in HOT_MODULES if getattr(sys.modules.get(m), "__file__", "").endswith(EXT_SUFFIX)]
 
 
-def build(modules=HOT_MODULES, root=ROOT, directory=None, jobs=None, log=None):
+def build(modules=HOT_MODULES, root=ROOT, directory=None, jobs=None):
     """Compile the modules whose current source has no compiled copy yet; returns their names.
 
     The sources are copied first and compiled from the copies, so the name of each result is
@@ -186,7 +184,10 @@ def build(modules=HOT_MODULES, root=ROOT, directory=None, jobs=None, log=None):
         keys = {}
         for name in todo:
             src = _read(source_path(name, root))
-            keys[name] = source_key(src, name)
+            try:
+                keys[name] = source_key(src, name)
+            except ValueError as e:
+                raise CompileError(f"{name}: {e} (hil/compiled.py TYPED_CLASSES)")
             dst = source_path(name, os.path.join(tmp, "src"))
             os.makedirs(os.path.dirname(dst), exist_ok=True)
             with open(dst, "wb") as f:
@@ -210,8 +211,6 @@ def build(modules=HOT_MODULES, root=ROOT, directory=None, jobs=None, log=None):
             part = final + ".part"
             shutil.copyfile(built, part)
             os.replace(part, final)          # a reader never sees a half-written copy
-            if log:
-                log(name)
     return todo
 
 

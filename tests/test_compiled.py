@@ -70,11 +70,15 @@ def test_a_typed_class_keeps_python_semantics_and_takes_other_attributes(tmp_pat
     assert typed[len("getset_descriptor "):] == _py(pure, _env(TGINS_PURE_PYTHON="1")) + " x"
 
 
-def test_a_class_with_bases_or_class_attributes_is_not_made_an_extension_type():
+def test_a_class_with_bases_or_class_attributes_is_not_made_an_extension_type(tmp_path, monkeypatch):
     with pytest.raises(ValueError, match="base classes or class attributes"):
         compiled._declarations(b"class A(object):\n    pass\n", ("A",))
-    with pytest.raises(ValueError, match="base classes or class attributes"):
-        compiled._declarations(b"class A:\n    after = None\n", ("A",))
+    root, cache = str(tmp_path / "src"), str(tmp_path / "cache")
+    _write_pkg(root, "class A:\n    after = None\n")
+    monkeypatch.setitem(compiled.TYPED_CLASSES, "tgc_pkg.hot", ("A",))
+    assert compiled.status(("tgc_pkg.hot",), root=root, directory=cache) == [("tgc_pkg.hot", None)]   # pure Python
+    with pytest.raises(compiled.CompileError, match="tgc_pkg.hot: A: base classes or class attributes"):
+        compiled.build(("tgc_pkg.hot",), root=root, directory=cache)
 
 
 def test_a_failed_compilation_is_one_line_with_the_log(tmp_path):
