@@ -6,9 +6,9 @@ split; the MicroPython replay speed of both units, and the cost
 of one JN 10 ms cycle (filter prediction + covariance every 10th + GPS/heading updates + output)
 measured inside MicroPython on the recorded traffic.  Usage: python benchmarks/bench_system.py [S [ROUNDS]]
 
-The CPython rows run the modules ``tgins compile`` compiled (hil/compiled.py; TGINS_PURE_PYTHON=1: not);
-each round also runs the whole system with two processes in pure Python, in a fresh interpreter, so
-the two are measured side by side.
+The CPython rows run the modules ``tgins compile`` compiled (hil/compiled.py; TGINS_PURE_PYTHON=1: not).
+The two-process whole system runs in a fresh interpreter per round, once compiled and once in pure
+Python, so the two are measured side by side.
 """
 import hashlib
 import os
@@ -83,10 +83,9 @@ def main():
                 all_t.setdefault(name, []).append(t)
                 if name not in best or t < best[name][0]:
                     best[name] = (t, out)
-        (t_world, _), (t_jsd, _), (t_one, one), (t_two, two), (t_pure, pure) = (
-            best[k] for k in ("world", "jsd", "one", "two", "pure"))
-        h_one = hashlib.sha1(bytes(one.vcp_bytes)).hexdigest()
-        same = all(h == h_one for k in ("two", "pure") for _, (_, h) in [best[k]])
+        t_world, t_jsd, t_one, t_two, t_pure = (best[k][0] for k in ("world", "jsd", "one", "two", "pure"))
+        h_one = hashlib.sha1(bytes(best["one"][1].vcp_bytes)).hexdigest()
+        same = best["two"][1][1] == h_one == best["pure"][1][1]
         rig = _system(dur, kw, False, record_hal=True)            # the port traffic for the replays (not timed)
         t_mj, a = _timed(lambda: mpy_jsd.replay(rig.jsd, os.path.join(d, "jsd.bin")))
         t_mn, b = _timed(lambda: mpy_jsd.replay_jn(rig, os.path.join(d, "jn.bin"), unit_kwargs=kw))
