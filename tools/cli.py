@@ -177,7 +177,7 @@ def build_parser():
     d.add_argument("--quiet", action="store_true", help="no progress bar")
     d.add_argument("--pure-python", action="store_true", help=_PURE_HELP)
     d.set_defaults(func=cmd_demo)
-    c = sub.add_parser("compile", help="compile the simulation's hot modules with Cython (same sources, ~1.3x faster)")
+    c = sub.add_parser("compile", help="compile the simulation's hot modules with Cython (same sources, ~1.4x faster)")
     c.add_argument("--status", action="store_true", help="list which modules have a compiled copy of their current source")
     c.add_argument("--jobs", type=int, default=None, help="parallel compiler jobs (default: CPUs)")
     c.set_defaults(func=cmd_compile)

@@ -89,7 +89,7 @@ def print_summary(rep, stream):
     n = rep.get("compiled_modules", 0)
     stream.write("scenario %s  seed %d  %.0f s simulated  %.1fx real time (%s)  mode %s\n" % (
         rep["scenario"], rep["seed"], rep["duration_s"], rep["realtime_factor"],
-        "%d modules compiled" % n if n else "pure Python; 'tgins compile' makes it ~1.3x faster", rep["mode"]))
+        "%d modules compiled" % n if n else "pure Python; 'tgins compile' makes it ~1.4x faster", rep["mode"]))
     stream.write("status: %s\n" % " -> ".join(rep["status_messages"]))
     rows = [("horizontal position RMSE", "pos_h_rmse_m", "m", 1.0), ("vertical position RMSE", "pos_v_rmse_m", "m", None),
             ("velocity RMSE", "vel_rmse_mps", "m/s", None), ("roll RMSE", "roll_rmse_deg", "deg", 0.05),
