@@ -107,19 +107,29 @@ def _declarations(source, classes):
     return "".join(out)
 
 
-def source_key(source, name=None):
-    """Hash of the source bytes, the compiler settings and the interpreter ABI: the compiled copy's name."""
+def _key_and_declarations(source, name):
+    """(hash of the source bytes, its derived declarations, the compiler settings and the interpreter
+    ABI -- the compiled copy's name --, the declarations or None)."""
+    pxd = _declarations(source, TYPED_CLASSES[name]) if name in TYPED_CLASSES else None
     h = hashlib.sha256(source)
-    if name in TYPED_CLASSES:
-        h.update(_declarations(source, TYPED_CLASSES[name]).encode())
+    if pxd is not None:
+        h.update(pxd.encode())
     h.update(repr(sorted(DIRECTIVES.items())).encode())
     h.update(EXT_SUFFIX.encode())
     h.update(CFLAGS.encode())
-    return h.hexdigest()[:20]
+    return h.hexdigest()[:20], pxd
+
+
+def source_key(source, name=None):
+    return _key_and_declarations(source, name)[0]
+
+
+def _copy_path(name, key, directory):
+    return os.path.join(directory, f"{name}.{key}{EXT_SUFFIX}")
 
 
 def compiled_path(name, source, directory=None):
-    return os.path.join(directory or cache_dir(), f"{name}.{source_key(source, name)}{EXT_SUFFIX}")
+    return _copy_path(name, source_key(source, name), directory or cache_dir())
 
 
 def _read(path):
@@ -172,7 +182,15 @@ def build(modules=HOT_MODULES, root=ROOT, directory=None, jobs=None):
     the hash of exactly what it was compiled from.  Raises ``CompileError`` (one line) when
     Cython or the C compiler is missing or fails."""
     directory = directory or cache_dir()
-    todo = [name for name, p in status(modules, root, directory) if p is None]
+    todo = {}                      # name -> (source, key, declarations or None)
+    for name in modules:
+        src = _read(source_path(name, root))
+        try:
+            key, pxd = _key_and_declarations(src, name)
+        except ValueError as e:
+            raise CompileError(f"{name}: {e} (hil/compiled.py TYPED_CLASSES)")
+        if not os.path.exists(_copy_path(name, key, directory)):
+            todo[name] = (src, key, pxd)
     if not todo:
         return []
     try:
@@ -181,20 +199,14 @@ def build(modules=HOT_MODULES, root=ROOT, directory=None, jobs=None):
         raise CompileError("Cython is not installed (pip install cython)")
     os.makedirs(directory, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="tgins-compile-") as tmp:
-        keys = {}
-        for name in todo:
-            src = _read(source_path(name, root))
-            try:
-                keys[name] = source_key(src, name)
-            except ValueError as e:
-                raise CompileError(f"{name}: {e} (hil/compiled.py TYPED_CLASSES)")
+        for name, (src, _, pxd) in todo.items():
             dst = source_path(name, os.path.join(tmp, "src"))
             os.makedirs(os.path.dirname(dst), exist_ok=True)
             with open(dst, "wb") as f:
                 f.write(src)
-            if name in TYPED_CLASSES:
+            if pxd is not None:
                 with open(dst[:-3] + ".pxd", "w") as f:
-                    f.write(_declarations(src, TYPED_CLASSES[name]))
+                    f.write(pxd)
         cmd = [sys.executable, "-m", "hil.compiled", tmp, str(jobs or os.cpu_count() or 1), *todo]
         env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""),
                    CFLAGS=CFLAGS + " " + os.environ.get("CFLAGS", ""))
@@ -205,13 +217,13 @@ def build(modules=HOT_MODULES, root=ROOT, directory=None, jobs=None):
                 f.write(r.stdout)
             last = r.stdout.decode(errors="replace").strip().splitlines()[-1:] or ["no output"]
             raise CompileError(f"compiling failed ({last[0].strip()}); full log: {log_path}")
-        for name in todo:
+        for name, (_, key, _) in todo.items():
             built = os.path.join(tmp, "lib", *name.split(".")) + EXT_SUFFIX
-            final = os.path.join(directory, f"{name}.{keys[name]}{EXT_SUFFIX}")
+            final = _copy_path(name, key, directory)
             part = final + ".part"
             shutil.copyfile(built, part)
             os.replace(part, final)          # a reader never sees a half-written copy
-    return todo
+    return list(todo)
 
 
 def _compile_worker(tmp, jobs, names):
