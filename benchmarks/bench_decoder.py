@@ -11,8 +11,8 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from hil import scenarios                    # noqa: E402
-from hil.system_rig import SystemRig         # noqa: E402
+from hil.rigs.system import SystemRig         # noqa: E402
+from hil.world import scenarios              # noqa: E402
 from mcu_twin.link import serial_frames as sf   # noqa: E402
 
 
@@ -31,9 +31,11 @@ def main():
     rounds = int(sys.argv[2]) if len(sys.argv) > 2 else 3
     sc = scenarios.get("drive")
     rig = SystemRig(sc, 1, jn_kwargs={"layout": "extended", "declination_deg": sc.mag.declination_deg, "init_s": 5.0})
+    cap = bytearray()
+    rig.connect("vcp", lambda t_ns, data: cap.extend(data))
     rig.run(dur)
     rig.close()
-    cap = bytes(rig.vcp_bytes)
+    cap = bytes(cap)
     print(f"capture: {len(cap) / 1e6:.2f} MB ({dur:.0f} s of the drive, VCP, extended layout)")
     for piece, what in ((len(cap), "whole capture at once (a file)"), (4096, "4 KiB reads (a port)")):
         best = {}

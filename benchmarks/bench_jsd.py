@@ -15,9 +15,10 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from hil import mpy_jsd, scenarios           # noqa: E402
-from hil.jsd_rig import JsdRig               # noqa: E402
-from hil.mpy_runtime import MicroPython      # noqa: E402
+from hil.replay import jsd as mpy_jsd        # noqa: E402
+from hil.world import scenarios              # noqa: E402
+from hil.rigs.jsd import JsdRig               # noqa: E402
+from hil.replay.micropython import MicroPython      # noqa: E402
 from tools import simulate                   # noqa: E402
 
 TICK_BENCH = """
@@ -55,7 +56,7 @@ for k in range(N):
     u.adc.last_answer_us[0] = u.adc.last_answer_us[1] = u.adc.last_answer_us[2] = k * 1000
     u._on_tick(k * 1000)
 dt = ticks_diff(ticks_us(), t0)
-print("TICK_US", dt / N, u.frames_sent)
+print("TICK_US", dt / N, u.tx.frames_sent)
 """
 
 

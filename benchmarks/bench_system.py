@@ -6,7 +6,7 @@ split; the MicroPython replay speed of both units, and the cost
 of one JN 10 ms cycle (filter prediction + covariance every 10th + GPS/heading updates + output)
 measured inside MicroPython on the recorded traffic.  Usage: python benchmarks/bench_system.py [S [ROUNDS]]
 
-The CPython rows run the modules ``tgins compile`` compiled (hil/compiled.py; TGINS_PURE_PYTHON=1: not).
+The CPython rows run the modules ``tgins compile`` compiled (tools/compiled.py; TGINS_PURE_PYTHON=1: not).
 The two-process whole system runs in a fresh interpreter per round, once compiled and once in pure
 Python, so the two are measured side by side.
 """
@@ -19,15 +19,17 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from hil import compiled                    # noqa: E402
+from tools import compiled                  # noqa: E402
 
 if __name__ == "__main__":
     compiled.activate()                     # before anything imports the hot modules
 
-from hil import mpy_jsd, scenarios          # noqa: E402
-from hil.jsd_rig import JsdRig              # noqa: E402
-from hil.system_rig import SystemRig        # noqa: E402
+from hil.replay import jn as mpy_jn, jsd as mpy_jsd   # noqa: E402
+from hil.rigs.jsd import JsdRig             # noqa: E402
+from hil.rigs.system import SystemRig       # noqa: E402
+from hil.world import scenarios             # noqa: E402
 from tools import simulate                  # noqa: E402
+from tools.recorder import Recorder         # noqa: E402
 
 
 def _timed(fn):
@@ -37,9 +39,18 @@ def _timed(fn):
 
 
 def _system(dur, kw, parallel, record_hal=False):
+    """The whole system with the host end on the VCP (a Recorder decoding, as ``tgins demo``);
+    the rig gets ``vcp_bytes``, every byte the host received."""
     rig = SystemRig(scenarios.get("drive"), 1, jn_kwargs=kw, parallel=parallel, record_hal=record_hal)
+    rec, rig.vcp_bytes = Recorder(), bytearray()
+
+    def host(t_ns, data):
+        rig.vcp_bytes += data
+        rec.feed(data, t_ns)
+    rig.connect("vcp", host)
     rig.run(dur)
     rig.close()
+    rec.close()
     return rig
 
 
@@ -88,8 +99,8 @@ def main():
         same = best["two"][1][1] == h_one == best["pure"][1][1]
         rig = _system(dur, kw, False, record_hal=True)            # the port traffic for the replays (not timed)
         t_mj, a = _timed(lambda: mpy_jsd.replay(rig.jsd, os.path.join(d, "jsd.bin")))
-        t_mn, b = _timed(lambda: mpy_jsd.replay_jn(rig, os.path.join(d, "jn.bin"), unit_kwargs=kw))
-    cycles = rig.jn.messages_sent
+        t_mn, b = _timed(lambda: mpy_jn.replay_jn(rig, os.path.join(d, "jn.bin"), unit_kwargs=kw))
+    cycles = rig.unit_counters()["messages_sent"]
     run_s = dur - 60.0
     print(f"drive, {dur:.0f} s simulated (EKF from 60 s); CPython {sys.version.split()[0]}, MicroPython 1.27 WebAssembly,"
           f" {os.cpu_count()} CPUs")

@@ -13,8 +13,8 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from hil import bringup, scenarios          # noqa: E402
-from hil.world import World                 # noqa: E402
+from hil.world import bringup, scenarios    # noqa: E402
+from hil.world.world import World                 # noqa: E402
 from tools import simulate                  # noqa: E402
 
 

@@ -46,17 +46,20 @@ def report(log, truth, t_from=90.0):
             "pos_h_max_m": float(h[s].max())}
 
 
-def nees(samples, truth, t_from=90.0, prob=0.95):
-    """NEES of (position, velocity, attitude) errors under the filter's own 9x9 covariance.
+def nees(est, truth, t_from=90.0, prob=0.95):
+    """NEES of (position, velocity, attitude) errors under the estimator's own 9x9 covariance.
 
-    ``samples``: (t, lat, lon, h, v_ned, q_nb (w, x, y, z), P9) as the system rig records them;
+    ``est``: arrays ``t`` [s], ``lat``, ``lon`` [rad], ``h`` [m], ``vel_ned`` (n x 3), ``q_nb``
+    (n x 4, w x y z), ``P`` (n x 9 x 9: position NED [m], velocity [m/s], attitude error [rad]);
     attitude error phi with C_true = (I + [phi x]) C_est (docs/ekf.md).  Returns the values and
     the fraction inside the two-sided ``prob`` chi-square band with 9 degrees of freedom.
     """
     vals = []
-    for t, lat, lon, h, v, q, P in samples:
+    for i in range(len(est["t"])):
+        t, lat, lon, h = (float(est[k][i]) for k in ("t", "lat", "lon", "h"))
         if t < t_from:
             continue
+        v, q, P = est["vel_ned"][i], est["q_nb"][i], est["P"][i]
         rm, rn = earth.radii(lat)
         dp = [(math.radians(_interp(truth, "lat_deg", t)) - lat) * (rm + h),
               (math.radians(_interp(truth, "lon_deg", t)) - lon) * (rn + h) * math.cos(lat),

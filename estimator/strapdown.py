@@ -15,7 +15,7 @@ heading source.  Per step k with increments dtheta, dvel over dt:
 import math
 
 from mcu_twin.nav import earth
-from mcu_twin.nav.attitude import euler_from_quat, qmul as _qmul, qnormalize, qrot, quat_from_euler, quat_to_dcm  # noqa: F401
+from mcu_twin.nav.attitude import qmul, qnormalize, qrot, quat_from_euler, quat_to_dcm
 
 
 def _cross(a, b):
@@ -35,9 +35,7 @@ class Strapdown:
 
     def _rates(self, lat, h, v):
         rm, rn = earth.radii(lat)
-        wie = earth.earth_rate_n(lat)
-        wen = (v[1] / (rn + h), -v[0] / (rm + h), -v[1] * math.tan(lat) / (rn + h))
-        return rm, rn, wie, wen
+        return rm, rn, earth.earth_rate_n(lat), earth.transport_rate_n(lat, h, v[0], v[1])
 
     def step(self, dth, dv, dt):
         lat, h, v = self.lat, self.h, self.v
@@ -65,7 +63,7 @@ class Strapdown:
         # attitude
         con = _cross(self._dth_prev, dth)
         phi = tuple(dth[i] + con[i] / 12.0 for i in range(3))
-        q = _qmul(qrot(-zeta[0], -zeta[1], -zeta[2]), _qmul(self.q, qrot(*phi)))
+        q = qmul(qrot(-zeta[0], -zeta[1], -zeta[2]), qmul(self.q, qrot(*phi)))
         self.q = qnormalize(q)
         # position (trapezoid)
         h_new = h - 0.5 * (v[2] + v_new[2]) * dt

@@ -1,7 +1,7 @@
 """What the firmware sees of hardware: the port interface.
 
 The firmware units get these objects handed in; they never create hardware
-themselves.  ``hil.wires`` binds them to the simulated devices (or to real
+themselves.  ``hil.world.wires`` binds them to the simulated devices (or to real
 pyserial ports / python-can buses), ``boards/`` binds them to ``pyb``/``machine``
 on a MicroPython board.  Every method is small and non-blocking, and every
 callback runs in "interrupt context": it must not allocate; it copies into a
@@ -10,15 +10,15 @@ preallocated buffer and sets a flag that the main-loop step serves.
 Interfaces (duck-typed; these classes document the contract and give the
 defaults a binding may reuse):
 
-* ``Uart``: ``write(buf)``; ``set_baud(baud)``; ``on_rx(cb)`` with
+* ``Uart``: ``write(buf)``; ``set_baud(baud)``; ``on_rx(cb)`` (``rx_handler()`` returns it) with
   ``cb(buf, n)`` called once per received burst (an idle-line interrupt:
   the bytes since the line went busy, ``buf[0:n]``; ``buf`` is owned by the
   port and only valid during the call).
 * ``Spi``: ``transfer(cs, tx, rx, n)`` -- full-duplex, ``n`` bytes, chip
   select ``cs`` (an index) asserted for the duration.
 * ``Pin``: ``value()``, ``value(v)``, ``on_falling(cb)`` with ``cb(pin_id)``.
-* ``Can``: ``send(can_id, data, n)`` -> True when queued; ``on_rx(cb)`` with
-  ``cb(can_id, data, n)``; ``on_error(cb)`` with ``cb(code)`` (codes below);
+* ``Can``: ``send(can_id, data, n)`` -> True when queued; ``on_rx(cb)`` (``rx_handler()``) with
+  ``cb(can_id, data, n)``; ``on_error(cb)`` (``error_handler()``) with ``cb(code)`` (codes below);
   ``reinit()``.
 * ``Timer``: ``start(period_us, cb)`` with ``cb(timer)``, ``stop()``.
 * ``Clock``: ``ticks_us()`` -- the unit's own time base [us].
@@ -42,6 +42,10 @@ class Uart:
 
     def on_rx(self, cb):
         self._rx_cb = cb
+
+    def rx_handler(self):
+        """The receive callback set with ``on_rx`` (None: none), e.g. for a recorder to wrap."""
+        return self._rx_cb
 
     def _rx(self, buf, n):
         cb = self._rx_cb
@@ -91,6 +95,14 @@ class Can:
 
     def on_error(self, cb):
         self._err_cb = cb
+
+    def rx_handler(self):
+        """The receive callback set with ``on_rx`` (None: none)."""
+        return self._rx_cb
+
+    def error_handler(self):
+        """The error callback set with ``on_error`` (None: none)."""
+        return self._err_cb
 
     def send(self, can_id, data, n):
         raise NotImplementedError

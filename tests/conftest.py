@@ -5,7 +5,7 @@ import pytest
 
 @pytest.fixture(scope="session")
 def micropython():
-    from hil.mpy_runtime import MicroPython
+    from hil.replay.micropython import MicroPython
     mp = MicroPython()
     mp.load_package()
     yield mp

@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from hil import scenarios
-from hil.jsd_rig import JsdRig
-from hil.trajectory import dcm_from_euler
+from hil.world import scenarios
+from hil.rigs.jsd import JsdRig
+from hil.world.trajectory import dcm_from_euler
 from mcu_twin.link import can_frames as cf
 from mcu_twin.nav import earth
 from mcu_twin.nav.align import Align, OMEGA_E_DPS
@@ -89,7 +89,7 @@ def test_alignment_on_the_jsd_twins_can_output():
     assert abs(err_gc) < 3 * math.degrees(a.sigma_yaw_gc)          # gyrocompassing within its own sigma
     # the gyro bias it finds is the mean error the sensor models injected over the window (turn-on bias
     # + flicker + white noise), seen through the firmware's SEM (u = w + T S e)
-    from hil import sensors
+    from hil.world import sensors
     from mcu_twin.dsp import sem
     mean_e = []
     for g, e in zip(rig.world.gyros, injected_err):

@@ -1,4 +1,4 @@
-"""hil/compiled.py: Cython copies of the hot modules -- same bytes as pure Python, never stale."""
+"""tools/compiled.py: Cython copies of the hot modules -- same bytes as pure Python, never stale."""
 import json
 import os
 import subprocess
@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from hil import compiled
+from tools import compiled
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -37,7 +37,7 @@ def test_a_compiled_copy_is_loaded_only_while_it_matches_its_source(tmp_path):
     mods = ("tgc_pkg.hot",)
     assert compiled.build(mods, root=root, directory=cache) == ["tgc_pkg.hot"]
     assert compiled.build(mods, root=root, directory=cache) == []          # up to date: nothing to do
-    probe = ("import sys; sys.path.insert(0, %r); from hil import compiled; "
+    probe = ("import sys; sys.path.insert(0, %r); from tools import compiled; "
              "print(compiled.activate(%r, root=%r, directory=%r)); import tgc_pkg.hot as h; "
              "print(h.f(2), h.__file__.endswith(compiled.EXT_SUFFIX))") % (root, mods, root, cache)
     assert _py(probe, _env()).splitlines() == ["['tgc_pkg.hot']", "6 True"]
@@ -59,7 +59,7 @@ def test_a_typed_class_keeps_python_semantics_and_takes_other_attributes(tmp_pat
     assert "cdef public object n\n    cdef public object x" in compiled._declarations(
         open(os.path.join(root, "tgc_pkg", "hot.py"), "rb").read(), ("K",))
     assert compiled.build(mods, root=root, directory=cache) == ["tgc_pkg.hot"]
-    probe = ("import sys; sys.path.insert(0, %r); from hil import compiled; "
+    probe = ("import sys; sys.path.insert(0, %r); from tools import compiled; "
              "compiled.TYPED_CLASSES['tgc_pkg.hot'] = ('K',); compiled.activate(%r, root=%r, directory=%r); "
              "import tgc_pkg.hot as h; k = h.K(1.5); r = [k.step() for _ in range(3)]; k.extra = 'x'; "
              "print(type(h.K.__dict__['x']).__name__, r, k.n, k.extra)") % (root, mods, root, cache)

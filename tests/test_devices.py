@@ -6,14 +6,15 @@ import pynmea2
 import pytest
 from pyubx2 import UBXReader
 
-from hil import scenarios, sensors
-from hil.clock import NS_PER_MS, NS_PER_S, SimClock
-from hil.devices.dsp3100 import encode_frames
-from hil.devices.hmr2300 import Hmr2300
-from hil.streams import read_stream
-from hil.world import World
-from hil.wires import UartLine
-from mcu_twin.drivers import ads1282 as adsp, dsp3100, hmr2300, neo6
+from hil.world import scenarios
+from hil.world import sensors
+from hil.world.clock import NS_PER_MS, NS_PER_S, SimClock
+from hil.world.devices.dsp3100 import encode_frames
+from hil.world.devices.hmr2300 import Hmr2300
+from hil.world.streams import read_stream
+from hil.world.world import World
+from hil.world.wires import UartLine
+from mcu_twin.drivers import ads1282 as adsp, dsp3100, hmr2300, neo6, ubx
 from mcu_twin.dsp import sem
 
 
@@ -245,9 +246,9 @@ def test_ubx_config_messages_equal_thesis_bytes_and_parse_in_pyubx2():
     assert m.identity == "CFG-PRT" and m.baudRate == 115200
     m = UBXReader.parse(rate)
     assert m.identity == "CFG-RATE" and m.measRate == 200
-    ack = UBXReader.parse(neo6.ack(6, 0, True))
+    ack = UBXReader.parse(ubx.ack(6, 0, True))
     assert ack.identity == "ACK-ACK" and ack.clsID == 6 and ack.msgID == 0
-    assert UBXReader.parse(neo6.ack(6, 8, False)).identity == "ACK-NAK"
+    assert UBXReader.parse(ubx.ack(6, 8, False)).identity == "ACK-NAK"
 
 
 def _split_ubx(data):
@@ -321,8 +322,8 @@ def test_device_wrong_baud_gets_garbage_and_no_ack():
     w.run(0.5)
     assert w.gps.acks == 0 and w.gps.baud == 9600
     w.gps_rx.set_baud(9600)
-    w.gps_rx.send(w.clock.now_ns, neo6.cfg_rate(1000)[:-1] + b"\x00")  # bad checksum: ignored
-    w.gps_rx.send(w.clock.now_ns, neo6.ubx_frame(6, 0x01, b"\x01\x02\x03"))  # CFG-MSG: NAK
+    w.gps_rx.send(w.clock.now_ns, ubx.cfg_rate(1000)[:-1] + b"\x00")  # bad checksum: ignored
+    w.gps_rx.send(w.clock.now_ns, ubx.ubx_frame(6, 0x01, b"\x01\x02\x03"))  # CFG-MSG: NAK
     w.run(1.0)
     assert w.gps.acks == 0 and w.gps.naks == 1
 

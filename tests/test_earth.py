@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pymap3d
 
-from hil import trajectory
+from hil.world import trajectory
 from mcu_twin.nav import earth
 
 

@@ -7,7 +7,11 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from mcu_twin.nav import earth
-from mcu_twin.nav.ekf import IA, IBA, IBG, IE, IP, IV, N, Ekf, error_dynamics
+from mcu_twin.nav import covariance as cov
+from mcu_twin.nav.attitude import heading_of
+from mcu_twin.nav.covariance import IE, N, error_dynamics
+from mcu_twin.nav.ekf import Ekf
+from mcu_twin.nav.mechanisation import IA, IBA, IBG, IP, IV
 
 DEG = math.pi / 180.0
 
@@ -79,7 +83,7 @@ def test_scalar_joseph_update_equals_the_matrix_form():
     H = np.zeros(N)
     H[IA], H[IA + 2] = 0.3, 1.0
     R = 0.04
-    assert e._scalar(0.1, (IA, IA + 2), (0.3, 1.0), R)
+    assert cov.scalar_update(e.P, e.x, e.ph, e.k, 0.1, (IA, IA + 2), (0.3, 1.0), R, 5.0)
     S = H @ P0 @ H + R
     K = P0 @ H / S
     I_KH = np.eye(N) - np.outer(K, H)
@@ -96,6 +100,8 @@ def test_gating_rejects_an_outlier():
         e.P[i * N + i] = 1.0
     assert not e._scalar(100.0, (IP,), (1.0,), 1.0) and e.rejected == 1
     assert all(x == 0.0 for x in e.x)
+    assert not cov.scalar_update(e.P, e.x, e.ph, e.k, 5.01, (IP,), (1.0,), 0.0, 5.0)     # just past 5 sigma
+    assert cov.scalar_update(e.P, e.x, e.ph, e.k, 4.99, (IP,), (1.0,), 0.0, 5.0) and e.x[IP] != 0.0
 
 
 def test_ekf_in_micropython(micropython):
@@ -103,7 +109,7 @@ def test_ekf_in_micropython(micropython):
             "e.init(0.0, 0.874, 0.2517, 300.0, 0.0, 0.0, 2.27, (0.0, 0.0, 0.0), (2.0, 2.0, 5.0), 0.05, (1e-3, 1e-3, 1e-2), 1e-6, 1e-3)\n"
             "for k in range(1, 101):\n    e.predict(k * 0.01, (0.0, 0.0, 0.01), (0.1, 0.0, -9.81))\n"
             "e.update_gps(0.95, 0.874 + 1e-7, 0.2517, 300.5)\n"
-            "print('%.10f %.10f %.6f %.8f' % (e.lat, e.lon, e.h, e.P[0]))")
+            "print('%.10f %.10f %.6f %.8f' % (e.nav.lat, e.nav.lon, e.nav.h, e.P[0]))")
     out = micropython.exec(code).split()
     g = {}
     import io, contextlib
@@ -117,7 +123,6 @@ def test_ekf_in_micropython(micropython):
 def test_magnetometer_jacobian_includes_the_tilt_coupling():
     """Level, heading 0, field inclined 66.5 deg: a roll error moves the tilt-compensated heading by
     ~tan(I) times it (the field's vertical part leaks into east), which H must contain."""
-    from mcu_twin.nav import ekf as ek
     e = Ekf()
     e.init(0.0, 0.87, 0.25, 300.0, 0.0, 0.0, 0.0, (0.0, 0.0, 0.0), 1.0, 0.1, (1e-3, 1e-3, 1e-3), 1e-6, 1e-3)
     inc = 66.5 * DEG
@@ -134,7 +139,7 @@ def test_magnetometer_jacobian_includes_the_tilt_coupling():
     assert h[IA + 2] == pytest.approx(1.0, abs=1e-4)                  # yaw error: one for one
     assert abs(h[IA]) == pytest.approx(math.tan(inc), rel=1e-3)       # roll error: tan(I)
     assert abs(h[IA + 1]) < 1e-4                                      # pitch at heading 0: no coupling
-    assert ek._mag_heading(m_b, 0.0, 0.0) == 0.0
+    assert heading_of(m_b, 0.0, 0.0) == 0.0
 
 
 def _yaw_after_ramp(rate_of_t):
@@ -145,7 +150,7 @@ def _yaw_after_ramp(rate_of_t):
     for k in range(0, 101):
         t = k / 100.0
         e.predict(t, (0.0, 0.0, rate_of_t(t)), f)
-    return e.euler()[2]
+    return e.nav.euler()[2]
 
 
 def test_attitude_integration_has_no_half_sample_lead():

@@ -8,32 +8,48 @@ import numpy as np
 import pytest
 
 from estimator import metrics
-from hil import mpy_jsd, scenarios
-from hil.system_rig import SystemRig
-from hil.truth import TruthRecorder
+from hil.replay import jn as mpy_jn, jsd as mpy_jsd
+from hil.rigs.system import SystemRig
+from hil.world import scenarios
+from hil.world.truth import TruthRecorder
 from mcu_twin.link import serial_frames as sf
 from tools import cli, matlog
+from tools.recorder import Recorder
 
 
-def _statuses(rig):
-    return [f[1] for _, f in rig.texts if f and f[0] == "004"]
+def _host(rig, port="vcp"):
+    """The host end on ``port``: a Recorder (texts timed in [ns]) and every byte it got."""
+    rec, raw = Recorder(), bytearray()
+
+    def rx(t_ns, data):
+        raw.extend(data)
+        rec.feed(data, t_ns)
+    rig.connect(port, rx)
+    return rec, raw
+
+
+def _request(rig, msg_id, port="vcp"):
+    rig.send(port, sf.text_message(msg_id, "GET info about UNIT!" if msg_id == 1 else "GET status"))
 
 
 def test_status_sequence_info_and_requests():
     sc = scenarios.get("drive")
     rig = SystemRig(sc, seed=2, jn_kwargs={"init_s": 5.0, "layout": "extended"})
+    rec, _ = _host(rig)
+    uart, uart_raw = _host(rig, "uart")
     rig.run(8.0)
-    assert _statuses(rig) == [sf.STATUS_WAITING, sf.STATUS_INIT, sf.STATUS_EKF]
-    assert rig.layout is not None and rig.layout.names[10] == "LAT[deg]" and rig.layout.types[10] == 10
-    n_info = sum(1 for _, f in rig.texts if f[0] == "002")
-    rig.request(sf.ID_GET_INFO)
-    rig.request(sf.ID_GET_STATUS)
+    assert rec.status_messages() == [sf.STATUS_WAITING, sf.STATUS_INIT, sf.STATUS_EKF]
+    assert rec.layout is not None and rec.layout.names[10] == "LAT[deg]" and rec.layout.types[10] == 10
+    n_info = sum(1 for _, f in rec.texts if f[0] == "002")
+    _request(rig, sf.ID_GET_INFO)
+    _request(rig, sf.ID_GET_STATUS)
     rig.run(8.5)
-    assert sum(1 for _, f in rig.texts if f[0] == "002") == n_info + 1
-    assert _statuses(rig)[-1] == sf.STATUS_EKF and len(_statuses(rig)) == 4
-    assert rig.decoder.bad == 0 and len(rig.records) > 200
-    # the RS-232 port carries the thesis layout: 19 fields, X = 81
-    assert sf.info_message() == rig.jn.info[0]
+    assert sum(1 for _, f in rec.texts if f[0] == "002") == n_info + 1
+    assert rec.status_messages()[-1] == sf.STATUS_EKF and len(rec.status_messages()) == 4
+    assert rec.decoder.bad == 0 and len(rec.records) > 200
+    # the RS-232 port carries the thesis layout: 19 fields, X = 81; the first status message included
+    assert uart.status_messages()[:3] == [sf.STATUS_WAITING, sf.STATUS_INIT, sf.STATUS_EKF]
+    assert sf.info_message() in uart_raw and uart.layout.names == tuple(n for n, _ in sf.THESIS_FIELDS)
 
 
 def test_jsd_side_in_a_second_process_gives_the_same_bytes():
@@ -44,13 +60,14 @@ def test_jsd_side_in_a_second_process_gives_the_same_bytes():
     got = []
     for parallel in (False, True):
         rig = SystemRig(sc, seed=2, jn_kwargs={"init_s": 5.0, "layout": "extended"}, parallel=parallel)
+        rec, raw = _host(rig)
         tr = TruthRecorder(100)
         rig.world.observers.append(tr)
         rig.run(12.0)
-        rig.request(1)
+        _request(rig, 1)
         rig.run(25.0)
         rig.close()
-        got.append((bytes(rig.vcp_bytes), rig.records, tr.arrays()["lat_deg"], rig.jsd_stats, rig.texts))
+        got.append((bytes(raw), rec.records, tr.arrays()["lat_deg"], rig.jsd_stats, rec.texts))
     (b1, r1, lat1, s1, t1), (b2, r2, lat2, s2, t2) = got
     assert len(b1) > 200_000 and b1 == b2 and repr(r1) == repr(r2) and t1 == t2       # (NaN != NaN: by repr)
     assert sum(1 for _, f in t2 if f[0] == "002") == 2       # the start-up info and the answer
@@ -64,21 +81,23 @@ def test_the_output_does_not_depend_on_the_chunk_length():
     out = []
     for chunk_s in (2.0, 7.0):
         rig = SystemRig(sc, seed=3, jn_kwargs={"init_s": 5.0}, parallel=False)
+        _, raw = _host(rig)
         rig.chunk_s = chunk_s
         rig.run(15.0)
         rig.close()
-        out.append(bytes(rig.vcp_bytes))
+        out.append(bytes(raw))
     assert len(out[0]) > 80_000 and out[0] == out[1]
 
 
 def test_sensor_data_lost_and_recovery():
     sc = scenarios.get("drive")
     rig = SystemRig(sc, seed=2, jn_kwargs={"init_s": 3.0}, jsd_kwargs={"can_faults": ((6.0, 0.5),)})
+    rec, _ = _host(rig)
     rig.run(9.0)
-    st = _statuses(rig)
+    st = rec.status_messages()
     assert st[:3] == [sf.STATUS_WAITING, sf.STATUS_INIT, sf.STATUS_EKF]
     assert st[3:] == [sf.STATUS_LOST, sf.STATUS_EKF]
-    t_lost = [t for t, f in rig.texts if f[0] == "004" and f[1] == sf.STATUS_LOST][0]
+    t_lost = [t for t, f in rec.texts if f[0] == "004" and f[1] == sf.STATUS_LOST][0]
     assert 6.1e9 <= t_lost <= 6.13e9                    # > 100 ms without data, reported on the next tick
 
 
@@ -88,12 +107,13 @@ def drives():
     for seed in (1, 3):
         sc = scenarios.get("drive")
         rig = SystemRig(sc, seed, jn_kwargs={"layout": "extended"})
+        rec, _ = _host(rig)
         tr = TruthRecorder(100)
         rig.world.observers.append(tr)
         rig.run(sc.default_duration_s)
         truth = tr.arrays()
-        log = matlog.log_arrays(rig.layout.names, rig.records)
-        out[seed] = (metrics.report(log, truth), metrics.nees(rig.nav_samples, truth)[1])
+        log = matlog.log_arrays(rec.layout.names, rec.records)
+        out[seed] = (metrics.report(log, truth), metrics.nees(rig.probe.arrays(), truth)[1])
     return out
 
 
@@ -114,10 +134,11 @@ def test_a_30_s_gps_outage_adds_at_most_3_m():
     for name in ("drive", "outage"):
         sc = scenarios.get(name)
         rig = SystemRig(sc, 1, jn_kwargs={"layout": "extended"})
+        rec, _ = _host(rig)
         tr = TruthRecorder(100)
         rig.world.observers.append(tr)
         rig.run(445.0)
-        e = metrics.nav_errors(matlog.log_arrays(rig.layout.names, rig.records), tr.arrays())
+        e = metrics.nav_errors(matlog.log_arrays(rec.layout.names, rec.records), tr.arrays())
         w = (e["t"] >= 400.0) & (e["t"] <= 440.0)
         worst[name] = float(np.hypot(e["n"], e["e"])[w].max())
     assert sc.gps.outages == ((400.0, 30.0),)
@@ -128,12 +149,17 @@ def test_a_30_s_gps_outage_adds_at_most_3_m():
 def test_complementary_filter_mode():
     sc = scenarios.get("drive")
     rig = SystemRig(sc, 2, jn_kwargs={"mode": "cf", "layout": "extended"})
+    rec, _ = _host(rig)
     tr = TruthRecorder(100)
     rig.world.observers.append(tr)
     rig.run(200.0)
-    assert _statuses(rig)[-1] == sf.STATUS_CF
-    rep = metrics.report(matlog.log_arrays(rig.layout.names, rig.records), tr.arrays())
+    assert rec.status_messages()[-1] == sf.STATUS_CF
+    rep = metrics.report(matlog.log_arrays(rec.layout.names, rec.records), tr.arrays())
     assert rep["pos_h_rmse_m"] < 3.0 and rep["yaw_rmse_deg"] < 1.0, rep      # a working, cruder alternative
+    # the mode says what it provides: no covariance, so no standard deviations in its layout
+    assert not any(n.startswith("STD_") for n in rec.layout.names)
+    assert "GPS_COURSE[deg]" in rec.layout.names and "MAG_HEADING[deg]" in rec.layout.names
+    assert not rig.probe.samples
 
 
 def test_demo_cli_outputs(tmp_path, capsys):
@@ -172,14 +198,14 @@ def test_both_units_in_micropython_on_90_s(tmp_path):
     rig.run(90.0)
     a = mpy_jsd.replay(rig.jsd, str(tmp_path / "jsd.bin"))
     assert a["can_frames"] > 50000 and a["max_abs_diff"] <= 1e-6
-    b = mpy_jsd.replay_jn(rig, str(tmp_path / "jn.bin"), unit_kwargs=kw)
+    b = mpy_jn.replay_jn(rig, str(tmp_path / "jn.bin"), unit_kwargs=kw)
     assert b["within_float32"] and b["vcp_bytes"] > 400_000     # 30 s of 143-byte messages after the 60 s init
     assert b["messages"] > 2900 and b["max_rel_diff"] <= 2.0 ** -23       # ~29.5 s of 100 Hz messages
 
 
 def _jn_stream(rows):
     """Info message + data messages of the extended layout, as the JN writes them."""
-    from mcu_twin.units.jn import EXTENDED_FIELDS
+    from mcu_twin.link.serial_frames import EXTENDED_FIELDS
     enc = sf.DataEncoder(sf.Layout(EXTENDED_FIELDS))
     return sf.info_message(EXTENDED_FIELDS) + b"".join(bytes(enc.encode(r)) for r in rows)
 
@@ -187,7 +213,7 @@ def _jn_stream(rows):
 def test_output_comparison_is_float32_rounding_at_the_field_scale():
     """The MicroPython check passes last-bit noise of a value crossing zero, and catches a real
     difference: 1e-5 of the field's range in one pitch value."""
-    from mcu_twin.units.jn import EXTENDED_FIELDS
+    from mcu_twin.link.serial_frames import EXTENDED_FIELDS
     n = len(EXTENDED_FIELDS)
     rows = [[10 * k] + [float(k + 1)] * (n - 1) for k in range(50)]      # time[ms] is an integer
     k_pitch = [f for f, _ in EXTENDED_FIELDS].index("PITCH[deg]")
@@ -195,11 +221,11 @@ def test_output_comparison_is_float32_rounding_at_the_field_scale():
     ref = _jn_stream(rows)
     noisy = [list(r) for r in rows]
     noisy[3][k_pitch] = 6.0e-5 * (1 + 2e-6)              # 1e-10 deg: far below float32 of a 50 deg range
-    assert mpy_jsd.compare_serial(ref, _jn_stream(noisy))["within_float32"]
+    assert mpy_jn.compare_serial(ref, _jn_stream(noisy))["within_float32"]
     bad = [list(r) for r in rows]
     bad[20][k_pitch] += 50.0 * 1e-5
     with pytest.raises(mpy_jsd.ReplayMismatch, match="PITCH"):
-        mpy_jsd.compare_serial(ref, _jn_stream(bad))
+        mpy_jn.compare_serial(ref, _jn_stream(bad))
 
 
 def test_a_failing_jsd_side_process_is_reported_not_hung():
@@ -222,7 +248,7 @@ def test_a_failing_jsd_side_process_is_reported_not_hung():
 
 def test_an_interpreter_whose_jsd_side_failed_still_exits():
     """Chunks queued for a JSD side that died are dropped at exit, not waited for (it used to hang)."""
-    code = ("from hil import scenarios\nfrom hil.system_rig import SystemRig\n"
+    code = ("from hil.world import scenarios\nfrom hil.rigs.system import SystemRig\n"
             "rig = SystemRig(scenarios.get('drive'), seed=2, jn_kwargs={'init_s': 5.0}, parallel=True)\n"
             "def boom(now_us):\n    raise ZeroDivisionError('injected')\n"
             "rig.jsd.unit._on_tick = boom\n"

@@ -5,8 +5,9 @@ import os
 import can
 import pytest
 
-from hil import mpy_jsd, scenarios
-from hil.jsd_rig import JsdRig
+from hil.replay import jsd as mpy_jsd
+from hil.world import scenarios
+from hil.rigs.jsd import JsdRig
 from tools import cli
 
 

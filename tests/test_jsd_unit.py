@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from hil import scenarios, sensors
-from hil.clock import NS_PER_S
-from hil.jsd_rig import JsdRig
-from hil.trajectory import RunningIntegral
+from hil.world import scenarios
+from hil.world import sensors
+from hil.world.clock import NS_PER_S
+from hil.rigs.jsd import JsdRig
+from hil.world.trajectory import RunningIntegral
 from mcu_twin.drivers import ads1282 as adsp, dsp3100
 from mcu_twin.dsp import fir, sem
 from mcu_twin.link import can_frames as cf
@@ -268,7 +269,7 @@ def test_can_bus_off_stops_sending_and_recovers():
     u = rig.unit
     t = np.array([f[0] for f in _frames(rig, cf.ID_ACC_XY)])
     # 100 cycles in the 1 s fault: one retry every 100 ms errors, the rest are skipped
-    assert 9 <= u.can_errors <= 11 and u.cycles_skipped + u.can_errors in (99, 100, 101)
+    assert 9 <= u.tx.errors <= 11 and u.tx.cycles_skipped + u.tx.errors in (99, 100, 101)
     assert not np.any((t >= 5.0e9) & (t < 6.0e9))                # silent while the bus is off
     assert np.any((t >= 6.0e9) & (t < 6.25e9))                   # resumes within the 100 ms retry
     assert np.all(np.diff(t[t > 6.3e9]) == 10_000_000)

@@ -82,7 +82,7 @@ def test_same_results_in_micropython_and_cpython(micropython):
 
 
 def test_compiled_mpy_runs_in_micropython():
-    from hil.mpy_runtime import MicroPython
+    from hil.replay.micropython import MicroPython
     with MicroPython() as mp:
         mp.load_package(compiled=True)
         out = mp.exec("from mcu_twin.drivers import dsp3100\nprint(dsp3100.__file__, dsp3100.checksum(1, 2, 3, 1))")
@@ -91,7 +91,7 @@ def test_compiled_mpy_runs_in_micropython():
 
 
 def test_micropython_errors_surface():
-    from hil.mpy_runtime import MicroPython, MicroPythonError
+    from hil.replay.micropython import MicroPython, MicroPythonError
     with MicroPython() as mp:
         with pytest.raises(MicroPythonError, match="ZeroDivisionError"):
             mp.exec("1/0")

@@ -7,8 +7,8 @@ import pynmea2
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from hil.devices.neo6 import nmea
-from mcu_twin.drivers.neo6 import NEW_GGA, NEW_GLL, NEW_RMC, NEW_VTG, NmeaParser
+from hil.world.devices.neo6 import nmea
+from mcu_twin.drivers.nmea import NEW_GGA, NEW_GLL, NEW_RMC, NEW_VTG, NmeaParser
 
 GPSD = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "data", "real", "gpsd")
 LOGS = ["neo-m8n.log", "ublox-lea-5h.log", "nmea-fuzzy-cases.log"]
@@ -111,7 +111,7 @@ def test_junk_never_crashes_and_the_next_sentence_survives(junk, cut):
 def test_parser_runs_in_micropython(micropython):
     s = open(os.path.join(GPSD, "ublox-lea-5h.log"), "rb").read()
     s = b"".join(line for line in s.splitlines(True) if not line.startswith(b"#"))
-    micropython.exec("from mcu_twin.drivers.neo6 import NmeaParser\np = NmeaParser()")
+    micropython.exec("from mcu_twin.drivers.nmea import NmeaParser\np = NmeaParser()")
     out = micropython.exec("p.feed(%r)\nprint('%%.9f %%.9f %%d %%d' %% (p.lat_deg, p.lon_deg, p.good, p.malformed))" % s)
     p = NmeaParser()
     p.feed(s)

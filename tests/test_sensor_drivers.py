@@ -4,12 +4,12 @@ import struct
 import numpy as np
 import pytest
 
-from hil import scenarios
-from hil.clock import NS_PER_MS
-from hil.ports import SimUart
-from hil.world import World
-from hil.ports import SimResetPin, SimSpi
-from mcu_twin.drivers import ads1282, dsp3100, hmr2300, neo6
+from hil.world import scenarios
+from hil.world.clock import NS_PER_MS
+from hil.rigs.ports import SimUart
+from hil.world.world import World
+from hil.rigs.ports import SimResetPin, SimSpi
+from mcu_twin.drivers import ads1282, dsp3100, hmr2300, neo6, ubx
 
 
 def test_gyro_parser_frames_checksums_and_junk():
@@ -139,14 +139,14 @@ def test_neo6_driver_fails_when_nothing_answers():
 
 def test_ubx_ack_parser_against_pyubx2_frames():
     from pyubx2 import UBXMessage
-    p = neo6.UbxAckParser()
+    p = ubx.UbxAckParser()
     for b in UBXMessage("ACK", "ACK-ACK", 0, clsID=6, msgID=8).serialize():
         p.byte(b)
     assert p.acked == 0x0608
     for b in UBXMessage("ACK", "ACK-NAK", 0, clsID=6, msgID=0).serialize():
         p.byte(b)
     assert p.naked == 0x0600
-    bad = bytearray(neo6.ack(6, 1, True))
+    bad = bytearray(ubx.ack(6, 1, True))
     bad[-1] ^= 0xFF
     for b in bad:
         p.byte(b)

@@ -4,7 +4,7 @@ import math
 import allantools
 import numpy as np
 
-from hil import sensors
+from hil.world import sensors
 from mcu_twin.dsp import sem, tempcomp
 
 

@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 import scipy.io
 
-from estimator.strapdown import Strapdown, euler_from_quat
-from hil import scenarios
-from hil.trajectory import DEG, Segment, Trajectory, radii_np
-from hil.truth import TruthRecorder
+from estimator.strapdown import Strapdown
+from mcu_twin.nav.attitude import euler_from_quat
+from hil.world import scenarios
+from hil.world.trajectory import DEG, Segment, Trajectory, radii_np
+from hil.world.truth import TruthRecorder
 
 
 class _W:
@@ -103,7 +104,7 @@ def test_interval_means_match_a_100x_finer_truth_grid():
     for gyro-like (~1.02 ms) and ADC-like (125 us) intervals during a turn and an acceleration.
     The manoeuvre is hard on purpose (0.5 s ramps: 4 m/s^2 and ~2 rad/s^2, beyond a car's jerk);
     the bound is 0.05 LSB of each sensor."""
-    from hil.trajectory import RunningIntegral
+    from hil.world.trajectory import RunningIntegral
     tr = Trajectory([Segment("accelerate", 1.0, 2.0, ramp_s=0.5), Segment("turn", 1.0, 30.0, ramp_s=0.5)],
                     50.0, 14.0, 300.0)
     coarse = [c for c in tr.chunks(2.0, chunk_s=0.37)]         # odd chunking on purpose

@@ -10,7 +10,7 @@ import pytest
 import scipy.io
 
 from tools import cli, simulate
-from hil import scenarios
+from hil.world import scenarios
 
 SHARED = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "data", "real", "gpsd")
 
@@ -104,9 +104,9 @@ def test_unwritable_out_dir(tmp_path):
 
 
 def test_nmea_checksum_on_real_receiver_captures():
-    """The NMEA checksum rule (mcu_twin.drivers.neo6) agrees with real u-blox output and with pynmea2."""
+    """The NMEA checksum rule (mcu_twin.drivers.nmea) agrees with real u-blox output and with pynmea2."""
     import pynmea2
-    from mcu_twin.drivers import neo6
+    from mcu_twin.drivers import nmea
     checked = 0
     for name in ("neo-m8n.log", "ublox-lea-5h.log", "nmea-fuzzy-cases.log"):
         for raw in open(os.path.join(SHARED, name), "rb").read().split(b"\n"):
@@ -118,7 +118,7 @@ def test_nmea_checksum_on_real_receiver_captures():
                 given = int(line[star + 1:star + 3], 16)
             except ValueError:
                 continue
-            ours = neo6.nmea_checksum(line, 1, star) == given
+            ours = nmea.nmea_checksum(line, 1, star) == given
             try:
                 pynmea2.parse(line.decode(errors="replace"), check=True)
                 theirs = True
@@ -135,7 +135,7 @@ def test_nmea_checksum_on_real_receiver_captures():
 
 def test_world_run_resumes_where_it_stopped(tmp_path):
     """Running 0..3 s then 3..7 s gives the same bytes as running 0..7 s at once."""
-    from hil.world import World
+    from hil.world.world import World
     got = {}
     for name, stops in (("once", [7.0]), ("twice", [3.0, 7.0])):
         w = World(scenarios.get("drive"), 9, gyro_mode="deliver")

@@ -8,7 +8,7 @@ import json
 import os
 import sys
 
-from hil import compiled
+from tools import compiled
 
 
 class CliError(Exception):
@@ -44,7 +44,7 @@ def _out_dir(path):
 
 def _scenario_args(a):
     """The scenario, its --set overrides and a checked duration from --scenario/--duration/--seed."""
-    from hil import scenarios
+    from hil.world import scenarios
     try:
         sc = scenarios.get(a.scenario)
     except KeyError as e:
@@ -138,7 +138,7 @@ _PURE_HELP = "run the pure-Python modules even where 'tgins compile' has compile
 
 
 def build_parser():
-    from hil import scenarios
+    from hil.world import scenarios
     p = argparse.ArgumentParser(prog="tgins", description="TG-INS: tactical-grade INS twin, world and tools")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     s = sub.add_parser("simulate", help="the world alone: truth + raw device byte streams")
@@ -189,7 +189,7 @@ def build_parser():
 def main(argv=None):
     args = sys.argv[1:] if argv is None else list(argv)
     if args[:1] in (["demo"], ["simulate"]) and "--pure-python" not in args:
-        compiled.activate()         # before the parser imports the hot modules (hil/compiled.py)
+        compiled.activate()         # before the parser imports the hot modules (tools/compiled.py)
     parser = build_parser()
     try:
         a = parser.parse_args(argv)

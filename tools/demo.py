@@ -8,8 +8,9 @@ deterministic clock.  Writes into DIR:
   (tools/matlog.py), named by the recording's start (the scenario's UTC start);
 * ``truth.mat``, ``report.json`` (DESIGN.md 4 keys + counters), plots
   ``track.png``, ``errors.png`` (with the filter's 3-sigma), ``headings.png``.
-With ``mcu_runtime="micropython"`` both units also run inside a real
-MicroPython on the identical port traffic (hil/mpy_jsd.py): the JSD's CAN
+The world ends at the unit's ports; the host end is ``tools.recorder`` (the same code a
+recording from a real port uses).  With ``mcu_runtime="micropython"`` both units also run inside
+a real MicroPython on the identical port traffic (hil/replay/): the JSD's CAN
 frames and the JN's serial output must equal the CPython run's within float32
 rounding (float64 fields to 1e-12).
 """
@@ -19,11 +20,11 @@ import os
 import time
 
 from estimator import metrics
-from hil import compiled
-from hil.system_rig import SystemRig
-from hil.truth import TruthRecorder
-from tools import matlog, plots
+from hil.rigs.system import SystemRig
+from hil.world.truth import TruthRecorder
+from tools import compiled, matlog, plots
 from tools.progress import Progress
+from tools.recorder import CaptureFile, Recorder
 
 
 def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runtime="cpython", plot=True,
@@ -33,52 +34,53 @@ def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runt
     cap = os.path.join(out_dir, "capture.bin")
     jn_kw = {"layout": "extended", "declination_deg": scenario.mag.declination_deg, "mode": mode}
     mpy = mcu_runtime == "micropython"
-    rig = SystemRig(scenario, seed, capture=cap, jn_kwargs=jn_kw, record_hal=mpy,
-                    parallel=(processes > 1 and not mpy))
-    uart_cap = open(os.path.join(out_dir, "uart_capture.bin"), "wb")
-    rig.uart_line.connect(lambda t, d: uart_cap.write(d))
+    rig = SystemRig(scenario, seed, jn_kwargs=jn_kw, record_hal=mpy, parallel=(processes > 1 and not mpy))
+    rec = Recorder(cap)                                   # the host end: what `tgins record` does on a port
+    rig.connect("vcp", lambda t_ns, data: rec.feed(data, t_ns / 1e9))
+    uart_cap = CaptureFile(os.path.join(out_dir, "uart_capture.bin"))
+    rig.connect("uart", lambda t_ns, data: uart_cap.write(data))
     truth = TruthRecorder(100)
     bar = Progress(duration_s, "demo " + scenario.name)
     bar.enabled = progress
-    rig.world.observers += [truth, lambda w, c: (bar.update(c.t[-1]), rig.capture.flush(), uart_cap.flush())]
+    rig.world.observers += [truth, lambda w, c: bar.update(c.t[-1])]
     t0 = time.perf_counter()
     rig.run(duration_s)
     wall = time.perf_counter() - t0
     bar.close()
     rig.close()
+    rec.close()
     uart_cap.close()
     start = datetime.datetime(*[int(x) for x in scenario.gps.start_utc[:6]])
     log_path = os.path.join(out_dir, start.strftime("log_%Y-%m-%d_%H%M%S.mat"))
-    names = rig.layout.names if rig.layout else ()
-    log = matlog.save(log_path, names, rig.records)
+    names = rec.layout.names if rec.layout else ()
+    log = matlog.save(log_path, names, rec.records)
     t = truth.save(os.path.join(out_dir, "truth.mat"), {"scenario": scenario.metadata_json(), "seed": seed})
     rep = {"duration_s": float(duration_s), "realtime_factor": duration_s / wall if wall > 0 else float("inf"),
            "compiled_modules": len(compiled.loaded())}
-    if len(rig.records) and log["time[ms]"][-1] / 1000.0 > 90.0:
+    if len(rec.records) and log["time[ms]"][-1] / 1000.0 > 90.0:
         rep.update(metrics.report(log, t))
-    if rig.nav_samples:
-        _, frac, _ = metrics.nees(rig.nav_samples, t)
+    if rig.probe.samples:
+        _, frac, _ = metrics.nees(rig.probe.arrays(), t)
         rep["nees_in_bounds_frac"] = frac
-    jn = rig.jn
-    nav = jn.cf if jn.cf is not None else jn.ekf
-    rep.update({"mode": mode, "seed": seed, "scenario": scenario.name, "data_messages": len(rig.records),
-                "status_messages": [f[1] for _, f in rig.texts if f and f[0] == "004"],
-                "gps_updates": nav.gps_updates, "heading_updates": nav.heading_updates,
-                "speed_updates": getattr(nav, "speed_updates", 0), "rejected_updates": jn.ekf.rejected,
-                "decoder_bad": rig.decoder.bad, "capture_bytes": os.path.getsize(cap),
+    c = rig.unit_counters()
+    rep.update({"mode": mode, "seed": seed, "scenario": scenario.name, "data_messages": len(rec.records),
+                "status_messages": rec.status_messages(),
+                "gps_updates": c["gps_updates"], "heading_updates": c["heading_updates"],
+                "speed_updates": c["speed_updates"], "rejected_updates": c["rejected_updates"],
+                "decoder_bad": rec.decoder.bad, "capture_bytes": os.path.getsize(cap),
                 "log": os.path.basename(log_path)})
     if mcu_runtime == "micropython":
-        from hil import mpy_jsd
+        from hil.replay import jn as mpy_jn, jsd as mpy_jsd
         t1 = time.perf_counter()
         a = mpy_jsd.replay(rig.jsd, os.path.join(out_dir, "jsd_hal_events.bin"))
-        b = mpy_jsd.replay_jn(rig, os.path.join(out_dir, "jn_hal_events.bin"), unit_kwargs=jn_kw)
+        b = mpy_jn.replay_jn(rig, os.path.join(out_dir, "jn_hal_events.bin"), unit_kwargs=jn_kw)
         rep["micropython"] = {"jsd_can_frames": a["can_frames"], "jsd_identical_frames": a["identical_frames"],
                               "jsd_max_abs_diff": a["max_abs_diff"], "jn_within_float32": b["within_float32"],
                               "jn_messages": b["messages"], "jn_identical_messages": b["identical_messages"],
                               "jn_max_rel_diff": b["max_rel_diff"], "wall_s": time.perf_counter() - t1}
     with open(os.path.join(out_dir, "report.json"), "w") as f:
         json.dump(rep, f, indent=1)
-    if plot and len(rig.records):
+    if plot and len(rec.records):
         plots.track(log, t, os.path.join(out_dir, "track.png"))
         plots.errors(log, t, os.path.join(out_dir, "errors.png"))
         plots.headings(log, t, os.path.join(out_dir, "headings.png"))

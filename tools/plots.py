@@ -8,6 +8,7 @@ import matplotlib.pyplot as plt   # noqa: E402
 import numpy as np                # noqa: E402
 
 from estimator import metrics    # noqa: E402
+from mcu_twin.nav import earth    # noqa: E402
 
 
 def track(log, truth, path):
@@ -56,7 +57,7 @@ def headings(log, truth, path):
     roll, pitch = np.radians(log["ROLL[deg]"]), np.radians(log["PITCH[deg]"])
     lat = math.radians(truth["lat_deg"][0])
     rate = (np.radians(log["GYRy[deg/s]"]) * np.sin(roll) + np.radians(log["GYRz[deg/s]"]) * np.cos(roll)) \
-        / np.cos(pitch) + 7.292115e-5 * math.sin(lat)          # minus the Earth rate's vertical part
+        / np.cos(pitch) + earth.OMEGA_E * math.sin(lat)          # minus the Earth rate's vertical part
     gyro = np.full_like(nav, np.nan)
     gyro[start:] = nav[start] + np.degrees(np.concatenate([[0.0], np.cumsum(rate[start + 1:] * np.diff(t[start:]))]))
     fig, ax = plt.subplots(figsize=(10, 5))

@@ -1,18 +1,18 @@
 """``tgins simulate``: the world -- truth + raw device byte streams -- alone or with the JSD twin.
 
 Without ``mcu_runtime`` the world runs alone (device bring-up from the protocol
-tables, hil/bringup.py).  With ``mcu_runtime="cpython"`` the measurement-unit
+tables, hil/world/bringup.py).  With ``mcu_runtime="cpython"`` the measurement-unit
 firmware (``mcu_twin.units.jsd``) runs on the world's ports and configures the
 devices itself; ``can_log`` records its CAN output with python-can's writer for
 the file suffix (.asc, .blf, .log = candump, .csv, ...).  ``"micropython"``
 additionally replays the identical port traffic into the same firmware inside
 a real MicroPython interpreter and checks that it asks the same of the
-hardware and sends the same CAN frames (hil/mpy_jsd.py).
+hardware and sends the same CAN frames (hil/replay/jsd.py).
 
 Writes into DIR:
-* ``truth.mat`` (100 Hz, keys in hil/truth.py) with the scenario metadata;
+* ``truth.mat`` (100 Hz, keys in hil/world/truth.py) with the scenario metadata;
 * ``streams/`` -- one raw byte stream per device with its timestamp index
-  (hil/streams.py): ``gyro_x/y/z`` (DSP-3100 frames), ``adc_x/y/z`` (ADS1282
+  (hil/world/streams.py): ``gyro_x/y/z`` (DSP-3100 frames), ``adc_x/y/z`` (ADS1282
   words), ``mag`` (HMR-2300 output), ``gps`` (NEO-6 output), ``mcu_to_mag`` /
   ``mcu_to_gps`` (the bring-up traffic), and ``streams.json``;
 * ``summary.json`` -- what was produced and how fast.
@@ -21,10 +21,10 @@ import json
 import os
 import time
 
-from hil import bringup
-from hil.streams import StreamSet
-from hil.truth import TruthRecorder
-from hil.world import World
+from hil.world import bringup
+from hil.world.streams import StreamSet
+from hil.world.truth import TruthRecorder
+from hil.world.world import World
 from mcu_twin.drivers import ads1282, dsp3100
 from tools.progress import Progress
 
@@ -33,7 +33,7 @@ def run(scenario, duration_s, seed, out_dir, noise=True, progress=True, chunk_s=
         mcu_runtime=None, can_log=None, can_bus=None, unit_kwargs=None):
     rig = None
     if mcu_runtime:
-        from hil.jsd_rig import JsdRig
+        from hil.rigs.jsd import JsdRig
         rig = JsdRig(scenario, seed, noise=noise, can_log=can_log, can_bus=can_bus, unit_kwargs=unit_kwargs,
                      record_hal=(mcu_runtime == "micropython"))
         world = rig.world
@@ -75,13 +75,13 @@ def run(scenario, duration_s, seed, out_dir, noise=True, progress=True, chunk_s=
     if rig is not None:
         rig.close()
         u = rig.unit
-        jsd = {"runtime": "cpython", "can_frames": len(rig.can.sent), "cycles": u.cycles,
+        jsd = {"runtime": "cpython", "can_frames": len(rig.can.sent), "cycles": u.tx.cycles,
                "ticks": u.ticks, "adc_failed": u.adc.failed, "adc_reinits": u.adc.reinits,
-               "gyro_bad_checksum": [g.bad_checksum for g in u.gyro], "can_errors": u.can_errors,
+               "gyro_bad_checksum": [g.bad_checksum for g in u.gyro], "can_errors": u.tx.errors,
                "mag_state": u.mag.state if u.mag else None, "gps_baud_found": u.gps.baud_found if u.gps else None,
                "can_log": can_log}
         if mcu_runtime == "micropython":
-            from hil import mpy_jsd
+            from hil.replay import jsd as mpy_jsd
             t1 = time.perf_counter()
             res = mpy_jsd.replay(rig, os.path.join(out_dir, "jsd_hal_events.bin"), unit_kwargs=unit_kwargs)
             jsd["micropython"] = dict(res, wall_s=time.perf_counter() - t1)

@@ -42,6 +42,28 @@ THESIS_FIELDS = (
     ("ROLL[deg]", 5), ("PITCH[deg]", 5), ("YAW[deg]", 5),
 )
 
+# our extended layout for the USB VCP (DESIGN 4): the thesis fields with LAT/LON as float64 (type
+# 10), then the filter's standard deviations (only from a filter that has a covariance), the GPS
+# course over ground and the magnetometer's heading
+STD_FIELDS = (
+    ("STD_N[m]", 5), ("STD_E[m]", 5), ("STD_D[m]", 5),
+    ("STD_VN[m/s]", 5), ("STD_VE[m/s]", 5), ("STD_VD[m/s]", 5),
+    ("STD_ROLL[deg]", 5), ("STD_PITCH[deg]", 5), ("STD_YAW[deg]", 5))
+AIDING_FIELDS = (("GPS_COURSE[deg]", 5), ("MAG_HEADING[deg]", 5))
+THESIS_F64_FIELDS = tuple((n, 10 if n in ("LAT[deg]", "LON[deg]") else t) for n, t in THESIS_FIELDS)
+EXTENDED_FIELDS = THESIS_F64_FIELDS + STD_FIELDS + AIDING_FIELDS
+
+
+def layout_fields(layout, sigmas=True):
+    """The fields of output layout ``layout``: "thesis" (SPEC 6.1) or "extended" (``EXTENDED_FIELDS``;
+    without ``STD_FIELDS`` when ``sigmas`` is False: the filter has no covariance to give them)."""
+    if layout == "thesis":
+        return THESIS_FIELDS
+    if layout == "extended":
+        return EXTENDED_FIELDS if sigmas else THESIS_F64_FIELDS + AIDING_FIELDS
+    raise ValueError("unknown output layout %r" % layout)
+
+
 MAX_CONTENT = const(512)      # the info message is 257; a false length claim delays <= 44 ms at 115200
 _MAX_FRAME = MAX_CONTENT + 16
 

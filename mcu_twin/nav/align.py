@@ -22,7 +22,10 @@ to the filter.
 """
 import math
 
-OMEGA_E_DPS = 7.292115e-5 * 180.0 / math.pi     # [deg/s]
+from mcu_twin.nav import earth
+from mcu_twin.nav.attitude import level
+
+OMEGA_E_DPS = earth.OMEGA_E * 180.0 / math.pi     # [deg/s]
 DEG = math.pi / 180.0
 
 
@@ -87,8 +90,7 @@ class Align:
         self.sigma_roll = self.sigma_pitch = sf / g / math.sqrt(n)
         sr, cr, sp, cp = math.sin(r), math.cos(r), math.sin(p), math.cos(p)
         # gyrocompassing: level the mean rate
-        wn = wx * cp + (wy * sr + wz * cr) * sp
-        we = wy * cr - wz * sr
+        wn, we = level((wx, wy, wz), sr, cr, sp, cp)
         self.yaw_gc = math.atan2(-we, wn)
         sw = max(self._std(3, n), self._std(4, n), self._std(5, n))
         h = OMEGA_E_DPS * math.cos(lat_rad)
@@ -96,8 +98,7 @@ class Align:
         if self.nm >= 2:
             m = self.nm
             mx, my, mz = (self._mean(6 + i, m) for i in range(3))
-            mn = mx * cp + (my * sr + mz * cr) * sp
-            me = my * cr - mz * sr
+            mn, me = level((mx, my, mz), sr, cr, sp, cp)
             self.yaw_mag = math.atan2(-me, mn) + declination_rad
             sm = max(self._std(6, m), self._std(7, m), self._std(8, m))
             hm = math.sqrt(mn * mn + me * me)
@@ -112,7 +113,7 @@ class Align:
         self.roll, self.pitch, self.yaw = r, p, y % (2.0 * math.pi)
         # gyro bias: mean rate minus the Earth rate seen in the body
         cy, syw = math.cos(y), math.sin(y)
-        wie_n = (OMEGA_E_DPS * math.cos(lat_rad), 0.0, -OMEGA_E_DPS * math.sin(lat_rad))
+        wie_n = earth.earth_rate_n(lat_rad, OMEGA_E_DPS)
         # C_bn = C_nb^T for ZYX Euler angles, applied to wie_n
         c = ((cp * cy, cp * syw, -sp),
              (sr * sp * cy - cr * syw, sr * sp * syw + cr * cy, sr * cp),

@@ -50,3 +50,17 @@ def euler_from_dcm(c):
 
 def euler_from_quat(q):
     return euler_from_dcm(quat_to_dcm(q))
+
+
+def level(v, sr, cr, sp, cp):
+    """The horizontal part of body vector ``v`` in the levelled frame (roll and pitch undone, the
+    heading not applied), given sin/cos of roll (``sr``, ``cr``) and pitch (``sp``, ``cp``):
+    (forward', right') = (v_x cp + (v_y sr + v_z cr) sp, v_y cr - v_z sr)."""
+    return v[0] * cp + (v[1] * sr + v[2] * cr) * sp, v[1] * cr - v[2] * sr
+
+
+def heading_of(v, roll, pitch):
+    """Heading [rad] of the horizontal part of body vector ``v`` (a magnetic field: the magnetic
+    heading; the Earth rate: true north), tilt-compensated with ``roll``, ``pitch`` [rad]."""
+    n, e = level(v, math.sin(roll), math.cos(roll), math.sin(pitch), math.cos(pitch))
+    return math.atan2(-e, n)

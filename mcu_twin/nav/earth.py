@@ -31,15 +31,15 @@ def gravity(lat, h):
     return g * (1.0 - 2.0 / A * (1.0 + F + M_RATIO - 2.0 * F * s2) * h + 3.0 * h * h / (A * A))
 
 
-def earth_rate_n(lat):
-    """Earth rate resolved in NED [rad/s]."""
-    return (OMEGA_E * math.cos(lat), 0.0, -OMEGA_E * math.sin(lat))
+def earth_rate_n(lat, omega=OMEGA_E):
+    """Earth rate resolved in NED [rad/s] (``omega``: the rate in another unit, e.g. [deg/s])."""
+    return (omega * math.cos(lat), 0.0, -omega * math.sin(lat))
 
 
 def transport_rate_n(lat, h, vn, ve):
     """Rate of the NED frame relative to the Earth, resolved in NED [rad/s]."""
     rm, rn = radii(lat)
-    return (ve / (rn + h), -vn / (rm + h), -ve * math.tan(lat) / (rn + h))
+    return (ve / (rn + h), -vn / (rm + h), -ve * math.sin(lat) / math.cos(lat) / (rn + h))
 
 
 def lla_to_ecef(lat, lon, h):

@@ -1,26 +1,26 @@
-"""Error-state EKF for the navigation unit: equations in docs/ekf.md.
+"""Error-state EKF of the navigation unit: equations in docs/ekf.md.
 
-Nominal state in Python floats (lat/lon/h need double: SPEC 2); covariance and
-all filter work in preallocated ``array('f')`` float32 buffers.  The error
-state is x = [dp, dv, phi, db_g, db_a, e_gps] (18), NED, SI units.
-Inputs are plain samples -- time, body rate [rad/s], specific force
-[m/s^2] -- so the filter is not welded to CAN frames (ROADMAP).
+The nominal state is a ``Mechanisation`` (``nav``, double where SPEC 2 needs it); the error state
+x = [dp, dv, phi, db_g, db_a, e_gps] (18, NED, SI) and its covariance live in preallocated
+``array('f')`` float32 buffers, worked by the functions of ``nav.covariance``.  Inputs are
+plain samples -- time, body rate [rad/s], specific force [m/s^2] -- so the filter is not welded
+to CAN frames (ROADMAP).
+
+The navigation-filter interface (``Ekf`` and ``cf.ComplementaryFilter``; the unit and the aiding
+modules use only this): ``nav`` (the nominal state), ``init``, ``predict``, ``update_gps``,
+``update_speed``, ``update_mag``, ``covariance()`` (the 18x18 flat P, or None for a filter without
+one), ``sigma(i)``, and the counters ``gps_updates``, ``speed_updates``, ``heading_updates``,
+``rejected``.
 """
 import math
 from array import array
 
 from mcu_twin.compat import const
-from mcu_twin.nav import earth
-from mcu_twin.nav.attitude import euler_from_quat, qmul as _qmul, qnormalize, qrot as _qrot, quat_from_euler, quat_to_dcm
+from mcu_twin.nav import covariance as cov, earth
+from mcu_twin.nav.attitude import heading_of, quat_to_dcm
+from mcu_twin.nav.covariance import IE, N
+from mcu_twin.nav.mechanisation import IA, IBA, IBG, IP, IV, Mechanisation
 
-N = const(18)
-IP = const(0)
-IV = const(3)
-IA = const(6)
-IBG = const(9)
-IBA = const(12)
-IE = const(15)
-HIST = const(128)          # nominal-state history: 1.28 s at 100 Hz
 COV_STEPS = const(10)      # covariance propagation every 10 IMU samples
 
 DEG = math.pi / 180.0
@@ -43,50 +43,10 @@ class EkfParams:
         self.gate_sigma = 5.0
 
 
-def _skew_into(m, r0, c0, v, s):
-    """Write s * [v x] into the 18x18 flat matrix m at block (r0, c0)."""
-    m[r0 * N + c0 + 1] = -s * v[2]
-    m[r0 * N + c0 + 2] = s * v[1]
-    m[(r0 + 1) * N + c0] = s * v[2]
-    m[(r0 + 1) * N + c0 + 2] = -s * v[0]
-    m[(r0 + 2) * N + c0] = -s * v[1]
-    m[(r0 + 2) * N + c0 + 1] = s * v[0]
-
-
-def _block_into(m, r0, c0, c, s):
-    for i in range(3):
-        for j in range(3):
-            m[(r0 + i) * N + c0 + j] = s * c[i][j]
-
-
-def error_dynamics(F, c_nb, f_n, w_in, w_cor, tc_e):
-    """Fill the continuous error-dynamics matrix F (18x18 flat) -- docs/ekf.md.
-
-    c_nb: 3x3 (tuple of rows); f_n, w_in = w_ie + w_en, w_cor = 2 w_ie + w_en: NED 3-vectors.
-    """
-    for i in range(N * N):
-        F[i] = 0.0
-    for i in range(3):
-        F[(IP + i) * N + IV + i] = 1.0
-        F[(IE + i) * N + IE + i] = -1.0 / tc_e
-    _skew_into(F, IV, IA, f_n, -1.0)           # -[f_n x]
-    _skew_into(F, IV, IV, w_cor, -1.0)          # -(2 w_ie + w_en) x
-    _block_into(F, IV, IBA, c_nb, -1.0)         # -C_nb
-    _skew_into(F, IA, IA, w_in, -1.0)           # -[w_in x]
-    _block_into(F, IA, IBG, c_nb, -1.0)         # -C_nb
-
-
-def _mag_heading(m, roll, pitch):
-    """Magnetic heading [rad] of body field ``m`` levelled with ``roll``, ``pitch``."""
-    sr, cr, sp, cp = math.sin(roll), math.cos(roll), math.sin(pitch), math.cos(pitch)
-    mn = m[0] * cp + (m[1] * sr + m[2] * cr) * sp
-    me = m[1] * cr - m[2] * sr
-    return math.atan2(-me, mn)
-
-
 class Ekf:
     def __init__(self, params=None):
         self.p = params or EkfParams()
+        self.nav = Mechanisation()
         self.P = array("f", [0.0] * (N * N))
         self.F = array("f", [0.0] * (N * N))
         self.A2 = array("f", [0.0] * (N * N))
@@ -94,65 +54,22 @@ class Ekf:
         self.x = array("f", [0.0] * N)
         self.ph = array("f", [0.0] * N)
         self.k = array("f", [0.0] * N)
-        # sparsity of Phi = I + A + A^2/2 (fixed by the model): column indices per row
-        self._pattern()
-        self.lat = self.lon = self.h = 0.0
-        self.v = [0.0, 0.0, 0.0]
-        self.q = [1.0, 0.0, 0.0, 0.0]
-        self.bg = [0.0, 0.0, 0.0]
-        self.ba = [0.0, 0.0, 0.0]
+        self.nzr = cov.transition_pattern()
         self.e_gps = [0.0, 0.0, 0.0]
-        self.w_prev = [0.0, 0.0, 0.0]       # the previous IMU sample: body rate [rad/s], specific force [m/s^2]
-        self.f_prev = [0.0, 0.0, 0.0]
-        self.have_prev = False
-        self.t = 0.0
-        self.h_t = array("d", [0.0] * HIST)
-        self.h_lat = array("d", [0.0] * HIST)
-        self.h_lon = array("d", [0.0] * HIST)
-        self.h_h = array("d", [0.0] * HIST)
-        self.h_vn = array("f", [0.0] * HIST)
-        self.h_ve = array("f", [0.0] * HIST)
-        self.h_i = 0
-        self.h_n = 0
-        self._acc_T = 0.0
-        self._acc_n = 0
-        self._acc = [0.0] * 15          # sums: C_nb (9), f_n (3), nothing else
+        self.acc_T = 0.0                # the covariance interval so far [s], its steps, and the sums
+        self.acc_n = 0                  # of C_nb (9) and f_n (3) over it
+        self.acc = [0.0] * 12
         self.gps_updates = 0
         self.heading_updates = 0
         self.speed_updates = 0
         self.rejected = 0
-        self.last_innov = 0.0
-        self.running = False
-
-    def _pattern(self):
-        nz = [[False] * N for _ in range(N)]
-        for i in range(N):
-            nz[i][i] = True
-        blocks = ((IP, IV), (IV, IV), (IV, IA), (IV, IBA), (IA, IA), (IA, IBG), (IE, IE))
-        a = [[False] * N for _ in range(N)]
-        for r0, c0 in blocks:
-            for i in range(3):
-                for j in range(3):
-                    a[r0 + i][c0 + j] = True
-        for i in range(N):
-            for j in range(N):
-                if a[i][j]:
-                    nz[i][j] = True
-                else:
-                    for k in range(N):
-                        if a[i][k] and a[k][j]:
-                            nz[i][j] = True
-                            break
-        self.nzr = [tuple(j for j in range(N) if nz[i][j]) for i in range(N)]
 
     # ------------------------------------------------------------------ start
     def init(self, t, lat, lon, h, roll, pitch, yaw, bg, sig_pos, sig_vel, sig_att, sig_bg, sig_ba):
-        self.t = t
-        self.lat, self.lon, self.h = lat, lon, h
-        self.v = [0.0, 0.0, 0.0]
-        self.q = quat_from_euler(roll, pitch, yaw)
-        self.bg = list(bg)
-        self.ba = [0.0, 0.0, 0.0]
+        """Start at time ``t`` [s] from the alignment; the sigmas (per axis, or one for all three) are
+        the initial standard deviations of position [m], velocity [m/s], attitude [rad], gyro bias
+        [rad/s] and accelerometer bias [m/s^2]."""
+        self.nav.init(t, lat, lon, h, roll, pitch, yaw, bg)
         self.e_gps = [0.0, 0.0, 0.0]
         P = self.P
         for i in range(N * N):
@@ -162,64 +79,18 @@ class Ekf:
             for i in range(3):
                 s = diag[b][i] if isinstance(diag[b], (tuple, list)) else diag[b]
                 P[(3 * b + i) * N + 3 * b + i] = s * s
-        self.h_n = 0
-        self._acc_T = 0.0
-        self._acc_n = 0
-        self.have_prev = False
-        self.running = True
-        self._push_history()
+        self.acc_T = 0.0
+        self.acc_n = 0
 
     # ------------------------------------------------------------------ prediction
     def predict(self, t, w_b, f_b):
         """Advance to time ``t`` [s] with body rate ``w_b`` [rad/s] and specific force ``f_b`` [m/s^2]."""
-        dt = t - self.t
-        if dt <= 0.0 or not self.have_prev:    # a sample at the filter's time (or the first one)
-            self._keep_sample(w_b, f_b)        # starts the next interval
-            if dt <= 0.0:
-                return
-        self.t = t
-        lat, h, v = self.lat, self.h, self.v
-        rm, rn = earth.radii(lat)
-        sl, cl = math.sin(lat), math.cos(lat)
-        om = earth.OMEGA_E
-        wie = (om * cl, 0.0, -om * sl)
-        wen = (v[1] / (rn + h), -v[0] / (rm + h), -v[1] * sl / cl / (rn + h))
-        # the samples are point values at their times (FIR-smoothed): over [t_prev, t] the mean is
-        # the trapezoid of the two (a rectangle with the newer one would lead by dt/2 -- 5 ms of yaw in a turn)
-        wp, fp = self.w_prev, self.f_prev
-        wx = 0.5 * (w_b[0] + wp[0]) - self.bg[0]
-        wy = 0.5 * (w_b[1] + wp[1]) - self.bg[1]
-        wz = 0.5 * (w_b[2] + wp[2]) - self.bg[2]
-        fx = 0.5 * (f_b[0] + fp[0]) - self.ba[0]
-        fy = 0.5 * (f_b[1] + fp[1]) - self.ba[1]
-        fz = 0.5 * (f_b[2] + fp[2]) - self.ba[2]
-        self._keep_sample(w_b, f_b)
-        # the specific force in the mid-interval body frame: f + (theta x f) / 2, theta = w dt
-        hx, hy, hz = 0.5 * wx * dt, 0.5 * wy * dt, 0.5 * wz * dt
-        fx, fy, fz = fx + hy * fz - hz * fy, fy + hz * fx - hx * fz, fz + hx * fy - hy * fx
-        c = quat_to_dcm(self.q)
-        fn = (c[0][0] * fx + c[0][1] * fy + c[0][2] * fz,
-              c[1][0] * fx + c[1][1] * fy + c[1][2] * fz,
-              c[2][0] * fx + c[2][1] * fy + c[2][2] * fz)
-        g = earth.gravity(lat, h)
-        cx = 2 * wie[0] + wen[0]
-        cy = 2 * wie[1] + wen[1]
-        cz = 2 * wie[2] + wen[2]
-        an = fn[0] - (cy * v[2] - cz * v[1])
-        ae = fn[1] - (cz * v[0] - cx * v[2])
-        ad = fn[2] - (cx * v[1] - cy * v[0]) + g
-        v_new = [v[0] + an * dt, v[1] + ae * dt, v[2] + ad * dt]
-        # attitude: body rotation then navigation-frame rotation
-        q = _qmul(self.q, _qrot(wx * dt, wy * dt, wz * dt))
-        q = _qmul(_qrot(-(wie[0] + wen[0]) * dt, -(wie[1] + wen[1]) * dt, -(wie[2] + wen[2]) * dt), q)
-        self.q = qnormalize(q)
-        # position (trapezoid in velocity)
-        self.lat = lat + 0.5 * (v[0] + v_new[0]) / (rm + h) * dt
-        self.lon += 0.5 * (v[1] + v_new[1]) / ((rn + h) * cl) * dt
-        self.h = h - 0.5 * (v[2] + v_new[2]) * dt
-        self.v = v_new
+        nav = self.nav
+        dt = nav.step(t, w_b, f_b)
+        if dt <= 0.0:
+            return
         # accumulate the quantities of F over the covariance interval
-        acc = self._acc
+        acc, c, fn = self.acc, nav.c, nav.fn
         k = 0
         for i in range(3):
             for j in range(3):
@@ -228,122 +99,37 @@ class Ekf:
         acc[9] += fn[0] * dt
         acc[10] += fn[1] * dt
         acc[11] += fn[2] * dt
-        self._acc_T += dt
-        self._acc_n += 1
-        self._push_history()
-        if self._acc_n >= COV_STEPS:
-            self._propagate()
+        self.acc_T += dt
+        self.acc_n += 1
+        if self.acc_n >= COV_STEPS:
+            self.propagate()
 
-    def _keep_sample(self, w_b, f_b):
-        """The sample that starts the next interval (the trapezoid's earlier end)."""
-        for i in range(3):
-            self.w_prev[i] = w_b[i]
-            self.f_prev[i] = f_b[i]
-        self.have_prev = True
-
-    def _push_history(self):
-        i = self.h_i
-        self.h_t[i] = self.t
-        self.h_lat[i] = self.lat
-        self.h_lon[i] = self.lon
-        self.h_h[i] = self.h
-        self.h_vn[i] = self.v[0]
-        self.h_ve[i] = self.v[1]
-        self.h_i = (i + 1) % HIST
-        if self.h_n < HIST:
-            self.h_n += 1
-
-    def _history_index(self, t):
-        """(j, k, a): history samples around time ``t`` and the weight of k; None for 'now'."""
-        n = self.h_n
-        newest = (self.h_i - 1) % HIST
-        if n == 0 or t >= self.h_t[newest]:
-            return None
-        k = newest
-        for _ in range(n - 1):
-            j = (k - 1) % HIST
-            if self.h_t[j] <= t:
-                return j, k, (t - self.h_t[j]) / (self.h_t[k] - self.h_t[j])
-            k = j
-        return k, k, 0.0
-
-    def position_at(self, t):
-        """Nominal (lat, lon, h) at an earlier time ``t`` (linear between history samples)."""
-        r = self._history_index(t)
-        if r is None:
-            return self.lat, self.lon, self.h
-        j, k, a = r
-        return (self.h_lat[j] + a * (self.h_lat[k] - self.h_lat[j]),
-                self.h_lon[j] + a * (self.h_lon[k] - self.h_lon[j]),
-                self.h_h[j] + a * (self.h_h[k] - self.h_h[j]))
-
-    def velocity_at(self, t):
-        """Nominal horizontal velocity (v_N, v_E) at an earlier time ``t``."""
-        r = self._history_index(t)
-        if r is None:
-            return self.v[0], self.v[1]
-        j, k, a = r
-        return (self.h_vn[j] + a * (self.h_vn[k] - self.h_vn[j]),
-                self.h_ve[j] + a * (self.h_ve[k] - self.h_ve[j]))
-
-    def _propagate(self):
-        T = self._acc_T
+    def propagate(self):
+        """The covariance over the accumulated interval, with the interval's mean C_nb and f_n."""
+        T = self.acc_T
         if T <= 0.0:
             return
-        acc = self._acc
+        acc = self.acc
         inv = 1.0 / T
         c = ((acc[0] * inv, acc[1] * inv, acc[2] * inv),
              (acc[3] * inv, acc[4] * inv, acc[5] * inv),
              (acc[6] * inv, acc[7] * inv, acc[8] * inv))
         fn = (acc[9] * inv, acc[10] * inv, acc[11] * inv)
-        for i in range(15):
+        for i in range(12):
             acc[i] = 0.0
-        self._acc_T = 0.0
-        self._acc_n = 0
-        lat, h, v = self.lat, self.h, self.v
-        rm, rn = earth.radii(lat)
-        om = earth.OMEGA_E
-        wie = (om * math.cos(lat), 0.0, -om * math.sin(lat))
-        wen = (v[1] / (rn + h), -v[0] / (rm + h), -v[1] * math.tan(lat) / (rn + h))
+        self.acc_T = 0.0
+        self.acc_n = 0
+        nav = self.nav
+        v = nav.v
+        wie = earth.earth_rate_n(nav.lat)
+        wen = earth.transport_rate_n(nav.lat, nav.h, v[0], v[1])
         w_in = (wie[0] + wen[0], wie[1] + wen[1], wie[2] + wen[2])
         w_cor = (2 * wie[0] + wen[0], 2 * wie[1] + wen[1], 2 * wie[2] + wen[2])
         F = self.F
-        error_dynamics(F, c, fn, w_in, w_cor, self.p.gps_tc_slow)
-        nzr = self.nzr
-        # A = F T;  Phi = I + A + A^2/2, into A2 (sparse by pattern)
-        A2 = self.A2
-        for i in range(N * N):
-            F[i] *= T
-        for i in range(N):
-            ri = i * N
-            for j in nzr[i]:
-                s = 0.0
-                for k in nzr[i]:
-                    a = F[ri + k]
-                    if a != 0.0:
-                        s += a * F[k * N + j]
-                A2[ri + j] = F[ri + j] + 0.5 * s + (1.0 if i == j else 0.0)
-        # M = Phi P
-        P, M = self.P, self.M
-        for i in range(N):
-            ri = i * N
-            row = nzr[i]
-            for j in range(N):
-                s = 0.0
-                for k in row:
-                    s += A2[ri + k] * P[k * N + j]
-                M[ri + j] = s
-        # P = M Phi^T (upper triangle, mirrored) + Q
-        for i in range(N):
-            ri = i * N
-            for j in range(i, N):
-                s = 0.0
-                rj = j * N
-                for k in nzr[j]:
-                    s += M[ri + k] * A2[rj + k]
-                P[ri + j] = s
-                P[rj + i] = s
         p = self.p
+        cov.error_dynamics(F, c, fn, w_in, w_cor, p.gps_tc_slow)
+        P = self.P
+        cov.propagate(P, F, self.A2, self.M, self.nzr, T)
         phi_e = math.exp(-T / p.gps_tc_slow)
         for i in range(3):
             P[(IV + i) * N + IV + i] += p.q_a * T
@@ -356,49 +142,21 @@ class Ekf:
 
     def flush(self):
         """Propagate the covariance to the present (before a measurement)."""
-        if self._acc_n:
-            self._propagate()
+        if self.acc_n:
+            self.propagate()
 
     # ------------------------------------------------------------------ updates
     def _scalar(self, z, hidx, hval, r):
-        """One scalar update z = H x + noise (H sparse: indices, values); False if gated out."""
-        P, x, ph, k = self.P, self.x, self.ph, self.k
-        nh = len(hidx)
-        for i in range(N):
-            s = 0.0
-            ri = i * N
-            for m in range(nh):
-                s += P[ri + hidx[m]] * hval[m]
-            ph[i] = s
-        hph = 0.0
-        hx = 0.0
-        for m in range(nh):
-            hph += hval[m] * ph[hidx[m]]
-            hx += hval[m] * x[hidx[m]]
-        s_inn = hph + r
-        innov = z - hx
-        self.last_innov = innov / math.sqrt(s_inn)
-        if innov * innov > self.p.gate_sigma ** 2 * s_inn:
-            self.rejected += 1
-            return False
-        for i in range(N):
-            k[i] = ph[i] / s_inn
-            x[i] += k[i] * innov
-        # Joseph form for a scalar update: P - K PH^T - PH K^T + S K K^T (symmetric by construction)
-        for i in range(N):
-            ri = i * N
-            ki = k[i]
-            pi = ph[i]
-            for j in range(i, N):
-                val = P[ri + j] - ki * ph[j] - pi * k[j] + s_inn * ki * k[j]
-                P[ri + j] = val
-                P[j * N + i] = val
-        return True
+        """One scalar update z = H x + noise; False (counted) if gated out."""
+        if cov.scalar_update(self.P, self.x, self.ph, self.k, z, hidx, hval, r, self.p.gate_sigma):
+            return True
+        self.rejected += 1
+        return False
 
     def update_gps(self, t_fix, lat, lon, h, sig=None, dt_fix=0.2):
         """GPS position fix of time ``t_fix`` (lat/lon [rad], h ellipsoidal [m]); returns #accepted."""
         self.flush()
-        la, lo, hh = self.position_at(t_fix)
+        la, lo, hh = self.nav.position_at(t_fix)
         rm, rn = earth.radii(la)
         z = ((lat - la) * (rm + hh) - self.e_gps[0],
              (lon - lo) * (rn + hh) * math.cos(la) - self.e_gps[1],
@@ -419,7 +177,7 @@ class Ekf:
     def update_speed(self, t_fix, speed, sigma):
         """GPS speed over ground [m/s] of time ``t_fix``: z = speed - |v_h|, H = [v_N, v_E] / |v_h|."""
         self.flush()
-        vn, ve = self.velocity_at(t_fix)
+        vn, ve = self.nav.velocity_at(t_fix)
         s = math.sqrt(vn * vn + ve * ve)
         if s < 2.0:
             return False
@@ -427,19 +185,6 @@ class Ekf:
         self._inject()
         if ok:
             self.speed_updates += 1
-        return ok
-
-    def update_heading(self, psi_meas, sigma):
-        """Magnetic (true) heading [rad] at the current state time."""
-        self.flush()
-        r, p_, y = self.euler()
-        d = psi_meas - y
-        d = math.atan2(math.sin(d), math.cos(d))
-        tp = math.tan(p_)
-        ok = self._scalar(d, (IA, IA + 1, IA + 2), (tp * math.cos(y), tp * math.sin(y), 1.0), sigma * sigma)
-        self._inject()
-        if ok:
-            self.heading_updates += 1
         return ok
 
     def update_mag(self, m_b, declination, sigma):
@@ -450,10 +195,10 @@ class Ekf:
         differences with the field in NED taken from the measurement (m_n = C m_b) and
         m_b(phi) = C^T (I - [phi x]) m_n (docs/ekf.md)."""
         self.flush()
-        c = quat_to_dcm(self.q)
-        r, p_, y = self.euler()
+        c = quat_to_dcm(self.nav.q)
+        r, p_, y = self.nav.euler()
         mn = [c[i][0] * m_b[0] + c[i][1] * m_b[1] + c[i][2] * m_b[2] for i in range(3)]
-        z0 = _mag_heading(m_b, r, p_) + declination - y
+        z0 = heading_of(m_b, r, p_) + declination - y
         z0 = math.atan2(math.sin(z0), math.cos(z0))
         h = [0.0, 0.0, 0.0]
         eps = 1e-5
@@ -467,7 +212,7 @@ class Ekf:
                      mn[1] - (ph[2] * mn[0] - ph[0] * mn[2]),
                      mn[2] - (ph[0] * mn[1] - ph[1] * mn[0]))
                 mb = [c[0][i] * v[0] + c[1][i] * v[1] + c[2][i] * v[2] for i in range(3)]
-                d = _mag_heading(mb, r, p_) - _mag_heading(m_b, r, p_)
+                d = heading_of(mb, r, p_) - heading_of(m_b, r, p_)
                 zz.append(math.atan2(math.sin(d), math.cos(d)))
             # z(phi) = psi_m(m_b(phi)) + D - psi(C): only the data move with the true attitude
             h[k] = (zz[0] - zz[1]) / (2 * eps)
@@ -478,24 +223,18 @@ class Ekf:
         return ok
 
     def _inject(self):
+        """The error-state estimate into the nominal state; x back to zero."""
         x = self.x
-        rm, rn = earth.radii(self.lat)
-        self.lat += x[IP] / (rm + self.h)
-        self.lon += x[IP + 1] / ((rn + self.h) * math.cos(self.lat))
-        self.h -= x[IP + 2]
+        self.nav.correct(x)
         for i in range(3):
-            self.v[i] += x[IV + i]
-            self.bg[i] += x[IBG + i]
-            self.ba[i] += x[IBA + i]
             self.e_gps[i] += x[IE + i]
-        self.q = qnormalize(_qmul(_qrot(x[IA], x[IA + 1], x[IA + 2]), self.q))
         for i in range(N):
             x[i] = 0.0
 
     # ------------------------------------------------------------------ outputs
-    def euler(self):
-        """(roll, pitch, yaw) [rad], yaw in (-pi, pi]."""
-        return euler_from_quat(self.q)
+    def covariance(self):
+        """The error-state covariance (18x18 flat float32, docs/ekf.md order)."""
+        return self.P
 
     def sigma(self, i):
         """Standard deviation of error state ``i``."""

@@ -18,7 +18,7 @@ the main loop and does the work.
   the polyphase FIR.  The accelerometer words are those read on the previous
   tick's DRDY (1 ms + <= 125 us old).
 * Every 10th tick: the decimated sample goes out as CAN frames 0x14B-0x151
-  (SPEC 5.1), slow data on 0x14E one TYPE per cycle and only when new, and
+  (SPEC 5.1, ``link.can_tx``), slow data on 0x14E one TYPE per cycle and only when new, and
   our lossless 0x152/0x153 latitude/longitude when a fix is new, our
   TYPE 32 GPS course over ground when the receiver gives one, and our
   TYPE 124 status (failed sensors, bit mask) once a second.  A failed ADC's
@@ -28,23 +28,17 @@ the main loop and does the work.
   data by 25 ms.
 * IMU-only mode: no magnetometer, no GPS; frames 0x150/0x151 and GPS slow data
   are not sent.
-* CAN errors stop transmission (``can_ok`` False, ``can_errors`` counted);
+* CAN errors stop transmission (``tx.ok`` False, ``tx.errors`` counted);
   every 100 ms one frame is tried again, and a frame received from the bus
   (e.g. the navigation unit's info request) re-initialises CAN at once.
 """
 from array import array
 
-from mcu_twin.drivers import ads1282, dsp3100, hmr2300, neo6
+from mcu_twin.drivers import ads1282, dsp3100, hmr2300, neo6, nmea
 from mcu_twin.drivers.ads1282 import LSB_V, V_PER_G
 from mcu_twin.dsp import fir, sem, tempcomp
 from mcu_twin.link import can_frames as cf
-
-SLOW_ORDER = (cf.SLOW_TEMP_X, cf.SLOW_TEMP_Y, cf.SLOW_TEMP_Z, cf.SLOW_GPS_TIME,
-              cf.SLOW_LAT, cf.SLOW_LON, cf.SLOW_ALT, cf.SLOW_SPEED, cf.SLOW_STATUS, cf.SLOW_COURSE)
-_S_GPS = 0b1011111000          # the GPS items of SLOW_ORDER
-_S_STATUS = 0b0100000000
-_S_COURSE = 0b1000000000
-CAN_RETRY_MS = 100
+from mcu_twin.link.can_tx import K_STATUS, JsdCanTx
 
 
 class Jsd:
@@ -68,25 +62,13 @@ class Jsd:
         self.tau = array("f", [0.0] * 3)
         self.d_acc = [0.0, 0.0, 0.0]      # dA(tau) per axis [V], double as computed (SPEC 4.1)
         self.temp_c = array("f", [0.0] * 3)
-        self.slow_val = array("f", [0.0] * len(SLOW_ORDER))
-        self.lat = 0.0                 # double: the lossless frames
-        self.lon = 0.0
-        self.frame = bytearray(8)
+        self.tx = JsdCanTx(ports.can, imu_only)
         self.booted = False
         self.boot_us = -1
         self.synced = False
         self.tick_pending = 0
         self.ticks = 0
         self.temp_have = 0
-        self.slow_pending = 0
-        self.f64_pending = False
-        self.can_ok = True
-        self.can_errors = 0
-        self.can_last_error = 0
-        self.can_retry_ms = 0
-        self.cycles = 0
-        self.cycles_skipped = 0
-        self.frames_sent = 0
         self.now_us = 0
         self.quiet = False
         for i in range(3):
@@ -94,8 +76,6 @@ class Jsd:
         if not imu_only:
             ports.mag_uart.on_rx(self._mag_rx)
             ports.gps_uart.on_rx(self._gps_rx)
-        ports.can.on_error(self._can_error)
-        ports.can.on_rx(self._can_rx)
 
     # ------------------------------------------------------------------ interrupt context
     def _gyro_rx_handler(self, i):
@@ -119,16 +99,6 @@ class Jsd:
     def _tick(self, timer):
         self.tick_pending += 1
 
-    def _can_error(self, code):
-        self.can_ok = False
-        self.can_errors += 1
-        self.can_last_error = code
-
-    def _can_rx(self, can_id, data, n):
-        if not self.can_ok:
-            self.p.can.reinit()
-            self.can_ok = True
-
     # ------------------------------------------------------------------ main loop
     def service(self, now_us):
         """One pass of the main loop at unit time ``now_us`` [us since power-up]."""
@@ -149,12 +119,10 @@ class Jsd:
         while self.tick_pending:
             self.tick_pending -= 1
             self._on_tick(now_us)
-        if not self.can_ok and now_ms - self.can_retry_ms >= CAN_RETRY_MS:
-            self.can_retry_ms = now_ms
-            self.can_ok = True          # try again; the next error stops it again
+        self.tx.retry(now_ms)
         # nothing for the main loop to do until the next tick or a driver/CAN callback: a gyro
         # burst or DRDY edge alone changes no state the main loop serves (hosts may skip that pass)
-        self.quiet = (self.synced and self.can_ok and (self.mag is None or self.mag.state != hmr2300.ST_CONFIG)
+        self.quiet = (self.synced and self.tx.ok and (self.mag is None or self.mag.state != hmr2300.ST_CONFIG)
                       and (self.gps is None or self.gps.state >= neo6.G_RUNNING))
 
     def _on_tick(self, now_us):
@@ -168,10 +136,8 @@ class Jsd:
                     # dA(tau) [V] changes only with the temperature (1 Hz): once per reading, not per tick
                     self.d_acc[i] = tempcomp.delta_a(self.temp_d[i], self.tau[i] - self.tau_ref)
                     self.temp_c[i] = adc.temp_count[i] * ads1282.HSCA_T - ads1282.KELVIN_OFFSET
-                    self.slow_val[i] = self.temp_c[i]
-                    self.slow_pending |= 1 << i
-            self.slow_val[8] = self.status()
-            self.slow_pending |= _S_STATUS
+                    self.tx.slow(i, self.temp_c[i])
+            self.tx.slow(K_STATUS, self.status())
             self.temp_have |= adc.temp_new
             adc.temp_new = 0
         if self.gps is not None and self.gps.nmea.new:
@@ -204,7 +170,7 @@ class Jsd:
         y3[2] = g[2].rate_dps
         sem.apply(self.sem_gyro, y3, x, 3)
         if self.dec.push(x):
-            self._send_cycle(now_us)
+            self.tx.send_cycle(self.dec.out, now_us, None if self.mag is None else self.mag.mag_mgauss)
 
     def status(self):
         """Sensor failures as the bit mask of ``can_frames.STATUS_*``."""
@@ -219,67 +185,7 @@ class Jsd:
         nm = self.gps.nmea
         new = nm.new
         nm.new = 0
-        sv = self.slow_val
-        if new & neo6.NEW_GGA and nm.quality > 0:
-            sv[3] = nm.utc_hhmmss
-            sv[4] = nm.lat_deg
-            sv[5] = nm.lon_deg
-            sv[6] = nm.alt_msl_m + nm.geoid_sep_m        # ellipsoidal height [m]
-            self.lat = nm.lat_deg
-            self.lon = nm.lon_deg
-            self.f64_pending = True
-            self.slow_pending |= 0b01111000
-        if new & neo6.NEW_RMC and nm.rmc_valid:
-            sv[7] = nm.speed_mps
-            self.slow_pending |= 0b10000000
-            if nm.course_ok:
-                sv[9] = nm.course_deg
-                self.slow_pending |= _S_COURSE
-
-    # ------------------------------------------------------------------ CAN
-    def _send(self, can_id):
-        if not self.can_ok:
-            return False
-        if self.p.can.send(can_id, self.frame, 8) and self.can_ok:
-            self.frames_sent += 1
-            return True
-        return False
-
-    def _send_cycle(self, now_us):
-        self.cycles += 1
-        if not self.can_ok:
-            self.cycles_skipped += 1
-            return
-        out = self.dec.out
-        f = self.frame
-        cf.pack_ff(f, out[0], out[1])
-        if not self._send(cf.ID_ACC_XY):
-            return
-        cf.pack_ff(f, out[2], out[3])
-        self._send(cf.ID_ACC_Z_GYR_X)
-        cf.pack_ff(f, out[4], out[5])
-        self._send(cf.ID_GYR_YZ)
-        pend = self.slow_pending
-        if self.imu_only:
-            pend &= ~_S_GPS
-        if pend:
-            k = 0
-            while not (pend >> k) & 1:
-                k += 1
-            cf.pack_slow(f, SLOW_ORDER[k], self.slow_val[k])
-            if self._send(cf.ID_SLOW):
-                self.slow_pending &= ~(1 << k)
-        cf.pack_time(f, now_us // 1000)
-        self._send(cf.ID_TIME)
-        if self.mag is not None:
-            m = self.mag.mag_mgauss
-            cf.pack_ff(f, m[0], m[1])
-            self._send(cf.ID_MAG_XY)
-            cf.pack_ff(f, m[2], m[2])
-            self._send(cf.ID_MAG_ZZ)
-        if self.f64_pending:
-            cf.pack_f64(f, self.lat)
-            self._send(cf.ID_LAT_F64)
-            cf.pack_f64(f, self.lon)
-            if self._send(cf.ID_LON_F64):
-                self.f64_pending = False
+        if new & nmea.NEW_GGA and nm.quality > 0:
+            self.tx.gps_fix(nm.utc_hhmmss, nm.lat_deg, nm.lon_deg, nm.alt_msl_m + nm.geoid_sep_m)   # ellipsoidal [m]
+        if new & nmea.NEW_RMC and nm.rmc_valid:
+            self.tx.gps_speed(nm.speed_mps, nm.course_deg if nm.course_ok else None)

@@ -1,0 +1,82 @@
+"""Run the navigation-unit firmware inside a real MicroPython on the identical port traffic (host side).
+
+The CPython run (a ``SystemRig`` with ``record_hal=True``) records the JN's port interactions
+(``hil.replay.hal_log``); ``replay_jn`` replays them into the same ``Jn`` inside MicroPython
+(``hil/replay/mpy/jn_main.py``) and compares its VCP output with the CPython run's, message by
+message (``compare_serial``).
+"""
+from hil.replay.hal_log import writes
+from hil.replay.jsd import ReplayMismatch
+from hil.replay.micropython import MicroPython, MicroPythonError
+from mcu_twin.link import serial_frames as sf
+
+
+def replay_jn(srig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None):
+    """Replay a SystemRig's recorded JN port traffic into MicroPython; compare the VCP bytes."""
+    if srig.jn_hal is None:
+        raise ValueError("the system rig was not built with record_hal=True")
+    buf = bytes(srig.jn_hal.buf)
+    with open(events_path, "wb") as f:
+        f.write(buf)
+    with MicroPython(heap_bytes) as mp:
+        mp.load_package("mcu_twin")
+        mp.load_package("hil/replay/mpy")
+        mp.put_file("/jn_events.bin", buf)
+        try:
+            out = mp.exec("from hil.replay.mpy import jn_main\nprint(*jn_main.run('/jn_events.bin', '/vcp.bin', %r))"
+                          % (unit_kwargs or {}))
+        except MicroPythonError as e:
+            raise ReplayMismatch(str(e).strip().splitlines()[-1])
+        vcp = mp.read_file("/vcp.bin")
+    ref = writes(buf, 6)                  # what the CPython JN wrote to its VCP, from the log
+    cmp = compare_serial(ref, vcp)
+    return dict(cmp, events=int(out.split()[0]), vcp_bytes=len(vcp), ref_bytes=len(ref))
+
+
+def compare_serial(ref, got):
+    """Decode two JN output streams by their info messages and compare message by message:
+    texts exactly, data values within float32 rounding at the field's scale -- 2^-23 of the
+    field's largest magnitude in the recording (float64 fields: 1e-12).  At the scale, because a
+    value passing through zero (a pitch of 6e-5 deg) carries the absolute 1e-10 deg by which libm's
+    last-bit differences, amplified by the filter, separate the two runs: relative to itself that
+    is 1e-6, relative to the attitude's range nothing."""
+    def decode(stream):
+        msgs, lay = [], [None]
+
+        def on_text(f):
+            msgs.append(("T", tuple(f)))
+            if f and f[0] == b"002":
+                lay[0] = sf.Layout.from_info(f)
+
+        d = sf.Decoder(on_text=on_text, on_data=lambda b, x: msgs.append(("D", lay[0].unpack(b[:x]))))
+        d.feed(stream)
+        d.flush()
+        return msgs, lay[0], d.bad
+
+    a, lay, bad_a = decode(ref)
+    b, _, bad_b = decode(got)
+    if len(a) != len(b) or bad_a or bad_b:
+        raise ReplayMismatch(f"{len(b)} messages from MicroPython, {len(a)} recorded")
+    worst, identical = 0.0, 0
+    f64 = [t == 10 for t in lay.types] if lay else []
+    scale = [0.0] * len(f64)
+    for ka, va in a:
+        if ka == "D":
+            for k, x in enumerate(va):
+                if x == x and abs(x) > scale[k]:
+                    scale[k] = abs(x)
+    for (ka, va), (kb, vb) in zip(a, b):
+        if ka != kb or (ka == "T" and va != vb):
+            raise ReplayMismatch("text messages differ: %r vs %r" % (va, vb))
+        if ka == "D":
+            if va == vb:
+                identical += 1
+                continue
+            for k, (x, y) in enumerate(zip(va, vb)):
+                if x != x and y != y:                                    # NaN == NaN here
+                    continue
+                s_k = scale[k] + 1e-30
+                if abs(x - y) > s_k * (1e-12 if f64[k] else 2.0 ** -23):
+                    raise ReplayMismatch("%s differs beyond float32 rounding: %r vs %r" % (lay.names[k], x, y))
+                worst = max(worst, abs(x - y) / s_k)
+    return {"messages": len(a), "identical_messages": identical, "within_float32": True, "max_rel_diff": worst}

@@ -1,0 +1,32 @@
+"""Replays a HAL log into mcu_twin's JN (runs INSIDE MicroPython): ``run(events, out, unit_kw)``
+writes what the firmware wrote to its VCP to ``out`` and returns (records, bytes)."""
+from hil.replay.mpy import hal_format as hf
+from hil.replay.mpy.ports import Log, Out, Ports, Timer, run as run_log
+from mcu_twin.units.jn import Jn
+
+
+class JnCan:
+    def __init__(self):
+        self.cb = None
+
+    def on_rx(self, cb):
+        self.cb = cb
+
+
+def run(events, out, unit_kw):
+    log = Log(open(events, "rb").read())
+    p = Ports()
+    p.can = JnCan()
+    p.uart = Out(log, 5)
+    p.vcp = Out(log, 6)
+    p.systick = Timer(log)
+    unit = Jn(p, **unit_kw)
+    unit.start()
+    d = log.d
+
+    def can_frame(header, at):                        # K: CAN frame id<H> + 8 bytes
+        p.can.cb(header[0], bytes(d[at:at + 8]), 8)
+
+    run_log(log, unit, p.systick, {5: p.uart, 6: p.vcp}, {hf.K: can_frame})
+    open(out, "wb").write(p.vcp.out)
+    return log.count, len(p.vcp.out)

@@ -1,0 +1,215 @@
+"""The whole system in simulation: world -> JSD twin -> CAN -> JN twin -> the JN's serial ports.
+
+Both units boot at scenario time 0.  The JSD side (world + JSD) and the JN side (the JN) run on
+two deterministic clocks joined by the CAN bus: the JN never sends on CAN, so after each world
+chunk the frames the JSD sent (with their delivery times on the 1 Mbit/s bus) are queued on the
+JN's clock, which then runs up to the world's time.  ``parallel=True`` splits the work over two
+processes (two CPU cores): this one produces the world's open-loop half of each chunk
+(``World.produce``) and queues it to a forked process that runs the chunk's events with the JSD
+(``World.consume``) and queues its CAN frames back; this one feeds them to the JN.  Up to
+``PIPELINE_CHUNKS`` chunks are in flight, the queues never make either side wait for the other
+to read, and the bytes are identical to one process.
+
+The world ends at the JN's two serial ports, lines of their own: the RS-232 UART at 115200
+baud (thesis layout) and the USB VCP (modelled at 12 Mbit/s, ``jn_kwargs["layout"]``).  What
+is after them -- capturing, decoding, scoring -- is host code (``tools.recorder``), attached
+with ``connect(port, callback)``; the host talks to the unit with ``send(port, data)``.  The JN
+powers up when the run starts, so everything connected before hears it from its first byte.
+``probe`` samples the JN filter's own state and covariance once a second (a view inside the
+twin only a simulation has, for NEES: ``probe.arrays()``); ``unit_counters()`` the units'
+counters.  World observers (``rig.world.observers``) are called with each chunk once the JN has
+caught up with it; in parallel mode they run in this process and get the chunk (the ``world``
+they are handed is this process's idle copy), and ``rig.jsd`` is not the live JSD side:
+``rig.jsd_stats`` has its counters after ``close``.
+"""
+import collections
+import multiprocessing
+import multiprocessing.queues
+import queue
+import traceback
+import types
+
+from hil.rigs.jsd import JsdRig
+from hil.rigs.ports import SimCan, SimTimer, SimUart
+from hil.rigs.probe import FilterProbe
+from hil.world.clock import SimClock
+from hil.world.wires import UartLine
+from mcu_twin.units.jn import Jn
+
+BAUD = 115200
+CHUNK_S = 2.0             # world chunk [s]: the JN catches up after each; short, so that with two processes
+                          # the pipeline fills and drains quickly (the output does not depend on it)
+PIPELINE_CHUNKS = 3       # parallel: chunks the JSD side may be ahead of the JN side
+VCP_BAUD = 12_000_000
+
+
+class SystemRig:
+    def __init__(self, scenario, seed=1, noise=True, jn_kwargs=None, jsd_kwargs=None, record_hal=False, parallel=False):
+        if parallel and (record_hal or (jsd_kwargs or {}).get("can_log") or (jsd_kwargs or {}).get("can_bus")):
+            raise ValueError("the MicroPython replay and CAN logs/buses need the JSD side in this process "
+                             "(parallel=False)")
+        self.jsd = JsdRig(scenario, seed, noise=noise, **(jsd_kwargs or {}))
+        self.world = w = self.jsd.world
+        self.clock = clock = SimClock()             # the JN side's clock
+        self.parallel = parallel
+        self.chunk_s = CHUNK_S
+        self._child = None
+        self.jsd_stats = None
+        p = types.SimpleNamespace()
+        p.can = SimCan(clock)
+        self.jsd.can.remote = self._can_frames = []
+        w.observers.append(self._catch_up)
+        self.uart_line = UartLine(clock, BAUD, 10, "jn-uart")
+        self.vcp_line = UartLine(clock, VCP_BAUD, 10, "jn-vcp")
+        self.host_to_jn = UartLine(clock, BAUD, 10, "host->jn")
+        p.uart = SimUart(clock, self.uart_line, self.host_to_jn, BAUD)
+        self.host_to_vcp = UartLine(clock, VCP_BAUD, 10, "host->vcp")
+        p.vcp = SimUart(clock, self.vcp_line, self.host_to_vcp, VCP_BAUD)
+        p.systick = SimTimer(clock)
+        kw = dict(declination_deg=scenario.mag.declination_deg)
+        kw.update(jn_kwargs or {})
+        self.jn = Jn(p, **kw)
+        self.ports = p
+        for port in (p.can, p.uart, p.vcp, p.systick):
+            port.after = self._service
+        self.probe = FilterProbe(clock, self.jn.filter)
+        self.jn_hal = None
+        if record_hal:                       # both units' port traffic, for the MicroPython replay
+            from hil.replay.hal_log import HalRecorder
+            self.jsd.hal = HalRecorder()
+            self.jsd.hal.attach(self.jsd)
+            self.jn_hal = HalRecorder()
+            self.jn_hal.attach_jn(self, self.jn)
+        self.started = False
+
+    def _service(self):
+        self.jn.service(self.clock.now_ns // 1000)
+
+    def connect(self, port, callback):
+        """``callback(t_ns, data)`` gets the bursts the JN sends on ``port`` ("vcp" or "uart")."""
+        (self.vcp_line if port == "vcp" else self.uart_line).connect(callback)
+
+    def send(self, port, data):
+        """The host sends ``data`` to the JN on ``port`` ("vcp" or "uart") now."""
+        (self.host_to_vcp if port == "vcp" else self.host_to_jn).send(self.clock.now_ns, data)
+
+    def unit_counters(self):
+        """The JN's counters: its filter's updates, the messages it sent, the CAN frames it took."""
+        f, jn = self.jn.filter, self.jn
+        return {"gps_updates": f.gps_updates, "heading_updates": f.heading_updates,
+                "speed_updates": f.speed_updates, "rejected_updates": f.rejected,
+                "messages_sent": jn.host.messages_sent, "can_frames_rx": jn.data.frames_rx}
+
+    # ------------------------------------------------------------------ running
+    def _catch_up(self, world, chunk):
+        """After a world chunk: the JSD's frames onto the JN clock, the JN side up to the world's time."""
+        self._advance(world.clock.now_ns, self._can_frames)
+        self._can_frames.clear()
+
+    def _advance(self, t_ns, frames):
+        at, deliver = self.clock.at, self.ports.can.deliver
+        for t, can_id, payload in frames:
+            at(t, deliver, can_id, payload)
+        self.clock.run_until(t_ns)
+
+    def run(self, until_s):
+        """Simulate up to ``until_s`` [s], continuing from where the last call stopped."""
+        if not self.started:                    # power-up: the SysTick and the first status message
+            self.started = True
+            self.jn.start()
+        if not self.parallel:
+            self.jsd.world.run(until_s, self.chunk_s)
+            return
+        if self._child is None:
+            self._start_child()
+        pending = collections.deque()       # chunks handed to the JSD side, the JN not yet through them
+        for inputs in self.world.produce(until_s, self.chunk_s):
+            self._inbox.put(("chunk", inputs.for_events()))
+            pending.append(inputs.chunk)
+            if len(pending) > PIPELINE_CHUNKS:
+                self._take(pending.popleft())
+        while pending:
+            self._take(pending.popleft())
+
+    def _take(self, chunk):
+        """The JSD side's frames of the oldest pending chunk onto the JN clock; the observers."""
+        msg = self._receive()
+        if msg[0] != "frames":
+            self.close()
+            raise RuntimeError("JSD side failed:\n" + msg[1])
+        self._advance(msg[1], msg[2])
+        self.world.chunk = chunk
+        for ob in self.world.observers:
+            if ob != self._catch_up:
+                ob(self.world, chunk)
+
+    def _receive(self):
+        while True:
+            try:
+                return self._outbox.get(timeout=1.0)
+            except queue.Empty:
+                if not self._child.is_alive():
+                    return ("error", "the process ended without a word")
+
+    def _start_child(self):
+        ctx = multiprocessing.get_context("fork")
+        self._inbox, self._outbox = WideQueue(ctx), ctx.Queue()     # queues: neither side waits for the other to read
+        self._child = ctx.Process(target=self._jsd_side, daemon=True)
+        self._child.start()
+
+    def _jsd_side(self):
+        """The forked process: each chunk's inputs through the world's events and the JSD, its CAN
+        frames back to the JN side."""
+        frames, outbox = self._can_frames, self._outbox
+
+        def send_frames(world, chunk):
+            outbox.put(("frames", world.clock.now_ns, list(frames)))
+            frames.clear()
+        self.world.observers[:] = [send_frames]
+        try:
+            while True:
+                cmd = self._inbox.get()
+                if cmd[0] == "chunk":
+                    self.world.consume(cmd[1])
+                else:
+                    self.jsd.close()
+                    outbox.put(("stats", self._jsd_counters()))
+                    return
+        except Exception:
+            outbox.put(("error", traceback.format_exc()))
+
+    def _jsd_counters(self):
+        u, w = self.jsd.unit, self.world
+        return {"can_frames": len(self.jsd.can.sent), "cycles": u.tx.cycles, "ticks": u.ticks,
+                "clock_events": w.clock.events_run}
+
+    def close(self):
+        if self._child is not None:
+            self._inbox.put(("stop",))
+            msg = self._receive()
+            self.jsd_stats = msg[1] if msg[0] == "stats" else None
+            self._child.join(10)
+            if self._child.is_alive():
+                self._child.kill()
+            for q in (self._inbox, self._outbox):
+                q.cancel_join_thread()      # chunks a failed side never took: do not wait at exit to flush them
+                q.close()
+            self._child = None
+        else:
+            self.jsd.close()
+            self.jsd_stats = self._jsd_counters()
+
+
+class WideQueue(multiprocessing.queues.Queue):
+    """A queue whose pipe holds a chunk whole (Linux: up to fs.pipe-max-size, 1 MiB by default).
+
+    With the default 64 KiB the parent's feeder thread pushes a ~1 MB chunk through in pieces, and
+    needs the GIL -- busy with the JN -- for each piece, so the JSD side waited ~5 ms per chunk."""
+
+    def __init__(self, ctx, size=1 << 20):
+        super().__init__(ctx=ctx)
+        try:
+            import fcntl
+            fcntl.fcntl(self._writer.fileno(), fcntl.F_SETPIPE_SZ, size)
+        except (ImportError, AttributeError, OSError):
+            pass                              # not Linux, or not allowed: the default pipe works, slower

@@ -1,0 +1,228 @@
+"""NMEA 0183 receiver (SPEC.md 3.4): ``$ttsss,d1,d2,...*hh\\r\\n`` fed byte by byte.
+
+The checksum is the XOR of the bytes between ``$`` and ``*``, two hex digits.  GGA, RMC, VTG and
+GLL of any talker update the fix; the fields are read in place by ``nmea_fields.NmeaFields``.
+"""
+from mcu_twin.compat import const
+from mcu_twin.drivers.nmea_fields import NMEA_MAX, NmeaFields
+
+
+def nmea_checksum(buf, start, end):
+    """XOR of ``buf[start:end]`` (the bytes between ``$`` and ``*``)."""
+    c = 0
+    for i in range(start, end):
+        c ^= buf[i]
+    return c
+
+
+NEW_GGA = const(1)
+NEW_RMC = const(2)
+NEW_VTG = const(4)
+NEW_GLL = const(8)
+KNOT_MPS = 0.514444444444     # [m/s per knot] (1852 m / 3600 s)
+
+_T_GGA = b"GGA"
+_T_RMC = b"RMC"
+_T_VTG = b"VTG"
+_T_GLL = b"GLL"
+
+
+class NmeaParser:
+    """Byte-fed NMEA receiver for GGA/RMC/VTG/GLL (any talker: GP, GN, GL, ...).
+
+    State machine: ``$`` starts a sentence (and abandons a truncated one),
+    the body is collected into a preallocated buffer with a running XOR,
+    ``*hh`` closes it; a checksum mismatch, an overlong or truncated body,
+    or a field that does not parse is counted and the sentence dropped.
+    Numbers are parsed from the buffer in place (no substrings); latitude and
+    longitude as integer degrees + minutes/60 in double (thesis eq. 20).
+    Results: ``utc_hhmmss`` (as sent, hhmmss.ss), ``utc_s`` (seconds of day),
+    ``lat_deg``, ``lon_deg``, ``alt_msl_m``, ``geoid_sep_m``, ``quality``
+    (0 = no fix), ``num_sats``, ``hdop``, ``rmc_valid``, ``speed_mps``,
+    ``course_deg`` (None-free: ``course_ok`` says whether it was given);
+    ``new`` is a bit mask of NEW_GGA/NEW_RMC/NEW_VTG/NEW_GLL, cleared by the reader.
+    """
+
+    def __init__(self):
+        self.f = NmeaFields()
+        self.state = 0
+        self.ck = 0
+        self.hi = 0
+        self.good = 0
+        self.bad_checksum = 0
+        self.malformed = 0
+        self.new = 0
+        self.utc_hhmmss = 0.0
+        self.utc_s = 0.0
+        self.lat_deg = 0.0
+        self.lon_deg = 0.0
+        self.alt_msl_m = 0.0
+        self.geoid_sep_m = 0.0
+        self.quality = 0
+        self.num_sats = 0
+        self.hdop = 0.0
+        self.rmc_valid = False
+        self.speed_mps = 0.0
+        self.course_deg = 0.0
+        self.course_ok = False
+
+    def feed(self, data, n=-1):
+        """Feed ``n`` bytes of ``data`` (all when n < 0)."""
+        if n < 0:
+            n = len(data)
+        for i in range(n):
+            self.byte(data[i])
+
+    def byte(self, b):
+        st = self.state
+        f = self.f
+        if b == 0x24:                                  # '$'
+            if st != 0:
+                self.malformed += 1                    # truncated sentence
+            self.state = 1
+            f.n = 0
+            self.ck = 0
+            return
+        if st == 1:
+            if b == 0x2A:                              # '*'
+                self.state = 2
+            elif b < 0x20 or b > 0x7E or f.n >= NMEA_MAX:
+                self.malformed += 1
+                self.state = 0
+            else:
+                f.buf[f.n] = b
+                f.n += 1
+                self.ck ^= b
+        elif st == 2:
+            h = _hex(b)
+            if h < 0:
+                self.malformed += 1
+                self.state = 0
+            else:
+                self.hi = h
+                self.state = 3
+        elif st == 3:
+            self.state = 0
+            h = _hex(b)
+            if h < 0:
+                self.malformed += 1
+            elif (self.hi << 4) | h != self.ck:
+                self.bad_checksum += 1
+            else:
+                self._sentence()
+
+    def _time(self, k):
+        f = self.f
+        t = f.num(k)
+        if f.ok:
+            self.utc_hhmmss = t
+            hh = int(t // 10000)
+            mm = int(t // 100) % 100
+            self.utc_s = hh * 3600 + mm * 60 + (t - hh * 10000 - mm * 100)
+
+    # ------------------------------------------------------------------ sentences
+    def _sentence(self):
+        f = self.f
+        if not f.split():
+            self.malformed += 1
+            return
+        if f.is_type(0, _T_GGA) and f.nf >= 12:
+            self._gga()
+        elif f.is_type(0, _T_RMC) and f.nf >= 10:
+            self._rmc()
+        elif f.is_type(0, _T_VTG) and f.nf >= 9:
+            self._vtg()
+        elif f.is_type(0, _T_GLL) and f.nf >= 7:
+            self._gll()
+        else:
+            return                                     # another sentence type: ignored, not an error
+        if f.ok:
+            self.good += 1
+        else:
+            self.malformed += 1
+
+    def _gga(self):
+        f = self.f
+        q = int(f.opt(6, 0))
+        if not f.ok:
+            return
+        if q == 0 or f.empty(2):
+            self.quality = 0                           # receiver has no fix: fields empty
+            self.new |= NEW_GGA
+            if not f.empty(1):
+                self._time(1)
+            return
+        lat, lon = f.position(2)
+        alt = f.num(9)
+        sep = f.opt(11, 0.0)
+        sats = int(f.opt(7, 0))
+        hdop = f.opt(8, 0.0)
+        if not f.ok:
+            return
+        self._time(1)
+        self.lat_deg = lat
+        self.lon_deg = lon
+        self.alt_msl_m = alt
+        self.geoid_sep_m = sep
+        self.quality = q
+        self.num_sats = sats
+        self.hdop = hdop
+        self.new |= NEW_GGA
+
+    def _rmc(self):
+        f = self.f
+        st = f.char(2)
+        if st != 0x41:                                  # not 'A': void
+            self.rmc_valid = False
+            self.new |= NEW_RMC
+            return
+        lat, lon = f.position(3)
+        spd = f.opt(7, 0.0) * KNOT_MPS
+        crs_ok = not f.empty(8)
+        crs = f.opt(8, 0.0)
+        if not f.ok:
+            return
+        self._time(1)
+        self.lat_deg = lat
+        self.lon_deg = lon
+        self.rmc_valid = True
+        self.speed_mps = spd
+        self.course_ok = crs_ok
+        self.course_deg = crs
+        self.new |= NEW_RMC
+
+    def _vtg(self):
+        f = self.f
+        if f.empty(5):
+            return
+        spd = f.num(5) * KNOT_MPS
+        crs_ok = not f.empty(1)
+        crs = f.opt(1, 0.0)
+        if not f.ok:
+            return
+        self.speed_mps = spd
+        self.course_ok = crs_ok
+        self.course_deg = crs
+        self.new |= NEW_VTG
+
+    def _gll(self):
+        f = self.f
+        if f.char(6) != 0x41:     # status not 'A'
+            return
+        lat, lon = f.position(1)
+        if not f.ok:
+            return
+        self._time(5)
+        self.lat_deg = lat
+        self.lon_deg = lon
+        self.new |= NEW_GLL
+
+
+def _hex(b):
+    if 0x30 <= b <= 0x39:
+        return b - 0x30
+    if 0x41 <= b <= 0x46:
+        return b - 0x37
+    if 0x61 <= b <= 0x66:
+        return b - 0x57
+    return -1

@@ -1,0 +1,88 @@
+"""What the navigation unit knows of the measurement unit: the newest of each quantity on CAN.
+
+``JsdData.on_frame`` is the CAN receive callback (interrupt context: it only stores the decoded
+values of one frame of ``can_frames.FRAMES`` and sets flags); the main loop reads the values and
+clears the flags it serves.  Units are the wire units of SPEC 5.1: acceleration [g], rate
+[deg/s], field [mGauss], run time [ms], GPS latitude/longitude [deg], altitude [m], speed [m/s].
+
+The timing of the data (docs/ekf.md): the decimated IMU sample carries the JSD's run time of
+sending in whole ms (0x14F); the sample itself is ``IMU_DELAY_S`` older -- the 51-tap FIR's
+25 ms and the sensors' age -- so ``imu_time()`` is its time on the unit's time axis.
+"""
+from mcu_twin.link import can_frames as cf
+
+FIR_DELAY_S = 0.025        # [s] the JSD's 51-tap FIR at 1 kHz: (51 - 1) / 2 ms
+# [s] the gyro sample a JSD tick uses is the DSP-3100's mean over its 1 ms period (centre 0.5 ms before
+# its sample instant), received 0.29 ms later (5 bytes + idle at 230400 baud) and then waiting 0-1 ms
+# (mean 0.5) for the tick; the accelerations are 1.0 ms old (read on the previous tick's DRDY)
+SENSOR_AGE_S = 0.0013
+# [s] IMU time = JSD run time (whole ms, the tick is on average 0.5 ms later) - FIR delay - sensor age
+IMU_DELAY_S = FIR_DELAY_S + SENSOR_AGE_S - 0.0005
+
+
+class JsdData:
+    def __init__(self):
+        self.now_us = 0                 # the unit's time [us], set by its main loop (receipt times)
+        self.frames_rx = 0
+        self.acc = [0.0, 0.0, 0.0]      # [g]
+        self.gyr = [0.0, 0.0, 0.0]      # [deg/s]
+        self.mag = [0.0, 0.0, 0.0]      # [mGauss]
+        self.jsd_ms = -1                # JSD run time of the newest IMU sample [ms]
+        self.new_sample = False
+        self.last_rx_us = -1            # receipt of the newest time frame [us] (-1: none yet)
+        self.have_mag = False
+        self.mag_rx_us = 0
+        self.mag_count = 0              # magnetometer samples since the aiding last took one
+        self.gps_lat = self.gps_lon = None     # [deg], lossless frames 0x152/0x153
+        self.gps_alt = 0.0              # [m] ellipsoidal, slow TYPE 8
+        self.gps_new = False            # a position (0x153 completes it) not yet served
+        self.gps_rx_us = 0
+        self.gps_speed = 0.0            # [m/s] over ground, slow TYPE 16
+        self.speed_new = False
+        self.gps_course = float("nan")  # [deg] the receiver's course over ground (TYPE 32), for display; NaN: none yet
+
+    def on_frame(self, can_id, data, n):
+        """CAN receive callback: one frame's values into the store."""
+        self.frames_rx += 1
+        v = cf.unpack(can_id, data)
+        if v is None:
+            return
+        if can_id == cf.ID_ACC_XY:
+            self.acc[0], self.acc[1] = v
+        elif can_id == cf.ID_ACC_Z_GYR_X:
+            self.acc[2], self.gyr[0] = v
+        elif can_id == cf.ID_GYR_YZ:
+            self.gyr[1], self.gyr[2] = v
+        elif can_id == cf.ID_TIME:
+            self.jsd_ms = v[0]
+            self.new_sample = True
+            self.last_rx_us = self.now_us
+        elif can_id == cf.ID_MAG_XY:
+            self.mag[0], self.mag[1] = v
+        elif can_id == cf.ID_MAG_ZZ:
+            self.mag[2] = v[0]
+            self.have_mag = True
+            self.mag_rx_us = self.now_us
+            self.mag_count += 1
+        elif can_id == cf.ID_LAT_F64:
+            self.gps_lat = v[0]
+        elif can_id == cf.ID_LON_F64:
+            self.gps_lon = v[0]
+            self.gps_new = True
+            self.gps_rx_us = self.now_us
+        elif can_id == cf.ID_SLOW:
+            if v[0] == cf.SLOW_ALT:
+                self.gps_alt = v[1]
+            elif v[0] == cf.SLOW_SPEED:
+                self.gps_speed = v[1]
+                self.speed_new = True
+            elif v[0] == cf.SLOW_COURSE:
+                self.gps_course = v[1]
+
+    def imu_time(self):
+        """Time of the newest IMU sample on the unit's time axis [s]."""
+        return self.jsd_ms / 1000.0 - IMU_DELAY_S
+
+    def age_s(self, rx_us):
+        """How long before the unit's present [s] something received at ``rx_us`` [us] arrived."""
+        return (self.now_us - rx_us) / 1e6

@@ -1,0 +1,48 @@
+"""Magnetometer heading aiding (SPEC 6): the field at 10 Hz, fused once the filter has reached its time.
+
+Every 10th sample is taken with its epoch -- receipt minus the HMR-2300's ``latency_s``, the
+sample being ~10 ms old on average -- and fused when the filter's time has passed that epoch.
+Its noise: ``sigma_deg`` (the HMR-2300's 0.1 mGauss noise over the 197 mGauss horizontal field is
+0.03 deg; 0.1 deg leaves a factor 3 for the calibration residuals of a real installation), and
+the 0-10 ms jitter of the sample's age (it waits for the next JSD cycle: sigma 2.9 ms) times the
+yaw rate.  ``heading_deg`` keeps the last tilt-compensated magnetic heading (+ declination) for
+the output message.
+"""
+import math
+
+from mcu_twin.link.jsd_data import IMU_DELAY_S
+from mcu_twin.nav.attitude import heading_of
+
+DEG = math.pi / 180.0
+AGE_JITTER_S = 0.0029       # [s] the magnetometer sample waits 0..10 ms for the next JSD cycle
+EVERY = 10                  # samples per heading update (100 Hz -> 10 Hz)
+
+
+class MagAiding:
+    def __init__(self, declination_deg=3.8, latency_s=0.010, sigma_deg=0.1):
+        self.declination = declination_deg * DEG    # [rad]
+        self.latency = latency_s                    # [s]
+        self.sigma = sigma_deg * DEG                # [rad]
+        self.pending = False
+        self.t = 0.0                                # epoch of the pending sample [s]
+        self.m = (0.0, 0.0, 0.0)                    # the pending sample [mGauss]
+        self.heading_deg = 0.0
+
+    def fuse(self, nav, d, t):
+        """Take a sample of ``d`` (``link.jsd_data.JsdData``) and fuse it once ``nav``'s time (now
+        ``t``) has reached its epoch."""
+        if d.have_mag and d.mag_count >= EVERY and not self.pending:
+            d.mag_count = 0
+            self.pending = True
+            self.t = t + IMU_DELAY_S - d.age_s(d.mag_rx_us) - self.latency
+            self.m = (d.mag[0], d.mag[1], d.mag[2])
+        if self.pending and nav.nav.t >= self.t:
+            self.pending = False
+            r, p_, _ = nav.nav.euler()
+            psi = heading_of(self.m, r, p_) + self.declination
+            self.heading_deg = psi / DEG % 360.0
+            # the sample's age jitters by one JSD cycle: at a yaw rate that is heading noise of its own
+            sr, cr = math.sin(r), math.cos(r)
+            rate = (d.gyr[1] * sr + d.gyr[2] * cr) / math.cos(p_) * DEG
+            jit = rate * AGE_JITTER_S
+            nav.update_mag(self.m, self.declination, math.sqrt(self.sigma * self.sigma + jit * jit))

@@ -1,0 +1,140 @@
+"""The EKF's covariance maths as functions of plain float32 arrays (docs/ekf.md).
+
+Matrices are flat ``array('f')`` of n*n, row-major; nothing here allocates a matrix, so the
+same functions run on a board.  The error state of the navigation unit is 18 long
+(``mcu_twin.nav.ekf``), but only ``error_dynamics`` knows its blocks.
+"""
+from mcu_twin.compat import const
+from mcu_twin.nav.mechanisation import IA, IBA, IBG, IP, IV
+
+IE = const(15)     # the GPS receiver's correlated position error (after the 15 navigation errors)
+N = const(18)
+
+
+def _skew_into(m, r0, c0, v, s):
+    """Write s * [v x] into the 18x18 flat matrix m at block (r0, c0)."""
+    m[r0 * N + c0 + 1] = -s * v[2]
+    m[r0 * N + c0 + 2] = s * v[1]
+    m[(r0 + 1) * N + c0] = s * v[2]
+    m[(r0 + 1) * N + c0 + 2] = -s * v[0]
+    m[(r0 + 2) * N + c0] = -s * v[1]
+    m[(r0 + 2) * N + c0 + 1] = s * v[0]
+
+
+def _block_into(m, r0, c0, c, s):
+    for i in range(3):
+        for j in range(3):
+            m[(r0 + i) * N + c0 + j] = s * c[i][j]
+
+
+def error_dynamics(F, c_nb, f_n, w_in, w_cor, tc_e):
+    """Fill the continuous error-dynamics matrix F (18x18 flat) -- docs/ekf.md.
+
+    c_nb: 3x3 (tuple of rows); f_n, w_in = w_ie + w_en, w_cor = 2 w_ie + w_en: NED 3-vectors.
+    """
+    for i in range(N * N):
+        F[i] = 0.0
+    for i in range(3):
+        F[(IP + i) * N + IV + i] = 1.0
+        F[(IE + i) * N + IE + i] = -1.0 / tc_e
+    _skew_into(F, IV, IA, f_n, -1.0)           # -[f_n x]
+    _skew_into(F, IV, IV, w_cor, -1.0)          # -(2 w_ie + w_en) x
+    _block_into(F, IV, IBA, c_nb, -1.0)         # -C_nb
+    _skew_into(F, IA, IA, w_in, -1.0)           # -[w_in x]
+    _block_into(F, IA, IBG, c_nb, -1.0)         # -C_nb
+
+
+def transition_pattern():
+    """Column indices of the non-zeros of Phi = I + A + A^2/2 per row (fixed by the model)."""
+    nz = [[False] * N for _ in range(N)]
+    for i in range(N):
+        nz[i][i] = True
+    blocks = ((IP, IV), (IV, IV), (IV, IA), (IV, IBA), (IA, IA), (IA, IBG), (IE, IE))
+    a = [[False] * N for _ in range(N)]
+    for r0, c0 in blocks:
+        for i in range(3):
+            for j in range(3):
+                a[r0 + i][c0 + j] = True
+    for i in range(N):
+        for j in range(N):
+            if a[i][j]:
+                nz[i][j] = True
+            else:
+                for k in range(N):
+                    if a[i][k] and a[k][j]:
+                        nz[i][j] = True
+                        break
+    return [tuple(j for j in range(N) if nz[i][j]) for i in range(N)]
+
+
+def propagate(P, F, A2, M, nzr, T):
+    """P <- Phi P Phi^T over ``T`` [s] with Phi = I + A + A^2/2, A = F T (sparse by ``nzr``);
+    F is scaled in place, A2 receives Phi, M is scratch.  The process noise is the caller's."""
+    n = N
+    for i in range(n * n):
+        F[i] *= T
+    for i in range(n):
+        ri = i * n
+        for j in nzr[i]:
+            s = 0.0
+            for k in nzr[i]:
+                a = F[ri + k]
+                if a != 0.0:
+                    s += a * F[k * n + j]
+            A2[ri + j] = F[ri + j] + 0.5 * s + (1.0 if i == j else 0.0)
+    # M = Phi P
+    for i in range(n):
+        ri = i * n
+        row = nzr[i]
+        for j in range(n):
+            s = 0.0
+            for k in row:
+                s += A2[ri + k] * P[k * n + j]
+            M[ri + j] = s
+    # P = M Phi^T (upper triangle, mirrored)
+    for i in range(n):
+        ri = i * n
+        for j in range(i, n):
+            s = 0.0
+            rj = j * n
+            for k in nzr[j]:
+                s += M[ri + k] * A2[rj + k]
+            P[ri + j] = s
+            P[rj + i] = s
+
+
+def scalar_update(P, x, ph, k, z, hidx, hval, r, gate_sigma):
+    """One scalar measurement z = H x + noise (variance ``r``; H sparse: indices ``hidx``, values
+    ``hval``) into state ``x`` and covariance ``P`` (Joseph form; ``ph``, ``k``: scratch of n).
+    Returns False, changing nothing, when it is gated out (|innovation| > ``gate_sigma``
+    standard deviations of the innovation)."""
+    n = N
+    nh = len(hidx)
+    for i in range(n):
+        s = 0.0
+        ri = i * n
+        for m in range(nh):
+            s += P[ri + hidx[m]] * hval[m]
+        ph[i] = s
+    hph = 0.0
+    hx = 0.0
+    for m in range(nh):
+        hph += hval[m] * ph[hidx[m]]
+        hx += hval[m] * x[hidx[m]]
+    s_inn = hph + r
+    innov = z - hx
+    if innov * innov > gate_sigma ** 2 * s_inn:
+        return False
+    for i in range(n):
+        k[i] = ph[i] / s_inn
+        x[i] += k[i] * innov
+    # Joseph form for a scalar update: P - K PH^T - PH K^T + S K K^T (symmetric by construction)
+    for i in range(n):
+        ri = i * n
+        ki = k[i]
+        pi = ph[i]
+        for j in range(i, n):
+            val = P[ri + j] - ki * ph[j] - pi * k[j] + s_inn * ki * k[j]
+            P[ri + j] = val
+            P[j * n + i] = val
+    return True

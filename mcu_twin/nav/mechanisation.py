@@ -1,0 +1,196 @@
+"""Strapdown mechanisation on WGS-84: the nominal navigation state both filters share (docs/ekf.md).
+
+State in Python floats (lat/lon/h need double: SPEC 2): ``t`` [s], ``lat``, ``lon`` [rad], ``h``
+[m], ``v`` (NED) [m/s], ``q`` (q_nb, Hamilton), gyro and accelerometer bias estimates ``bg``
+[rad/s], ``ba`` [m/s^2].  ``step`` advances it with one IMU sample -- time, body rate [rad/s],
+specific force [m/s^2], point values of the FIR-smoothed signals -- and keeps, for a covariance
+propagation, the interval's ``dt``, the DCM ``c`` and the specific force in NED ``fn`` it used.
+A short history of position and horizontal velocity (``HIST`` samples) lets a measurement of an
+earlier epoch be compared with the state of that epoch (``position_at``, ``velocity_at``).
+"""
+import math
+from array import array
+
+from mcu_twin.compat import const
+from mcu_twin.nav import earth
+from mcu_twin.nav.attitude import euler_from_dcm, euler_from_quat, qmul, qnormalize, qrot, quat_from_euler, quat_to_dcm
+
+HIST = const(128)          # nominal-state history: 1.28 s at 100 Hz
+# the error state's layout (docs/ekf.md): position, velocity, attitude, gyro bias, accelerometer bias
+IP = const(0)
+IV = const(3)
+IA = const(6)
+IBG = const(9)
+IBA = const(12)
+N_NAV = const(15)
+
+
+class Mechanisation:
+    def __init__(self):
+        self.t = 0.0
+        self.lat = self.lon = self.h = 0.0
+        self.v = [0.0, 0.0, 0.0]
+        self.q = [1.0, 0.0, 0.0, 0.0]
+        self.bg = [0.0, 0.0, 0.0]
+        self.ba = [0.0, 0.0, 0.0]
+        self.w_prev = [0.0, 0.0, 0.0]       # the previous IMU sample: body rate [rad/s], specific force [m/s^2]
+        self.f_prev = [0.0, 0.0, 0.0]
+        self.have_prev = False
+        self.running = False
+        self.c = None                       # the last step's C_nb (rows) and f_n [m/s^2]
+        self.fn = None
+        self.h_t = array("d", [0.0] * HIST)
+        self.h_lat = array("d", [0.0] * HIST)
+        self.h_lon = array("d", [0.0] * HIST)
+        self.h_h = array("d", [0.0] * HIST)
+        self.h_vn = array("f", [0.0] * HIST)
+        self.h_ve = array("f", [0.0] * HIST)
+        self.h_i = 0
+        self.h_n = 0
+
+    def init(self, t, lat, lon, h, roll, pitch, yaw, bg):
+        """Start at rest at time ``t`` [s] with the alignment's attitude [rad] and gyro bias [rad/s]."""
+        self.t = t
+        self.lat, self.lon, self.h = lat, lon, h
+        self.v = [0.0, 0.0, 0.0]
+        self.q = quat_from_euler(roll, pitch, yaw)
+        self.bg = list(bg)
+        self.ba = [0.0, 0.0, 0.0]
+        self.h_n = 0
+        self.have_prev = False
+        self.running = True
+        self.push_history()
+
+    def step(self, t, w_b, f_b):
+        """Advance to time ``t`` [s] with body rate ``w_b`` [rad/s] and specific force ``f_b`` [m/s^2];
+        returns the interval [s] (0.0: a sample at the state's time, or the first one, only kept)."""
+        dt = t - self.t
+        if dt <= 0.0 or not self.have_prev:    # a sample at the filter's time (or the first one)
+            self.keep_sample(w_b, f_b)         # starts the next interval
+            if dt <= 0.0:
+                return 0.0
+        self.t = t
+        lat, h, v = self.lat, self.h, self.v
+        rm, rn = earth.radii(lat)
+        sl, cl = math.sin(lat), math.cos(lat)
+        wie = earth.earth_rate_n(lat)
+        wen = earth.transport_rate_n(lat, h, v[0], v[1])
+        # the samples are point values at their times (FIR-smoothed): over [t_prev, t] the mean is
+        # the trapezoid of the two (a rectangle with the newer one would lead by dt/2 -- 5 ms of yaw in a turn)
+        wp, fp = self.w_prev, self.f_prev
+        wx = 0.5 * (w_b[0] + wp[0]) - self.bg[0]
+        wy = 0.5 * (w_b[1] + wp[1]) - self.bg[1]
+        wz = 0.5 * (w_b[2] + wp[2]) - self.bg[2]
+        fx = 0.5 * (f_b[0] + fp[0]) - self.ba[0]
+        fy = 0.5 * (f_b[1] + fp[1]) - self.ba[1]
+        fz = 0.5 * (f_b[2] + fp[2]) - self.ba[2]
+        self.keep_sample(w_b, f_b)
+        # the specific force in the mid-interval body frame: f + (theta x f) / 2, theta = w dt
+        hx, hy, hz = 0.5 * wx * dt, 0.5 * wy * dt, 0.5 * wz * dt
+        fx, fy, fz = fx + hy * fz - hz * fy, fy + hz * fx - hx * fz, fz + hx * fy - hy * fx
+        c = quat_to_dcm(self.q)
+        fn = (c[0][0] * fx + c[0][1] * fy + c[0][2] * fz,
+              c[1][0] * fx + c[1][1] * fy + c[1][2] * fz,
+              c[2][0] * fx + c[2][1] * fy + c[2][2] * fz)
+        self.c, self.fn = c, fn
+        g = earth.gravity(lat, h)
+        cx = 2 * wie[0] + wen[0]
+        cy = 2 * wie[1] + wen[1]
+        cz = 2 * wie[2] + wen[2]
+        an = fn[0] - (cy * v[2] - cz * v[1])
+        ae = fn[1] - (cz * v[0] - cx * v[2])
+        ad = fn[2] - (cx * v[1] - cy * v[0]) + g
+        v_new = [v[0] + an * dt, v[1] + ae * dt, v[2] + ad * dt]
+        # attitude: body rotation then navigation-frame rotation
+        q = qmul(self.q, qrot(wx * dt, wy * dt, wz * dt))
+        q = qmul(qrot(-(wie[0] + wen[0]) * dt, -(wie[1] + wen[1]) * dt, -(wie[2] + wen[2]) * dt), q)
+        self.q = qnormalize(q)
+        # position (trapezoid in velocity)
+        self.lat = lat + 0.5 * (v[0] + v_new[0]) / (rm + h) * dt
+        self.lon += 0.5 * (v[1] + v_new[1]) / ((rn + h) * cl) * dt
+        self.h = h - 0.5 * (v[2] + v_new[2]) * dt
+        self.v = v_new
+        self.push_history()
+        return dt
+
+    def keep_sample(self, w_b, f_b):
+        """The sample that starts the next interval (the trapezoid's earlier end)."""
+        for i in range(3):
+            self.w_prev[i] = w_b[i]
+            self.f_prev[i] = f_b[i]
+        self.have_prev = True
+
+    def correct(self, x):
+        """Apply an error-state estimate ``x`` (its first 15 entries, the layout ``IP``..``IBA``:
+        position [m] N/E/D, velocity [m/s], attitude error [rad] with C_true = (I + [phi x]) C,
+        gyro and accelerometer bias errors)."""
+        rm, rn = earth.radii(self.lat)
+        self.lat += x[IP] / (rm + self.h)
+        self.lon += x[IP + 1] / ((rn + self.h) * math.cos(self.lat))
+        self.h -= x[IP + 2]
+        for i in range(3):
+            self.v[i] += x[IV + i]
+            self.bg[i] += x[IBG + i]
+            self.ba[i] += x[IBA + i]
+        self.q = qnormalize(qmul(qrot(x[IA], x[IA + 1], x[IA + 2]), self.q))
+
+    def push_history(self):
+        i = self.h_i
+        self.h_t[i] = self.t
+        self.h_lat[i] = self.lat
+        self.h_lon[i] = self.lon
+        self.h_h[i] = self.h
+        self.h_vn[i] = self.v[0]
+        self.h_ve[i] = self.v[1]
+        self.h_i = (i + 1) % HIST
+        if self.h_n < HIST:
+            self.h_n += 1
+
+    def history_index(self, t):
+        """(j, k, a): history samples around time ``t`` and the weight of k; None for 'now'."""
+        n = self.h_n
+        newest = (self.h_i - 1) % HIST
+        if n == 0 or t >= self.h_t[newest]:
+            return None
+        k = newest
+        for _ in range(n - 1):
+            j = (k - 1) % HIST
+            if self.h_t[j] <= t:
+                return j, k, (t - self.h_t[j]) / (self.h_t[k] - self.h_t[j])
+            k = j
+        return k, k, 0.0
+
+    def position_at(self, t):
+        """Nominal (lat, lon, h) at an earlier time ``t`` (linear between history samples)."""
+        r = self.history_index(t)
+        if r is None:
+            return self.lat, self.lon, self.h
+        j, k, a = r
+        return (self.h_lat[j] + a * (self.h_lat[k] - self.h_lat[j]),
+                self.h_lon[j] + a * (self.h_lon[k] - self.h_lon[j]),
+                self.h_h[j] + a * (self.h_h[k] - self.h_h[j]))
+
+    def velocity_at(self, t):
+        """Nominal horizontal velocity (v_N, v_E) at an earlier time ``t``."""
+        r = self.history_index(t)
+        if r is None:
+            return self.v[0], self.v[1]
+        j, k, a = r
+        return (self.h_vn[j] + a * (self.h_vn[k] - self.h_vn[j]),
+                self.h_ve[j] + a * (self.h_ve[k] - self.h_ve[j]))
+
+    def euler(self):
+        """(roll, pitch, yaw) [rad], yaw in (-pi, pi]."""
+        return euler_from_quat(self.q)
+
+    def extrapolate(self, dt, w_b):
+        """Position and attitude ``dt`` [s] ahead of the state with its velocity and the body rate
+        ``w_b`` [rad/s] (the output at the output time, the state being at IMU time):
+        (lat, lon [rad], h [m], roll, pitch, yaw [rad])."""
+        rm, rn = earth.radii(self.lat)
+        lat = self.lat + self.v[0] * dt / (rm + self.h)
+        lon = self.lon + self.v[1] * dt / ((rn + self.h) * math.cos(self.lat))
+        bg = self.bg
+        q = qmul(self.q, qrot((w_b[0] - bg[0]) * dt, (w_b[1] - bg[1]) * dt, (w_b[2] - bg[2]) * dt))
+        r, p, y = euler_from_dcm(quat_to_dcm(q))
+        return lat, lon, self.h - self.v[2] * dt, r, p, y

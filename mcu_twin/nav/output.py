@@ -1,0 +1,50 @@
+"""The navigation unit's output values at the output time, in the order of its output layouts.
+
+The filter lives at IMU time (the FIR's delay behind); position and attitude are brought
+forward to the output time with the velocity and the latest body rate
+(``Mechanisation.extrapolate``).  Values: the thesis fields (SPEC 6.1: time [ms], the sensors in
+wire units, LAT/LON [deg], ALT [m], velocity NED [m/s], roll/pitch/yaw [deg], yaw 0..360), then
+-- for the extended layout -- the filter's standard deviations (only where it has a covariance:
+position NED [m], velocity [m/s], attitude [deg]), the GPS course [deg] and the magnetic
+heading [deg] (``serial_frames.layout_fields``).
+"""
+import math
+
+from mcu_twin.nav.mechanisation import IA, IP, IV
+
+DEG = math.pi / 180.0
+
+
+class NavOutput:
+    def __init__(self, sigmas):
+        self.sigmas = sigmas
+        self.vals = [0.0] * (30 if sigmas else 21)
+        self.vals[0] = 0
+
+    def fill(self, now_us, filt, d, mag_heading_deg):
+        """The values at unit time ``now_us`` [us] from filter ``filt`` and the JSD data ``d``."""
+        n = filt.nav
+        v = self.vals
+        g = d.gyr
+        lat, lon, h, r, p_, y = n.extrapolate(now_us / 1e6 - n.t, (g[0] * DEG, g[1] * DEG, g[2] * DEG))
+        v[0] = now_us // 1000
+        v[1], v[2], v[3] = d.acc
+        v[4], v[5], v[6] = g
+        v[7], v[8], v[9] = d.mag
+        v[10] = lat / DEG
+        v[11] = lon / DEG
+        v[12] = h
+        v[13], v[14], v[15] = n.v
+        v[16] = r / DEG
+        v[17] = p_ / DEG
+        v[18] = y / DEG % 360.0
+        k = 19
+        if self.sigmas:
+            for i in range(3):
+                v[19 + i] = filt.sigma(IP + i)
+                v[22 + i] = filt.sigma(IV + i)
+                v[25 + i] = filt.sigma(IA + i) / DEG
+            k = 28
+        v[k] = d.gps_course
+        v[k + 1] = mag_heading_deg
+        return v
