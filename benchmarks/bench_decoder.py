@@ -22,7 +22,7 @@ def _rate(feed_name, capture, piece):
     t0 = time.perf_counter()
     for i in range(0, len(capture), piece):
         feed(capture[i:i + piece])
-    d.flush()
+    d.flush(bytewise=feed_name == "feed_bytewise")
     return len(capture) / (time.perf_counter() - t0) / 1e6, d.data
 
 
@@ -45,6 +45,14 @@ def main():
                 best[name] = max(best.get(name, 0.0), r)
         print(f"  {what}: {best['feed']:.1f} MB/s (byte by byte: {best['feed_bytewise']:.1f} MB/s, "
               f"{best['feed'] / best['feed_bytewise']:.1f}x; goal >= 20 MB/s), {n} data messages")
+    hostile = b"##;512;" * 20_000                   # back-to-back false headers, each claiming 512 bytes
+    best = {}
+    for _ in range(rounds):
+        for name in ("feed", "feed_bytewise"):
+            r, _ = _rate(name, hostile, 4096)
+            best[name] = max(best.get(name, 0.0), r)
+    print(f"  back-to-back false '##;512;' headers, 4 KiB reads: {best['feed']:.2f} MB/s "
+          f"(byte by byte: {best['feed_bytewise']:.3f} MB/s)")
 
 
 if __name__ == "__main__":

@@ -2,7 +2,9 @@
 
 Provides ``const``, the ``native``/``viper`` decorators (identity where the
 runtime lacks them -- CPython, and the MicroPython WebAssembly ports), and the
-``ticks_*`` time functions with MicroPython semantics.
+``ticks_*`` time functions with MicroPython semantics: a tick count wraps at
+``TICKS_PERIOD`` (2**30 us: every 17.9 min), so two ticks are compared only
+through ``ticks_diff`` and advanced only through ``ticks_add``.
 """
 import sys
 
@@ -28,26 +30,35 @@ except ImportError:
     native = _identity
     viper = _identity
 
+TICKS_PERIOD = 1 << 30     # MicroPython's tick period on 32-bit ports (stm32, unix, webassembly)
+
 try:
     from time import ticks_us, ticks_ms, ticks_diff, ticks_add  # noqa: F401
 except ImportError:
     import time as _time
 
-    _TICKS_PERIOD = 1 << 30
-    _TICKS_HALF = _TICKS_PERIOD >> 1
-
     def ticks_us():
-        """Microsecond counter wrapping at 2**30, like MicroPython's."""
-        return (_time.perf_counter_ns() // 1000) & (_TICKS_PERIOD - 1)
+        """Microsecond counter wrapping at ``TICKS_PERIOD``, like MicroPython's."""
+        return (_time.perf_counter_ns() // 1000) % TICKS_PERIOD
 
     def ticks_ms():
-        """Millisecond counter wrapping at 2**30."""
-        return (_time.perf_counter_ns() // 1000000) & (_TICKS_PERIOD - 1)
+        """Millisecond counter wrapping at ``TICKS_PERIOD``."""
+        return (_time.perf_counter_ns() // 1000000) % TICKS_PERIOD
 
     def ticks_add(t, delta):
-        return (t + delta) & (_TICKS_PERIOD - 1)
+        """The tick ``delta`` after ``t``."""
+        return (t + delta) % TICKS_PERIOD
 
     def ticks_diff(a, b):
-        """Signed difference a - b of two wrapping tick values."""
-        d = (a - b) & (_TICKS_PERIOD - 1)
-        return d - _TICKS_PERIOD if d >= _TICKS_HALF else d
+        """Signed difference a - b of two wrapping tick values, in [-period/2, period/2) (MicroPython's rule)."""
+        half = TICKS_PERIOD >> 1
+        return ((a - b + half) % TICKS_PERIOD) - half
+
+
+def set_ticks_period(period):
+    """CPython only, for tests: a shorter tick period (a power of two) makes a short run wrap often.
+    MicroPython's period is fixed by its port."""
+    global TICKS_PERIOD
+    if IS_MICROPYTHON:
+        raise RuntimeError("the tick period is MicroPython's own")
+    TICKS_PERIOD = period

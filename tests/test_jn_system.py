@@ -214,7 +214,7 @@ def test_output_comparison_is_float32_rounding_at_the_field_scale():
     """The MicroPython check passes last-bit noise of a value crossing zero, and catches a real
     difference: 1e-5 of the field's range in one pitch value."""
     from mcu_twin.link.serial_frames import EXTENDED_FIELDS
-    n = len(EXTENDED_FIELDS)
+    n = sf.Layout(EXTENDED_FIELDS).n_values           # the CRC-16 field is the encoder's
     rows = [[10 * k] + [float(k + 1)] * (n - 1) for k in range(50)]      # time[ms] is an integer
     k_pitch = [f for f, _ in EXTENDED_FIELDS].index("PITCH[deg]")
     rows[3][k_pitch] = 6.0e-5

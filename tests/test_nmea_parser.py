@@ -116,3 +116,95 @@ def test_parser_runs_in_micropython(micropython):
     p = NmeaParser()
     p.feed(s)
     assert out.strip() == "%.9f %.9f %d %d" % (p.lat_deg, p.lon_deg, p.good, p.malformed)
+
+
+# ---------------------------------------------------------------- issue 11: the reproducers
+RMC_OK = b"$GPRMC,123519.00,A,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W*3F\r\n"
+
+
+def _with_ck(body):
+    """``$body*hh\\r\\n`` with the right checksum."""
+    return nmea(body)
+
+
+def _state(p):
+    return (p.lat_deg, p.lon_deg, p.utc_hhmmss, p.utc_s, p.alt_msl_m, p.quality, p.rmc_valid, p.speed_mps, p.new)
+
+
+def test_a_malformed_sentence_changes_nothing():
+    p = NmeaParser()
+    p.feed(_with_ck("GPGGA,101500.20,5005.21999,N,01425.26010,E,1,09,0.90,254.3,M,45.0,M,,"))
+    p.new = 0
+    before = _state(p)
+    for body in ("GPRMC,12x519.00,A,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W",   # bad time
+                 "GPGGA,,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,",               # empty time
+                 "GPRMC,256199.00,A,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W",   # no such time
+                 "GPRMC,123519.00,A,4807.038,N,01131.000,E,022.4,084.4,320394,003.1,W",   # no such day
+                 "GPRMC,123519.00,A,4807.038,N,01131.000,E,022.4,084.4,231394,003.1,W",   # no such month
+                 "GPGLL,4807.038,N,01131.000,E,996199.00,A,A"):
+        p.feed(_with_ck(body))
+        assert _state(p) == before, body
+    assert p.malformed == 6 and p.good == 1
+    p.feed(_with_ck("GPRMC,123519.00,A,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W"))
+    assert p.rmc_valid and p.new == NEW_RMC and abs(p.lat_deg - (48 + 7.038 / 60)) < 1e-12
+
+
+def test_sentences_the_driver_does_not_use_are_skipped_not_malformed():
+    p = NmeaParser()
+    long_gsa = "GNGSA,A,3," + ",".join("%02d" % k for k in range(1, 13)) + ",1.55,0.85,1.30,1" + ",00" * 10   # > 24 fields
+    pubx = "PUBX,00,081350.00,4717.113210,N,00833.915187,E,546.589,G3,2.1,2.0,0.007,77.52,0.007,,0.92,1.19,0.77,9,0,0" + ",X" * 20
+    for body in (long_gsa, pubx, "PGLOR,1,FIX,1.0,1.0", "PMTK001,604,3", "GPGSV,3,1,11,03,03,111,00,04,15,270,00"):
+        p.feed(_with_ck(body))
+    assert long_gsa.count(",") >= 24 and len(pubx) > 96          # too many fields; too long
+    assert p.skipped == 5 and p.malformed == 0 and p.bad_checksum == 0
+    too_long = "GPGGA,101500.20,5005.21999,N,01425.26010,E,1,09,0.90,254.3,M,45.0,M,," + "0" * 40
+    p.feed(_with_ck(too_long))
+    assert p.malformed == 1 and p.quality == 0          # a sentence it uses, too long: malformed, no fix
+
+
+def _driver():
+    from mcu_twin.drivers.neo6 import Neo6Driver
+
+    class Port:
+        def write(self, b):
+            pass
+
+        def set_baud(self, b):
+            pass
+    return Neo6Driver(Port())
+
+
+def test_ubx_framing_never_costs_an_intact_nmea_sentence():
+    gll = _with_ck("GNGLL,4404.14012,N,12118.85993,W,001037.00,A,A")
+    gga = _with_ck("GPGGA,101500.20,5005.21999,N,01425.26010,E,1,09,0.90,254.3,M,45.0,M,,")
+    rmc = _with_ck("GPRMC,101500.20,A,5005.21999,N,01425.26010,E,27.204,130.50,200515,,,A")
+    d = _driver()
+    d.on_burst(b"\xb5" + gll, len(gll) + 1)                      # a stray sync byte before the '$'
+    assert d.nmea.new & NEW_GLL and abs(d.nmea.lat_deg - (44 + 4.14012 / 60)) < 1e-12
+    d = _driver()
+    trunc = bytes.fromhex("b5620a04a000") + bytes(8)             # a truncated header claiming 160 bytes
+    data = trunc + gga + rmc
+    d.on_burst(data, len(data))
+    assert d.nmea.good == 2 and d.nmea.new & NEW_GGA and d.nmea.rmc_valid and d.ubx.bad >= 1
+    d = _driver()                                                # a frame failing its checksum inside
+    from mcu_twin.drivers import ubx as ubx_proto
+    bad = bytearray(ubx_proto.ack(6, 1, True))
+    bad[-1] ^= 0xFF
+    data = bytes(bad[:-1]) + gga                                 # ... and cut: its CK_B is the '$'
+    d.on_burst(data, len(data))
+    assert d.nmea.good == 1 and d.nmea.new & NEW_GGA
+    d = _driver()                                                # an intact ACK still counts
+    ack = ubx_proto.ack(6, 8, True)
+    data = gga + ack + rmc
+    d.on_burst(data, len(data))
+    assert d.ubx.acked == (6 << 8) | 8 and d.nmea.good == 2
+
+
+@settings(max_examples=200, deadline=None)
+@given(junk=st.binary(max_size=120), cut=st.integers(0, 60))
+def test_junk_with_ubx_sync_bytes_never_costs_the_next_sentence(junk, cut):
+    gga = _with_ck("GPGGA,101500.20,5005.21999,N,01425.26010,E,1,09,0.90,254.3,M,45.0,M,,")
+    d = _driver()
+    data = junk.replace(b"$", b"#") + b"\xb5\x62" + gga[:cut] + b"\r\n" + gga
+    d.on_burst(data, len(data))
+    assert d.nmea.new & NEW_GGA and abs(d.nmea.lat_deg - (50 + 5.21999 / 60)) < 1e-12

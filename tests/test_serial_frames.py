@@ -145,3 +145,93 @@ def test_decoder_in_micropython(micropython):
         "d = sf.Decoder(on_text=lambda f: got.append(f))\nd.feed(%r)\nd.flush()\n"
         "print(d.text, d.bad, got[-1][1].decode(), sf.Layout.from_info(got[0]).size)" % stream)
     assert out.split()[:2] == ["2", str(_decode(stream)[1].bad)] and "Waiting" in out and out.split()[-1] == "80"
+
+
+# ---------------------------------------------------------------- issue 11: hostile bytes, CRC-16
+import binascii                                                    # noqa: E402
+import random                                                      # noqa: E402
+
+from tools.recorder import Recorder                                # noqa: E402
+
+
+def test_crc16_is_ccitt_false_and_equals_binascii():
+    assert sf.crc16(b"123456789", 0, 9) == 0x29B1                  # the CRC catalogue's check value
+    rng = random.Random(5)
+    for n in (0, 1, 7, 143, 300):
+        b = bytes(rng.randrange(256) for _ in range(n))
+        assert sf.crc16(b, 0, n) == binascii.crc_hqx(b, 0xFFFF)
+
+
+def _extended_stream(rng, n, fields=sf.EXTENDED_FIELDS):
+    lay = sf.Layout(fields)
+    enc = sf.DataEncoder(lay)
+    rows = [[k * 10] + [rng.uniform(-100, 100) for _ in range(lay.n_values - 1)] for k in range(n)]
+    return sf.info_message(fields), [bytes(enc.encode(r)) for r in rows], rows
+
+
+def test_text_with_line_noise_is_not_taken_as_data_and_the_next_message_survives():
+    info, msgs, _ = _extended_stream(random.Random(1), 3)
+    status = sf.status_message(sf.STATUS_EKF)
+    noisy = status[:3] + b"##;" + status[3:]                     # $$;##;14;004;EKF start;<ch>;\r\n
+    assert b"##;14;004;EKF start;" in noisy
+    rec = Recorder()
+    rec.feed(info + msgs[0] + noisy + sf.status_message(sf.STATUS_LOST) + msgs[1])
+    rec.close()
+    assert len(rec.records) == 2 and rec.skipped == 0
+    assert rec.status_messages() == [sf.STATUS_LOST]
+    # without the layout's length the thesis checksum passes it as data; the recorder still never raises
+    rec2 = Recorder()
+    rec2.feed(noisy + sf.status_message(sf.STATUS_LOST))
+    assert rec2.skipped == 1 and rec2.status_messages() == [sf.STATUS_LOST]
+
+
+class _Counting(sf.Decoder):
+    def __init__(self, *a, **k):
+        super().__init__(*a, **k)
+        self.calls = 0
+
+    def _advance(self, b):
+        self.calls += 1
+        return super()._advance(b)
+
+
+def test_back_to_back_false_headers_cost_linear_work():
+    """A stream of ``##;512;`` headers: every false start claims 512 bytes.  The re-scan takes bodies
+    as runs, so the byte-steps per input byte stay a small constant (byte by byte it was ~64)."""
+    info, msgs, _ = _extended_stream(random.Random(2), 1)
+    junk = b"##;512;" * 3000
+    for data_x in (0, sf.Layout(sf.EXTENDED_FIELDS).size + 1):
+        got = []
+        d = _Counting(on_data=lambda b, x: got.append(bytes(b[:x])))
+        d.data_x = data_x
+        d.feed(junk + msgs[0])
+        d.flush()
+        h = msgs[0].index(b";", 3) + 1
+        assert len(got) == 1 and got[0] == msgs[0][h:h + len(got[0])]
+        assert d.calls < 3 * len(junk), (data_x, d.calls / len(junk))
+
+
+def test_the_crc_makes_accepted_corrupt_messages_rare():
+    """Two to four random bit flips in each of 20000 messages: the thesis sum passes ~1 % of them as
+    intact; with the CRC-16 the recorder accepts none with wrong values."""
+    rng = random.Random(7)
+    out = {}
+    for name, fields in (("thesis", sf.THESIS_FIELDS), ("extended", sf.EXTENDED_FIELDS)):
+        info, msgs, rows = _extended_stream(rng, 20000, fields)
+        lay = sf.Layout(fields)
+        rec = Recorder()
+        rec.feed(info)
+        wrong = 0
+        for m, row in zip(msgs, rows):
+            b = bytearray(m)
+            for _ in range(rng.randint(2, 4)):
+                k = rng.randrange(6, len(b) - 4)                 # the content and the sum: the framing stays
+                b[k] ^= 1 << rng.randrange(8)
+            n0 = len(rec.records)
+            rec.feed(bytes(b))
+            if len(rec.records) > n0:
+                got = rec.records[-1][:lay.n_values]
+                want = struct.unpack(lay.fmt_values, struct.pack(lay.fmt_values, *row))
+                wrong += [g for g in got if g == g] != [w for w in want if w == w]
+        out[name] = wrong
+    assert out["thesis"] > 50 and out["extended"] == 0, out

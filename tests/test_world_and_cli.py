@@ -157,3 +157,51 @@ def test_the_command_line_answers_bad_input_before_importing_scipy():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=os.path.join(os.path.dirname(__file__), ".."))
     assert out.stdout.split() == ["2", "False"], out.stdout + out.stderr
+
+
+# ---------------------------------------------------------------- issue 11: bad input, one line
+def _settable_numbers(obj, prefix=""):
+    import dataclasses
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        key = prefix + f.name
+        if dataclasses.is_dataclass(v):
+            yield from _settable_numbers(v, key + ".")
+        elif isinstance(v, (int, float)) and not isinstance(v, bool) and key not in scenarios.NOT_SETTABLE:
+            yield key
+
+
+def test_every_settable_number_has_its_limits():
+    keys = set(_settable_numbers(scenarios.get("drive")))
+    assert keys and keys <= set(scenarios.LIMITS), keys - set(scenarios.LIMITS)
+    assert "gps.rate_hz" not in keys                      # a knob nothing read: removed
+
+
+@pytest.mark.parametrize("args", [
+    ["demo", "--duration", "abc"], ["demo", "--seed", "x"], ["simulate"], ["demo", "--duration", "1e-4"],
+    ["demo", "--set", "gps.latency_s=-1"], ["demo", "--set", "gps.outages=5"], ["simulate", "--set", "gps.tc_fast_s=0"],
+    ["simulate", "--set", "faults.dead_adc=7"], ["simulate", "--set", "gps.rate_hz=5"], ["demo", "--set", "gyro.sem=1"],
+    ["demo", "--set", "gps.start_utc=[2015,13,1,0,0,0]"], ["demo", "--set", "mag.disturbances=[[1,2]]"], ["nonsense"]])
+def test_bad_input_is_one_line_and_exit_2(args, tmp_path, capsys):
+    if args[0] == "simulate" and len(args) > 1:
+        args = args + ["--out", str(tmp_path)]
+    assert cli.main(args + ["--quiet"]) == 2
+    out = capsys.readouterr()
+    lines = out.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("tgins: error: ") and not out.out, out
+
+
+def test_a_failure_in_the_jsd_process_is_one_line_with_the_traceback_in_a_log(tmp_path):
+    """The JSD side raises in the forked process: one line on stderr, exit 1, both tracebacks in
+    tgins-error.log in the output directory."""
+    code = ("import sys\nfrom mcu_twin.units import jsd\n"
+            "def boom(self, now_us):\n    raise ZeroDivisionError('injected')\n"
+            "jsd.Jsd._on_tick = boom\nfrom tools import cli\n"
+            "sys.exit(cli.main(['demo', '--duration', '5', '--quiet', '--no-plots', '--out', %r]))\n" % str(tmp_path))
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                       cwd=os.path.join(os.path.dirname(__file__), ".."))
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 1 and len(lines) == 1, r.stderr
+    assert "ZeroDivisionError: injected" in lines[0] and "tgins-error.log" in lines[0]
+    log = open(tmp_path / "tgins-error.log").read()
+    assert "in the process it came from" in log and "in boom" in log and "ZeroDivisionError: injected" in log

@@ -1,18 +1,33 @@
 """``tgins``: the TG-INS command line (DESIGN.md 4).
 
-Every command turns bad input into one line on stderr and exit status 2 (1 for
-a failure while running), never a traceback.
+Every command turns bad input -- a bad argument, a bad ``--set`` value, an
+unwritable directory -- into one line on stderr and exit status 2, before
+anything runs.  A failure while running is one line and exit status 1, with the
+whole traceback (of every process of the run) in ``tgins-error.log`` in the
+output directory (or the current one), never on the screen.
 """
 import argparse
 import json
 import os
 import sys
+import tempfile
+import traceback
 
 from tools import compiled
 
 
 class CliError(Exception):
     """A user-facing error: printed as one line, exit status 2."""
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (``tgins: error: ...``), not the usage block."""
+
+    def error(self, message):
+        raise CliError(f"{self.prog.split()[-1]}: {message}" if self.prog != "tgins" else message)
+
+
+MIN_DURATION_S = 0.1          # [s]: the world's first truth sample is at 10 ms, its first chunk shorter than 2 s
 
 
 def _parse_set(items, scenario):
@@ -27,7 +42,7 @@ def _parse_set(items, scenario):
         try:
             scenario.override(key.strip(), value)
         except (KeyError, ValueError) as e:
-            raise CliError(str(e).strip("'\""))
+            raise CliError(f"--set {item}: {e.args[0]}")
 
 
 def _out_dir(path):
@@ -51,8 +66,8 @@ def _scenario_args(a):
         raise CliError(str(e).strip("'\""))
     _parse_set(a.set, sc)
     duration = sc.default_duration_s if a.duration is None else a.duration
-    if not (duration > 0) or duration > 7 * 86400:
-        raise CliError(f"bad --duration {a.duration!r}: need 0 < S <= 604800 seconds")
+    if not (MIN_DURATION_S <= duration <= 7 * 86400):
+        raise CliError(f"bad --duration {a.duration!r}: need {MIN_DURATION_S} <= S <= 604800 seconds")
     if a.seed < 0:
         raise CliError("--seed must be >= 0")
     return sc, duration
@@ -139,7 +154,7 @@ _PURE_HELP = "run the pure-Python modules even where 'tgins compile' has compile
 
 def build_parser():
     from hil.world import scenarios
-    p = argparse.ArgumentParser(prog="tgins", description="TG-INS: tactical-grade INS twin, world and tools")
+    p = Parser(prog="tgins", description="TG-INS: tactical-grade INS twin, world and tools")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     s = sub.add_parser("simulate", help="the world alone: truth + raw device byte streams")
     s.add_argument("--scenario", default="drive", help="one of: " + ", ".join(scenarios.SCENARIOS))
@@ -193,7 +208,10 @@ def main(argv=None):
     parser = build_parser()
     try:
         a = parser.parse_args(argv)
-    except SystemExit as e:         # argparse already printed its one-line usage error
+    except CliError as e:
+        print(f"tgins: error: {e}", file=sys.stderr)
+        return 2
+    except SystemExit as e:         # --help
         return int(e.code or 0)
     if not getattr(a, "func", None):
         parser.print_help()
@@ -206,9 +224,34 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("tgins: interrupted", file=sys.stderr)
         return 130
-    except Exception as e:  # a failure while running: one line, no traceback
-        print(f"tgins: error: {type(e).__name__}: {e}", file=sys.stderr)
+    except Exception as e:  # a failure while running: one line, the traceback in a log file
+        log = _error_log(getattr(a, "out", None), e)
+        print(f"tgins: error: {_one_line(e)} (traceback in {log})", file=sys.stderr)
         return 1
+
+
+def _one_line(e):
+    """The last line of what went wrong: for an error in another process of the run, its own."""
+    inner = getattr(e, "child_traceback", None)
+    text = inner.strip().splitlines()[-1] if inner else f"{type(e).__name__}: {e}"
+    return text.strip().splitlines()[0] if text.strip() else type(e).__name__
+
+
+def _error_log(out_dir, e):
+    """Write the traceback(s) of ``e`` to tgins-error.log (the output directory, else here, else a temp file)."""
+    text = "".join(traceback.format_exception(type(e), e, e.__traceback__))
+    inner = getattr(e, "child_traceback", None)
+    if inner:
+        text += "\nin the process it came from:\n" + inner
+    for d in ([out_dir] if out_dir else []) + [os.getcwd(), tempfile.gettempdir()]:
+        try:
+            path = os.path.join(d, "tgins-error.log")
+            with open(path, "w") as f:
+                f.write(text)
+            return path
+        except OSError:
+            continue
+    return "(nowhere: no writable directory)"
 
 
 if __name__ == "__main__":

@@ -34,7 +34,8 @@ def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runt
     cap = os.path.join(out_dir, "capture.bin")
     jn_kw = {"layout": "extended", "declination_deg": scenario.mag.declination_deg, "mode": mode}
     mpy = mcu_runtime == "micropython"
-    rig = SystemRig(scenario, seed, jn_kwargs=jn_kw, record_hal=mpy, parallel=(processes > 1 and not mpy))
+    rig = SystemRig(scenario, seed, jn_kwargs=jn_kw, jsd_kwargs={"keep_can": False}, record_hal=mpy,
+                    parallel=(processes > 1 and not mpy))
     rec = Recorder(cap)                                   # the host end: what `tgins record` does on a port
     rig.connect("vcp", lambda t_ns, data: rec.feed(data, t_ns / 1e9))
     uart_cap = CaptureFile(os.path.join(out_dir, "uart_capture.bin"))
@@ -53,17 +54,17 @@ def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runt
     start = datetime.datetime(*[int(x) for x in scenario.gps.start_utc[:6]])
     log_path = os.path.join(out_dir, start.strftime("log_%Y-%m-%d_%H%M%S.mat"))
     names = rec.layout.names if rec.layout else ()
-    log = matlog.save(log_path, names, rec.records)
+    log = matlog.save(log_path, names, rec.arrays() if names else {})
     t = truth.save(os.path.join(out_dir, "truth.mat"), {"scenario": scenario.metadata_json(), "seed": seed})
     rep = {"duration_s": float(duration_s), "realtime_factor": duration_s / wall if wall > 0 else float("inf"),
            "compiled_modules": len(compiled.loaded())}
-    if len(rec.records) and log["time[ms]"][-1] / 1000.0 > 90.0:
+    if rec.n_records and log["time[ms]"][-1] / 1000.0 > 90.0:
         rep.update(metrics.report(log, t))
     if rig.probe.samples:
         _, frac, _ = metrics.nees(rig.probe.arrays(), t)
         rep["nees_in_bounds_frac"] = frac
     c = rig.unit_counters()
-    rep.update({"mode": mode, "seed": seed, "scenario": scenario.name, "data_messages": len(rec.records),
+    rep.update({"mode": mode, "seed": seed, "scenario": scenario.name, "data_messages": rec.n_records,
                 "status_messages": rec.status_messages(),
                 "gps_updates": c["gps_updates"], "heading_updates": c["heading_updates"],
                 "speed_updates": c["speed_updates"], "rejected_updates": c["rejected_updates"],
@@ -80,7 +81,7 @@ def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runt
                               "jn_max_rel_diff": b["max_rel_diff"], "wall_s": time.perf_counter() - t1}
     with open(os.path.join(out_dir, "report.json"), "w") as f:
         json.dump(rep, f, indent=1)
-    if plot and len(rec.records):
+    if plot and rec.n_records:
         plots.track(log, t, os.path.join(out_dir, "track.png"))
         plots.errors(log, t, os.path.join(out_dir, "errors.png"))
         plots.headings(log, t, os.path.join(out_dir, "headings.png"))
@@ -97,7 +98,11 @@ def print_summary(rep, stream):
             ("velocity RMSE", "vel_rmse_mps", "m/s", None), ("roll RMSE", "roll_rmse_deg", "deg", 0.05),
             ("pitch RMSE", "pitch_rmse_deg", "deg", 0.05), ("yaw RMSE", "yaw_rmse_deg", "deg", 0.3),
             ("max horizontal error", "pos_h_max_m", "m", None), ("NEES in 95 % band", "nees_in_bounds_frac", "", 0.9)]
-    stream.write("%-26s %10s  %s\n" % ("metric (t >= 90 s)", "value", "goal"))
+    if "pos_h_rmse_m" not in rep:
+        stream.write("no navigation to score: the filter starts after the 60 s alignment and is scored from "
+                     "t = 90 s; this run was %g s (--duration > 90)\n" % rep["duration_s"])
+    else:
+        stream.write("%-26s %10s  %s\n" % ("metric (t >= 90 s)", "value", "goal"))
     for label, key, unit, goal in rows:
         if key in rep:
             g = "" if goal is None else ((">= " if key.startswith("nees") else "<= ") + str(goal))

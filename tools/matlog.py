@@ -22,15 +22,17 @@ def var_name(field):
 
 
 def log_arrays(names, records):
-    """Dict field name -> numpy array (float64; the time field int64)."""
+    """Dict field name -> numpy array (float64; the time field int64) from decoded tuples, or from
+    a dict of arrays (``Recorder.arrays()``)."""
     out = {}
     for k, n in enumerate(names):
-        col = [r[k] for r in records]
-        out[n] = np.array(col, dtype=np.int64 if n.startswith("time") else float)
+        col = records[n] if isinstance(records, dict) else [r[k] for r in records]
+        out[n] = np.asarray(col, dtype=np.int64 if n.startswith("time") else float)
     return out
 
 
 def save(path, names, records, extra=None):
+    """``records``: decoded tuples, or a dict of arrays by field name."""
     arrays = log_arrays(names, records)
     mat = {"field_names": np.array(list(names), dtype=object), "units": {}}
     for n in names:

@@ -5,12 +5,26 @@ file at once (flushed at least once a second, so a killed session leaves what it
 feeds them to the byte-fed ``serial_frames.Decoder``, whose layout comes from the unit's info
 message (SPEC 6.1: a host decodes by the info message, never by a hard-coded layout).  Data
 messages become records (tuples of the announced fields), text messages (status, info) are kept
-with their receipt time.  Nothing here knows whether the unit is a twin: ``tgins demo`` feeds it
+with their receipt time.  Nothing it is fed makes it raise: a data message that does not fit the
+announced layout (or comes before any info message), one whose CRC-16 field (the extended
+layout's ``CRC16[-]``) does not match, and an info message that does not parse are counted
+(``skipped``, ``crc_errors``, ``bad_info``) and dropped.  The CRC is checked with
+``binascii.crc_hqx``, the C implementation of the firmware's ``serial_frames.crc16`` (tested equal).  Nothing here knows whether the unit is a twin: ``tgins demo`` feeds it
 from the simulated unit's port, a recording from a real port or a capture file (ROADMAP).
 """
+import binascii
 import time
 
+import numpy as np
+
 from mcu_twin.link import serial_frames as sf
+
+NUMPY_TYPES = {1: "<u1", 2: "<u2", 3: "<u4", 4: "<u8", 5: "<f4", 6: "<i1", 7: "<i2", 8: "<i4", 9: "<i8", 10: "<f8"}
+
+
+def layout_dtype(layout):
+    """The numpy dtype of one data message's content under ``layout`` (its fields, then the ';')."""
+    return np.dtype([(n, NUMPY_TYPES[t]) for n, t in zip(layout.names, layout.types)] + [("_end", "u1")])
 
 
 class CaptureFile:
@@ -39,9 +53,13 @@ class Recorder:
     def __init__(self, capture=None):
         self.capture = CaptureFile(capture) if capture else None
         self.layout = None          # serial_frames.Layout of the last info message
-        self.records = []           # decoded data messages (tuples), in order
+        self.segments = []          # [layout, bytearray of the contents of its data messages], in order
+        self.n_records = 0
         self.texts = []             # (receipt time, [fields as str]) of text messages
+        self.crc_head = b""
         self.skipped = 0            # data messages before an info message, or not of its layout
+        self.crc_errors = 0
+        self.bad_info = 0
         self.t = None
         self.decoder = sf.Decoder(on_text=self._on_text, on_data=self._on_data)
 
@@ -55,13 +73,49 @@ class Recorder:
     def _on_text(self, fields):
         self.texts.append((self.t, [f.decode(errors="replace") for f in fields]))
         if fields and fields[0] == b"002":
-            self.layout = sf.Layout.from_info(fields)
+            try:
+                lay = sf.Layout.from_info(fields)
+            except (ValueError, IndexError):
+                self.bad_info += 1
+                return
+            if self.layout is None or (lay.names, lay.types) != (self.layout.names, self.layout.types):
+                self.segments.append([lay, bytearray()])
+            self.layout = lay
+            self.decoder.data_x = lay.size + 1          # a data header of another length is no message
+            self.crc_head = b"##;%d;" % (lay.size + 1)
 
     def _on_data(self, buf, x):
-        if self.layout is not None and x == self.layout.size + 1:
-            self.records.append(self.layout.unpack(buf[:x]))
-        else:
+        lay = self.layout
+        if lay is None or x != lay.size + 1:
             self.skipped += 1
+            return
+        content = bytes(buf[:x])
+        if lay.crc:
+            k = lay.size - 2
+            if binascii.crc_hqx(content[:k], binascii.crc_hqx(self.crc_head, 0xFFFF)) != content[k] | (content[k + 1] << 8):
+                self.crc_errors += 1
+                return
+        self.segments[-1][1] += content              # compact: decoded in bulk by ``arrays``
+        self.n_records += 1
+
+    def arrays(self):
+        """The decoded log: field name -> array (every field announced by any info message; NaN
+        where a segment of another layout has no such field), in order."""
+        parts = [np.frombuffer(bytes(buf), dtype=layout_dtype(lay)) for lay, buf in self.segments]
+        names = []
+        for lay, _ in self.segments:
+            names += [n for n in lay.names if n not in names]
+        out = {}
+        for n in names:
+            cols = [p[n] if n in p.dtype.names else np.full(len(p), np.nan) for p in parts]
+            out[n] = np.concatenate(cols) if cols else np.zeros(0)
+        return out
+
+    @property
+    def records(self):
+        """The decoded data messages as tuples (for a short stream: a long one is ``arrays()``)."""
+        return [lay.unpack(bytes(buf[k:k + lay.size + 1])) for lay, buf in self.segments
+                for k in range(0, len(buf), lay.size + 1)]
 
     def status_messages(self):
         """The texts of the unit's status messages (id 004), in order."""

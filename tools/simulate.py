@@ -35,7 +35,7 @@ def run(scenario, duration_s, seed, out_dir, noise=True, progress=True, chunk_s=
     if mcu_runtime:
         from hil.rigs.jsd import JsdRig
         rig = JsdRig(scenario, seed, noise=noise, can_log=can_log, can_bus=can_bus, unit_kwargs=unit_kwargs,
-                     record_hal=(mcu_runtime == "micropython"))
+                     record_hal=(mcu_runtime == "micropython"), keep_can=False)
         world = rig.world
     else:
         world = World(scenario, seed, noise=noise, gyro_mode="record")
@@ -75,7 +75,7 @@ def run(scenario, duration_s, seed, out_dir, noise=True, progress=True, chunk_s=
     if rig is not None:
         rig.close()
         u = rig.unit
-        jsd = {"runtime": "cpython", "can_frames": len(rig.can.sent), "cycles": u.tx.cycles,
+        jsd = {"runtime": "cpython", "can_frames": rig.can.frames_sent, "cycles": u.tx.cycles,
                "ticks": u.ticks, "adc_failed": u.adc.failed, "adc_reinits": u.adc.reinits,
                "gyro_bad_checksum": [g.bad_checksum for g in u.gyro], "can_errors": u.tx.errors,
                "mag_state": u.mag.state if u.mag else None, "gps_baud_found": u.gps.baud_found if u.gps else None,

@@ -24,7 +24,7 @@ def replay_jn(srig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None):
         mp.put_file("/jn_events.bin", buf)
         try:
             out = mp.exec("from hil.replay.mpy import jn_main\nprint(*jn_main.run('/jn_events.bin', '/vcp.bin', %r))"
-                          % (unit_kwargs or {}))
+                          % dict(unit_kwargs or {}, power_up_us=srig.power_up_us))
         except MicroPythonError as e:
             raise ReplayMismatch(str(e).strip().splitlines()[-1])
         vcp = mp.read_file("/vcp.bin")
@@ -48,7 +48,18 @@ def compare_serial(ref, got):
             if f and f[0] == b"002":
                 lay[0] = sf.Layout.from_info(f)
 
-        d = sf.Decoder(on_text=on_text, on_data=lambda b, x: msgs.append(("D", lay[0].unpack(b[:x]))))
+        def on_data(b, x):
+            content = bytes(b[:x])
+            vals = lay[0].unpack(content)
+            if lay[0].crc:             # the CRC field follows from the bytes before it: check it, not compare it
+                head = b"##;%d;" % x
+                crc = sf.crc16(head + content, 0, len(head) + x - 3)
+                if crc != vals[-1]:
+                    raise ReplayMismatch("a data message fails its CRC-16")
+                vals = vals[:-1]
+            msgs.append(("D", vals))
+
+        d = sf.Decoder(on_text=on_text, on_data=on_data)
         d.feed(stream)
         d.flush()
         return msgs, lay[0], d.bad
@@ -58,7 +69,7 @@ def compare_serial(ref, got):
     if len(a) != len(b) or bad_a or bad_b:
         raise ReplayMismatch(f"{len(b)} messages from MicroPython, {len(a)} recorded")
     worst, identical = 0.0, 0
-    f64 = [t == 10 for t in lay.types] if lay else []
+    f64 = [t == 10 for t in lay.types[:lay.n_values]] if lay else []
     scale = [0.0] * len(f64)
     for ka, va in a:
         if ka == "D":

@@ -35,7 +35,8 @@ def replay(rig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None):
         raise ValueError("the rig was not built with record_hal=True")
     with open(events_path, "wb") as f:
         f.write(rig.hal.buf)
-    unit_kw = dict(unit_kwargs or {}, imu_only=rig.unit.imu_only, boot_wait_us=rig.unit.boot_wait_us)
+    unit_kw = dict(unit_kwargs or {}, imu_only=rig.unit.imu_only, boot_wait_us=rig.unit.boot_wait_us,
+                   power_up_us=rig.power_up_us)
     with MicroPython(heap_bytes) as mp:
         mp.load_package("mcu_twin")
         mp.load_package("hil/replay/mpy")

@@ -7,7 +7,8 @@ timer tick) the rig runs one pass of the firmware's main loop -- a main loop
 that is always idle when an interrupt comes -- except after a gyro burst or a
 DRDY edge while the unit reports ``quiet`` (that pass would do nothing); until the unit has
 synchronised its 1 kHz tick, an idle pass runs every 1 ms as well (time-outs, retries).  The unit's clock is the
-scenario clock (both boot at t = 0).  CAN frames go to a ``SimCan``: kept in
+scenario clock (both boot at t = 0), seen as a board's wrapping tick counter (``unit_ticks``; ``tick_offset_us``
+sets its value at power-up).  CAN frames go to a ``SimCan``: kept in
 ``rig.can.sent``, optionally on a python-can bus and in python-can log
 writers (ASC, BLF, candump .log, chosen by file suffix).
 """
@@ -18,12 +19,24 @@ import can
 from hil.rigs.ports import SimCan, SimResetPin, SimSpi, SimTimer, SimUart
 from hil.world.world import World
 from mcu_twin.drivers import dsp3100, hmr2300, neo6
+from mcu_twin import compat
 from mcu_twin.units.jsd import Jsd
+
+
+def unit_ticks(clock, offset_us=0):
+    """The unit's ``ticks_us()`` on the simulated clock: microseconds from ``offset_us`` at
+    scenario time 0, wrapping at ``compat.TICKS_PERIOD`` as a board's do."""
+    period = compat.TICKS_PERIOD
+
+    def ticks():
+        return (clock.now_ns // 1000 + offset_us) % period
+    return ticks
 
 
 class JsdRig:
     def __init__(self, scenario, seed=1, noise=True, imu_only=False, boot_wait_s=0.5,
-                 can_bus=None, can_log=None, can_faults=(), unit_kwargs=None, record_hal=False):
+                 can_bus=None, can_log=None, can_faults=(), unit_kwargs=None, record_hal=False, tick_offset_us=0,
+                 keep_can=True):
         self.world = w = World(scenario, seed, noise=noise, gyro_mode="deliver")
         clock = w.clock
         p = types.SimpleNamespace()
@@ -32,18 +45,21 @@ class JsdRig:
         p.gps_uart = SimUart(clock, w.gps_rx, w.gps_tx, neo6.FACTORY_BAUD)
         p.spi = SimSpi(clock, w.adcs)
         p.adc_reset = SimResetPin(clock, w.adcs)
-        p.can = self.can = SimCan(clock, can_bus, can_faults)
+        p.can = self.can = SimCan(clock, can_bus, can_faults, keep_sent=keep_can or record_hal)
         p.tick_timer = SimTimer(clock)
         self.ports = p
-        self.unit = Jsd(p, imu_only=imu_only, boot_wait_us=int(boot_wait_s * 1e6), **(unit_kwargs or {}))
+        ticks = unit_ticks(clock, tick_offset_us)
+        self.power_up_us = ticks()
+        self.unit = Jsd(p, imu_only=imu_only, boot_wait_us=int(boot_wait_s * 1e6), power_up_us=self.power_up_us,
+                        **(unit_kwargs or {}))
         unit = self.unit
 
         def service():
-            unit.service(clock.now_ns // 1000)
+            unit.service(ticks())
 
         def service_unless_quiet():             # after a gyro burst or DRDY: nothing to serve when quiet
             if not unit.quiet:
-                unit.service(clock.now_ns // 1000)
+                unit.service(ticks())
         bank = unit.adc
 
         def drdy(i):

@@ -116,14 +116,15 @@ class SimCan(hal.Can):
 
     after = None           # called after delivering a frame to the firmware
 
-    def __init__(self, clock, bus=None, fault_windows=()):
+    def __init__(self, clock, bus=None, fault_windows=(), keep_sent=True):
         super().__init__()
         self.clock, self.bus = clock, bus
         self.remote = None  # or a list: (delivery time [ns], id, bytes) for the other nodes (their clock)
         self.busy_until = 0
         self.faults = [(int(a * 1e9), int((a + d) * 1e9)) for a, d in fault_windows]
         self.listeners = []
-        self.sent = []          # (t_ns, id, bytes)
+        self.sent = [] if keep_sent else None      # (t_ns, id, bytes) of every frame (a long run: keep_sent=False)
+        self.frames_sent = 0
         self.errors = 0
         self.reinits = 0
 
@@ -141,7 +142,9 @@ class SimCan(hal.Can):
             return False
         payload = bytes(data[:n])
         t = self.clock.now_ns
-        self.sent.append((t, can_id, payload))
+        self.frames_sent += 1
+        if self.sent is not None:
+            self.sent.append((t, can_id, payload))
         if self.remote is not None:                   # frames leave one after another on the bus
             self.busy_until = max(self.busy_until, t) + self.FRAME_NS
             self.remote.append((self.busy_until, can_id, payload))

@@ -29,7 +29,7 @@ import queue
 import traceback
 import types
 
-from hil.rigs.jsd import JsdRig
+from hil.rigs.jsd import JsdRig, unit_ticks
 from hil.rigs.ports import SimCan, SimTimer, SimUart
 from hil.rigs.probe import FilterProbe
 from hil.world.clock import SimClock
@@ -44,11 +44,12 @@ VCP_BAUD = 12_000_000
 
 
 class SystemRig:
-    def __init__(self, scenario, seed=1, noise=True, jn_kwargs=None, jsd_kwargs=None, record_hal=False, parallel=False):
+    def __init__(self, scenario, seed=1, noise=True, jn_kwargs=None, jsd_kwargs=None, record_hal=False, parallel=False,
+                 tick_offset_us=0):
         if parallel and (record_hal or (jsd_kwargs or {}).get("can_log") or (jsd_kwargs or {}).get("can_bus")):
             raise ValueError("the MicroPython replay and CAN logs/buses need the JSD side in this process "
                              "(parallel=False)")
-        self.jsd = JsdRig(scenario, seed, noise=noise, **(jsd_kwargs or {}))
+        self.jsd = JsdRig(scenario, seed, noise=noise, tick_offset_us=tick_offset_us, **(jsd_kwargs or {}))
         self.world = w = self.jsd.world
         self.clock = clock = SimClock()             # the JN side's clock
         self.parallel = parallel
@@ -66,13 +67,15 @@ class SystemRig:
         self.host_to_vcp = UartLine(clock, VCP_BAUD, 10, "host->vcp")
         p.vcp = SimUart(clock, self.vcp_line, self.host_to_vcp, VCP_BAUD)
         p.systick = SimTimer(clock)
-        kw = dict(declination_deg=scenario.mag.declination_deg)
+        self.ticks = unit_ticks(clock, tick_offset_us)
+        self.power_up_us = self.ticks()
+        kw = dict(declination_deg=scenario.mag.declination_deg, power_up_us=self.power_up_us)
         kw.update(jn_kwargs or {})
         self.jn = Jn(p, **kw)
         self.ports = p
         for port in (p.can, p.uart, p.vcp, p.systick):
             port.after = self._service
-        self.probe = FilterProbe(clock, self.jn.filter)
+        self.probe = FilterProbe(clock, self.jn)
         self.jn_hal = None
         if record_hal:                       # both units' port traffic, for the MicroPython replay
             from hil.replay.hal_log import HalRecorder
@@ -83,7 +86,7 @@ class SystemRig:
         self.started = False
 
     def _service(self):
-        self.jn.service(self.clock.now_ns // 1000)
+        self.jn.service(self.ticks())
 
     def connect(self, port, callback):
         """``callback(t_ns, data)`` gets the bursts the JN sends on ``port`` ("vcp" or "uart")."""
@@ -136,7 +139,7 @@ class SystemRig:
         msg = self._receive()
         if msg[0] != "frames":
             self.close()
-            raise RuntimeError("JSD side failed:\n" + msg[1])
+            raise JsdSideError(msg[1])
         self._advance(msg[1], msg[2])
         self.world.chunk = chunk
         for ob in self.world.observers:
@@ -180,7 +183,7 @@ class SystemRig:
 
     def _jsd_counters(self):
         u, w = self.jsd.unit, self.world
-        return {"can_frames": len(self.jsd.can.sent), "cycles": u.tx.cycles, "ticks": u.ticks,
+        return {"can_frames": self.jsd.can.frames_sent, "cycles": u.tx.cycles, "ticks": u.ticks,
                 "clock_events": w.clock.events_run}
 
     def close(self):
@@ -198,6 +201,15 @@ class SystemRig:
         else:
             self.jsd.close()
             self.jsd_stats = self._jsd_counters()
+
+
+class JsdSideError(RuntimeError):
+    """The JSD side failed in its process; ``child_traceback`` is its traceback."""
+
+    def __init__(self, child_traceback):
+        last = child_traceback.strip().splitlines()[-1] if child_traceback.strip() else "no word"
+        super().__init__("JSD side failed: " + last)
+        self.child_traceback = child_traceback
 
 
 class WideQueue(multiprocessing.queues.Queue):

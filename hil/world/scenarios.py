@@ -2,14 +2,52 @@
 
 ``get(name)`` returns a fresh ``Scenario``; ``Scenario.override("gps.outages",
 [[200, 30]])`` (or ``tgins simulate --set gps.outages=[[200,30]]``) changes
-any parameter by dotted name.  Defaults are documented in ``sensors.py`` and
-in docs/simulation.md.
+any parameter by dotted name, checked against its type, shape and range
+(``LIMITS``, ``SHAPES``) before anything runs: a bad value is a ``ValueError``
+that says what the parameter takes.  Defaults are documented in ``sensors.py``
+and in docs/simulation.md.
 """
 import dataclasses
+import datetime
 import json
+import math
 
 from hil.world import sensors
 from hil.world.trajectory import Segment, Trajectory
+from mcu_twin.drivers import neo6
+
+INF = math.inf
+# every number a user may set: (lowest, highest, lowest excluded); a test checks none is missing
+LIMITS = {
+    "lat0_deg": (-85.0, 85.0, False), "lon0_deg": (-180.0, 360.0, False), "h0_m": (-500.0, 10000.0, False),
+    "yaw0_deg": (-360.0, 360.0, False),
+    "gyro.arw_deg_sqrt_h": (0.0, 100.0, False), "gyro.bias_instability_deg_h": (0.0, 1000.0, False),
+    "gyro.rrw_deg_h_sqrt_h": (0.0, 1000.0, False), "gyro.turn_on_bias_deg_h": (0.0, 10000.0, False),
+    "gyro.rate_spread": (0.0, 0.1, False), "gyro.lsb_dps": (0.0, 1.0, True),
+    "accel.vrw_mps_sqrt_h": (0.0, 100.0, False), "accel.bias_instability_g": (0.0, 0.1, False),
+    "accel.rrw_g_sqrt_s": (0.0, 1.0, False), "accel.turn_on_bias_g": (0.0, 1.0, False),
+    "accel.tau_ref_v": (0.0, 1.0, True), "accel.temp_noise_k": (0.0, 10.0, False),
+    "thermal.t_start_c": (-60.0, 120.0, False), "thermal.t_steady_c": (-60.0, 120.0, False),
+    "thermal.time_constant_s": (0.0, 1e7, True), "thermal.sweep_amplitude_c": (0.0, 100.0, False),
+    "thermal.sweep_period_s": (0.0, 1e8, True),
+    "mag.field_nT": (0.0, 200000.0, True), "mag.inclination_deg": (-90.0, 90.0, False),
+    "mag.declination_deg": (-180.0, 180.0, False), "mag.noise_mgauss": (0.0, 100.0, False),
+    "gps.sigma_h_fast_m": (0.0, 1000.0, False), "gps.sigma_h_slow_m": (0.0, 1000.0, False),
+    "gps.sigma_v_fast_m": (0.0, 1000.0, False), "gps.sigma_v_slow_m": (0.0, 1000.0, False),
+    "gps.tc_fast_s": (0.0, 1e6, True), "gps.tc_slow_s": (0.0, 1e6, True), "gps.sigma_vel_mps": (0.0, 100.0, False),
+    "gps.latency_s": (0.0, 0.15, False), "gps.geoid_sep_m": (-120.0, 120.0, False), "gps.num_sats": (0, 32, False),
+    "gps.hdop": (0.0, 99.99, False), "gps.nmea_error_rate": (0.0, 1.0, False),
+    "gps.remembered_baud": (min(neo6.BAUD_RATES), max(neo6.BAUD_RATES), False),
+    "faults.gyro_checksum_error_rate": (0.0, 1.0, False), "faults.dead_adc": (-1, 2, False),
+    "faults.adc_stops_axis": (-1, 2, False), "faults.adc_stops_at_s": (0.0, INF, False),
+}
+CHOICES = {"gps.remembered_baud": neo6.BAUD_RATES}
+# variable-length tuples: the shape of one element ("n": a number; (...): a nested tuple), its limits
+SHAPES = {
+    "gps.outages": (("n", "n"), "((start [s] >= 0, duration [s] > 0), ...)"),
+    "mag.disturbances": (("n", "n", ("n", "n", "n")), "((start [s] >= 0, duration [s] > 0, (dN, dE, dD) [mGauss]), ...)"),
+}
+NOT_SETTABLE = ("name", "segments", "default_duration_s")
 
 
 @dataclasses.dataclass
@@ -40,25 +78,16 @@ class Scenario:
         return Trajectory(self.segments, self.lat0_deg, self.lon0_deg, self.h0_m, self.yaw0_deg)
 
     def override(self, key, value):
-        """Set a parameter by dotted name, e.g. ``gps.sigma_h_fast_m``."""
+        """Set a parameter by dotted name, e.g. ``gps.sigma_h_fast_m``, after checking the value."""
         obj, parts = self, key.split(".")
         for p in parts[:-1]:
-            if not hasattr(obj, p):
+            if not dataclasses.is_dataclass(obj) or p not in {f.name for f in dataclasses.fields(obj)}:
                 raise KeyError(f"unknown parameter {key!r}")
             obj = getattr(obj, p)
-        if not hasattr(obj, parts[-1]) or parts[-1] == "segments":
+        if (not dataclasses.is_dataclass(obj) or parts[-1] not in {f.name for f in dataclasses.fields(obj)}
+                or key in NOT_SETTABLE or dataclasses.is_dataclass(getattr(obj, parts[-1]))):
             raise KeyError(f"unknown parameter {key!r}")
-        old = getattr(obj, parts[-1])
-        if isinstance(old, bool):
-            value = bool(value)
-        elif isinstance(old, (int, float)) and not isinstance(value, (int, float)):
-            raise ValueError(f"parameter {key!r} needs a number")
-        elif isinstance(old, float):
-            value = float(value)
-        elif isinstance(old, tuple):
-            value = _tuplify(value)
-        setattr(obj, parts[-1], value)
-
+        setattr(obj, parts[-1], checked(key, getattr(obj, parts[-1]), value))
     def metadata(self):
         d = dataclasses.asdict(self)
         d["segments"] = [s.to_dict() for s in self.segments]
@@ -70,6 +99,58 @@ class Scenario:
 
 def _tuplify(v):
     return tuple(_tuplify(x) for x in v) if isinstance(v, (list, tuple)) else v
+
+
+def _number(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _like(template, v):
+    """``v`` has the nested shape of ``template`` (a value, or "n" for a number)."""
+    if isinstance(template, tuple):
+        return isinstance(v, (list, tuple)) and len(v) == len(template) and all(_like(t, x) for t, x in zip(template, v))
+    return _number(v)
+
+
+def checked(key, old, value):
+    """``value`` for parameter ``key`` (default ``old``), converted to the parameter's type; a
+    ``ValueError`` saying what it takes otherwise."""
+    if isinstance(old, bool):
+        if not isinstance(value, bool):
+            raise ValueError(f"parameter {key!r} is true or false, not {value!r}")
+        return value
+    if isinstance(old, (int, float)):
+        if not _number(value) or (isinstance(old, int) and value != int(value)):
+            raise ValueError(f"parameter {key!r} needs {'an integer' if isinstance(old, int) else 'a number'}, "
+                             f"not {value!r}")
+        value = type(old)(value)
+        lo, hi, open_lo = LIMITS[key]
+        if not ((lo < value) if open_lo else (lo <= value)) or value > hi or (key in CHOICES and value not in CHOICES[key]):
+            what = f"one of {', '.join(str(c) for c in CHOICES[key])}" if key in CHOICES else \
+                f"in {'(' if open_lo else '['}{lo:g}, {hi:g}]"
+            raise ValueError(f"parameter {key!r} must be {what}, not {value!r}")
+        return value
+    if isinstance(old, tuple):
+        if key in SHAPES:
+            elem, what = SHAPES[key]
+            if not isinstance(value, (list, tuple)) or not all(_like(elem, x) for x in value) \
+                    or any(x[0] < 0 or x[1] <= 0 for x in value):
+                raise ValueError(f"parameter {key!r} takes {what}, not {value!r}")
+        elif key == "gps.start_utc":
+            try:
+                ok = _like(old, value) and datetime.datetime(*[int(x) for x in value[:5]]) and 0 <= value[5] < 60
+            except (ValueError, TypeError, OverflowError):
+                ok = False
+            if not ok:
+                raise ValueError(f"parameter {key!r} takes a UTC time (year, month, day, hour, minute, second), not {value!r}")
+        elif not _like(old, value):
+            raise ValueError(f"parameter {key!r} takes a value shaped like its default {list(_listify(old))!r}")
+        return _tuplify(value)
+    raise ValueError(f"parameter {key!r} cannot be set")
+
+
+def _listify(v):
+    return [_listify(x) for x in v] if isinstance(v, (list, tuple)) else v
 
 
 def _drive_segments():

@@ -170,7 +170,6 @@ class GpsParams:
     tc_fast_s: float = 1.0
     tc_slow_s: float = 100.0
     sigma_vel_mps: float = 0.05
-    rate_hz: float = 5.0
     latency_s: float = 0.06                 # fix epoch -> first NMEA byte
     outages: tuple = ()                     # ((t0 [s], duration [s]), ...)
     geoid_sep_m: float = 45.0               # GGA geoid separation; GGA alt = h - sep

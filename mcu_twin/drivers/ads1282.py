@@ -8,7 +8,7 @@ Output words are 32-bit two's complement, MSB first on the wire.
 """
 from array import array
 
-from mcu_twin.compat import const
+from mcu_twin.compat import const, ticks_add, ticks_diff
 
 # --- commands (first byte on MOSI) ---
 CMD_WAKEUP = const(0x00)
@@ -84,6 +84,7 @@ WATCHDOG_MS = const(32)
 WATCHDOG_US = const(WATCHDOG_MS * 1000)   # [us], what the 1 ms tick compares with
 SETTLE_US = const(8000)           # 64 DRS periods at 8 kHz
 TEMP_PERIOD_MS = const(1000)
+TEMP_PERIOD_US = const(TEMP_PERIOD_MS * 1000)
 P_ACC = const(0)                  # reading channel 1
 P_TEMP_SETTLE = const(1)
 P_TEMP_READ = const(2)
@@ -99,6 +100,7 @@ class Ads1282Bank:
     reset, and an ADC that fails ``MAX_TRIES`` times is marked failed
     (``failed`` bit mask, reported) and left out; then CONFIG0/CONFIG1 are
     written and verified by reading back.
+    Times are ticks [us] (``compat.ticks_*``: they wrap).
     ``tick(now_us)`` is the 1 ms (TIM3) work: RDATA to every working ADC at
     once; on each DRDY ``on_drdy(i)`` clocks out its word.  At start and once a second all
     working ADCs switch to channel 2, wait 64 DRS periods (8 ms: on the board
@@ -118,7 +120,7 @@ class Ads1282Bank:
         self.zeros = bytes(4)                 # MOSI while clocking out a word
         self.acc_count = array("i", [0] * n)
         self.temp_count = array("i", [0] * n)
-        self.last_answer_us = array("i", [0] * n)
+        self.last_answer_us = array("i", [0] * n)     # ticks [us] (< 2**30: they fit)
         self.tries = bytearray(n)
         self.acc_new = 0
         self.temp_new = 0
@@ -222,21 +224,21 @@ class Ads1282Bank:
         failed = self.failed
         last = self.last_answer_us
         for i in range(self.n):
-            if not (failed >> i) & 1 and now_us - last[i] >= WATCHDOG_US:
+            if not (failed >> i) & 1 and ticks_diff(now_us, last[i]) >= WATCHDOG_US:
                 self.reinit()
                 return
         ph = self.phase
-        if ph == P_ACC and now_us >= self.next_temp_us:
-            self.next_temp_us += TEMP_PERIOD_MS * 1000
+        if ph == P_ACC and ticks_diff(now_us, self.next_temp_us) >= 0:
+            self.next_temp_us = ticks_add(self.next_temp_us, TEMP_PERIOD_US)
             self._mux_all(CONFIG1_CH2)
             self.phase = P_TEMP_SETTLE
-        elif ph == P_TEMP_SETTLE and now_us >= self.deadline_us:
+        elif ph == P_TEMP_SETTLE and ticks_diff(now_us, self.deadline_us) >= 0:
             self.phase = P_TEMP_READ
             self._rdata_all()
         elif ph == P_TEMP_READ:
             self._mux_all(CONFIG1_CH1)
             self.phase = P_ACC_SETTLE
-        elif ph == P_ACC_SETTLE and now_us >= self.deadline_us:
+        elif ph == P_ACC_SETTLE and ticks_diff(now_us, self.deadline_us) >= 0:
             self.phase = P_ACC
         if self.phase == P_ACC:
             self._rdata_all()
@@ -245,9 +247,9 @@ class Ads1282Bank:
         for i in range(self.n):
             if self._working(i):
                 self._wreg(i, REG_CONFIG0, CONFIG0_RUN, config1)
-        self.deadline_us = self.now_us + SETTLE_US
+        self.deadline_us = ticks_add(self.now_us, SETTLE_US)
         for i in range(self.n):                   # switching is not silence: restart the watchdog
-            self.last_answer_us[i] = self.now_us + SETTLE_US
+            self.last_answer_us[i] = self.deadline_us
 
     def _rdata_all(self):
         failed = self.failed

@@ -45,6 +45,7 @@ class Neo6Driver:
     def __init__(self, uart):
         self.uart = uart
         self.ubx = UbxAckParser()
+        self.scratch = bytearray(len(self.ubx.raw))
         self.nmea = NmeaParser()
         self.state = G_SEARCH
         self.baud_found = 0
@@ -54,14 +55,47 @@ class Neo6Driver:
         self._sent_ms = -1
 
     def on_burst(self, buf, n):
+        for k in range(n):
+            self._route(buf[k])
+
+    def _route(self, c):
+        """A UBX candidate (from its 0xB5) to the ACK receiver, everything else to the NMEA receiver."""
+        ubx = self.ubx
+        if ubx.in_frame or c == SYNC1:
+            if not ubx.byte(c):
+                self._rescan()
+        else:
+            self.nmea.byte(c)
+
+    def _rescan(self):
+        """A UBX candidate failed: its first byte goes to the NMEA receiver (every byte not of an
+        intact UBX frame reaches it exactly once: a 0xB5 inside a sentence breaks that sentence),
+        the rest is routed again (an NMEA sentence that followed a stray 0xB5 or a truncated frame is
+        received intact, late by <= ``ubx.MAX_LEN`` + 8 bytes); a candidate that fails inside them
+        starts over the same way after its own first byte."""
         ubx = self.ubx
         nm = self.nmea
-        for k in range(n):
-            c = buf[k]
+        sc = self.scratch
+        n = ubx.nraw
+        for i in range(n):
+            sc[i] = ubx.raw[i]
+        ubx.reset()
+        nm.byte(sc[0])
+        i = 1
+        start = 0
+        while i < n:
+            c = sc[i]
             if ubx.in_frame or c == SYNC1:
-                ubx.byte(c)
+                if not ubx.in_frame:
+                    start = i
+                if not ubx.byte(c):
+                    ubx.reset()
+                    nm.byte(sc[start])
+                    i = start + 1
+                    continue
             else:
                 nm.byte(c)
+            i += 1
 
     def poll(self, now_ms):
         st = self.state

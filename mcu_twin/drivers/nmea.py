@@ -32,8 +32,11 @@ class NmeaParser:
 
     State machine: ``$`` starts a sentence (and abandons a truncated one),
     the body is collected into a preallocated buffer with a running XOR,
-    ``*hh`` closes it; a checksum mismatch, an overlong or truncated body,
-    or a field that does not parse is counted and the sentence dropped.
+    ``*hh`` closes it.  A sentence of a type the driver does not use is skipped
+    (``skipped``) whatever its length and field count (long GSA, PUBX, PMTK...); one it
+    uses that is too long, truncated, or has a field that does not parse -- an impossible
+    time or date included -- is counted (``malformed``) and changes nothing: every field
+    is parsed and checked before any result is stored.
     Numbers are parsed from the buffer in place (no substrings); latitude and
     longitude as integer degrees + minutes/60 in double (thesis eq. 20).
     Results: ``utc_hhmmss`` (as sent, hhmmss.ss), ``utc_s`` (seconds of day),
@@ -51,6 +54,8 @@ class NmeaParser:
         self.good = 0
         self.bad_checksum = 0
         self.malformed = 0
+        self.skipped = 0
+        self.long = False              # the body overflowed the buffer (only its start is kept)
         self.new = 0
         self.utc_hhmmss = 0.0
         self.utc_s = 0.0
@@ -82,16 +87,20 @@ class NmeaParser:
             self.state = 1
             f.n = 0
             self.ck = 0
+            self.long = False
             return
         if st == 1:
             if b == 0x2A:                              # '*'
                 self.state = 2
-            elif b < 0x20 or b > 0x7E or f.n >= NMEA_MAX:
+            elif b < 0x20 or b > 0x7E:
                 self.malformed += 1
                 self.state = 0
             else:
-                f.buf[f.n] = b
-                f.n += 1
+                if f.n < NMEA_MAX:
+                    f.buf[f.n] = b
+                    f.n += 1
+                else:
+                    self.long = True                   # keep the checksum; the type is in the kept start
                 self.ck ^= b
         elif st == 2:
             h = _hex(b)
@@ -111,32 +120,45 @@ class NmeaParser:
             else:
                 self._sentence()
 
-    def _time(self, k):
+    def _clock(self, k):
+        """Field k as hhmmss.ss: (hhmmss.ss, seconds of day); clears ``f.ok`` for an impossible time."""
         f = self.f
         t = f.num(k)
-        if f.ok:
-            self.utc_hhmmss = t
-            hh = int(t // 10000)
-            mm = int(t // 100) % 100
-            self.utc_s = hh * 3600 + mm * 60 + (t - hh * 10000 - mm * 100)
+        hh = int(t // 10000)
+        mm = int(t // 100) % 100
+        ss = t - hh * 10000 - mm * 100
+        if not (0.0 <= t and hh < 24 and mm < 60 and ss < 61.0):     # 60: a leap second
+            f.ok = False
+        return t, hh * 3600 + mm * 60 + ss
+
+    def _date_ok(self, k):
+        """Field k, ddmmyy when given, is a possible date."""
+        f = self.f
+        if f.empty(k):
+            return True
+        d = f.num(k)
+        dd = int(d // 10000)
+        mo = int(d // 100) % 100
+        return f.ok and f.fe[k] - f.fs[k] == 6 and 1 <= dd <= 31 and 1 <= mo <= 12
 
     # ------------------------------------------------------------------ sentences
     def _sentence(self):
         f = self.f
-        if not f.split():
+        if f.type_is(_T_GGA):
+            handler, min_fields = self._gga, 12
+        elif f.type_is(_T_RMC):
+            handler, min_fields = self._rmc, 10
+        elif f.type_is(_T_VTG):
+            handler, min_fields = self._vtg, 9
+        elif f.type_is(_T_GLL):
+            handler, min_fields = self._gll, 7
+        else:
+            self.skipped += 1                          # another sentence type: not an error
+            return
+        if self.long or not f.split() or f.nf < min_fields:
             self.malformed += 1
             return
-        if f.is_type(0, _T_GGA) and f.nf >= 12:
-            self._gga()
-        elif f.is_type(0, _T_RMC) and f.nf >= 10:
-            self._rmc()
-        elif f.is_type(0, _T_VTG) and f.nf >= 9:
-            self._vtg()
-        elif f.is_type(0, _T_GLL) and f.nf >= 7:
-            self._gll()
-        else:
-            return                                     # another sentence type: ignored, not an error
-        if f.ok:
+        if handler():
             self.good += 1
         else:
             self.malformed += 1
@@ -145,21 +167,27 @@ class NmeaParser:
         f = self.f
         q = int(f.opt(6, 0))
         if not f.ok:
-            return
-        if q == 0 or f.empty(2):
-            self.quality = 0                           # receiver has no fix: fields empty
-            self.new |= NEW_GGA
+            return False
+        if q == 0 or f.empty(2):                       # receiver has no fix: fields empty
+            t = s = 0.0
             if not f.empty(1):
-                self._time(1)
-            return
+                t, s = self._clock(1)
+            if not f.ok:
+                return False
+            if not f.empty(1):
+                self.utc_hhmmss, self.utc_s = t, s
+            self.quality = 0
+            self.new |= NEW_GGA
+            return True
+        t, s = self._clock(1)
         lat, lon = f.position(2)
         alt = f.num(9)
         sep = f.opt(11, 0.0)
         sats = int(f.opt(7, 0))
         hdop = f.opt(8, 0.0)
         if not f.ok:
-            return
-        self._time(1)
+            return False
+        self.utc_hhmmss, self.utc_s = t, s
         self.lat_deg = lat
         self.lon_deg = lon
         self.alt_msl_m = alt
@@ -168,21 +196,22 @@ class NmeaParser:
         self.num_sats = sats
         self.hdop = hdop
         self.new |= NEW_GGA
+        return True
 
     def _rmc(self):
         f = self.f
-        st = f.char(2)
-        if st != 0x41:                                  # not 'A': void
+        if f.char(2) != 0x41:                          # not 'A': void
             self.rmc_valid = False
             self.new |= NEW_RMC
-            return
+            return True
+        t, s = self._clock(1)
         lat, lon = f.position(3)
         spd = f.opt(7, 0.0) * KNOT_MPS
         crs_ok = not f.empty(8)
         crs = f.opt(8, 0.0)
-        if not f.ok:
-            return
-        self._time(1)
+        if not (f.ok and self._date_ok(9)):
+            return False
+        self.utc_hhmmss, self.utc_s = t, s
         self.lat_deg = lat
         self.lon_deg = lon
         self.rmc_valid = True
@@ -190,32 +219,36 @@ class NmeaParser:
         self.course_ok = crs_ok
         self.course_deg = crs
         self.new |= NEW_RMC
+        return True
 
     def _vtg(self):
         f = self.f
         if f.empty(5):
-            return
+            return True
         spd = f.num(5) * KNOT_MPS
         crs_ok = not f.empty(1)
         crs = f.opt(1, 0.0)
         if not f.ok:
-            return
+            return False
         self.speed_mps = spd
         self.course_ok = crs_ok
         self.course_deg = crs
         self.new |= NEW_VTG
+        return True
 
     def _gll(self):
         f = self.f
         if f.char(6) != 0x41:     # status not 'A'
-            return
+            return True
         lat, lon = f.position(1)
+        t, s = self._clock(5)
         if not f.ok:
-            return
-        self._time(5)
+            return False
+        self.utc_hhmmss, self.utc_s = t, s
         self.lat_deg = lat
         self.lon_deg = lon
         self.new |= NEW_GLL
+        return True
 
 
 def _hex(b):

@@ -1,8 +1,8 @@
 """One NMEA sentence's fields, parsed in place from the receive buffer (no substrings).
 
 ``split`` finds the comma-separated fields of the sentence body in ``buf[0:n]``; the readers
-take field ``k`` as a number, an angle (``ddmm.mmmm`` + hemisphere, thesis eq. 20: integer
-degrees + minutes / 60 in double) or a type tag.  A field that does not parse clears ``ok``
+take field ``k`` as a number or an angle (``ddmm.mmmm`` + hemisphere, thesis eq. 20: integer
+degrees + minutes / 60 in double); ``type_is`` reads the sentence type before any split.  A field that does not parse clears ``ok``
 (the sentence is then malformed) and reads as 0.
 """
 from array import array
@@ -43,11 +43,12 @@ class NmeaFields:
         self.ok = True
         return True
 
-    def is_type(self, k, tag):
-        """Field k is an address ``ttSSS`` whose sentence type SSS is ``tag`` (any talker tt)."""
-        s = self.fs[k]
-        e = self.fe[k]
-        return e - s >= 5 and self.buf[s + 2] == tag[0] and self.buf[s + 3] == tag[1] and self.buf[s + 4] == tag[2]
+    def type_is(self, tag):
+        """The sentence's address ``ttSSS`` (the body up to its first ',') has type SSS == ``tag``
+        (any talker tt); needs no ``split``."""
+        buf, n = self.buf, self.n
+        return (n >= 5 and buf[2] == tag[0] and buf[3] == tag[1] and buf[4] == tag[2]
+                and (n == 5 or buf[5] == 0x2C))
 
     def empty(self, k):
         return self.fs[k] == self.fe[k]

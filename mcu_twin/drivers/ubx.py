@@ -60,26 +60,36 @@ def ack(cls, msg_id, ok):
     return ubx_frame(CLS_ACK, ID_ACK_ACK if ok else ID_ACK_NAK, bytes((cls, msg_id)))
 
 
-class UbxAckParser:
-    """Byte-fed UBX receiver for ACK-ACK / ACK-NAK (other frames are skipped by length).
+MAX_LEN = const(64)          # a longer claimed payload is no reply we asked for (ACK/NAK: 2 bytes)
+_RAW = const(6 + MAX_LEN + 2)
 
-    ``in_frame`` is True while bytes belong to a UBX frame (the driver then keeps
-    them away from the NMEA parser).  Results: ``acked`` / ``naked`` hold
-    (cls << 8) | id of the last acknowledged / rejected message, -1 for none.
+
+class UbxAckParser:
+    """Byte-fed UBX receiver for ACK-ACK / ACK-NAK (other frames up to ``MAX_LEN`` are skipped by length).
+
+    ``byte(c)`` returns False when the current candidate fails (a wrong second sync byte, a
+    claimed length over ``MAX_LEN``, a bad checksum): its bytes, ``c`` included, are then in
+    ``raw[0:nraw]`` for the caller to scan again (``Neo6Driver``: from the byte after its first,
+    so UBX framing never costs an intact NMEA sentence).  ``in_frame`` is True while bytes belong
+    to a candidate.  Results: ``acked`` / ``naked`` hold (cls << 8) | id of the last acknowledged /
+    rejected message, -1 for none; ``bad`` counts failed candidates after a full header.
     """
 
     def __init__(self):
-        self.hdr = bytearray(6)          # sync1 sync2 class id len_lo len_hi
+        self.raw = bytearray(_RAW)       # the candidate's bytes: sync1 sync2 class id len_lo len_hi payload ck_a ck_b
+        self.nraw = 0
         self.state = 0
-        self.i = 0
         self.left = 0
         self.a = 0
         self.b = 0
-        self.p0 = 0
-        self.p1 = 0
         self.acked = -1
         self.naked = -1
         self.bad = 0
+        self.in_frame = False
+
+    def reset(self):
+        self.state = 0
+        self.nraw = 0
         self.in_frame = False
 
     def byte(self, c):
@@ -88,58 +98,59 @@ class UbxAckParser:
             if c == SYNC1:
                 self.state = 1
                 self.in_frame = True
-            return
+                self.raw[0] = c
+                self.nraw = 1
+            return True
+        raw = self.raw
+        raw[self.nraw] = c
+        self.nraw += 1
         if st == 1:
-            if c == SYNC2:
-                self.state = 2
-                self.i = 2
-                self.a = 0
-                self.b = 0
-            else:
+            if c != SYNC2:
                 self.state = 0
                 self.in_frame = False
-            return
+                return False
+            self.state = 2
+            self.a = 0
+            self.b = 0
+            return True
         if st == 2:                                   # class, id, length
-            self.hdr[self.i] = c
-            self.i += 1
             self.a = (self.a + c) & 0xFF
             self.b = (self.b + self.a) & 0xFF
-            if self.i == 6:
-                self.left = self.hdr[4] | (self.hdr[5] << 8)
-                self.i = 0
-                self.state = 3 if self.left > 0 else 4
-                if self.left > 512:
+            if self.nraw == 6:
+                self.left = raw[4] | (raw[5] << 8)
+                if self.left > MAX_LEN:
                     self.bad += 1
                     self.state = 0
                     self.in_frame = False
-            return
+                    return False
+                self.state = 3 if self.left > 0 else 4
+            return True
         if st == 3:                                   # payload
-            if self.i == 0:
-                self.p0 = c
-            elif self.i == 1:
-                self.p1 = c
-            self.i += 1
             self.a = (self.a + c) & 0xFF
             self.b = (self.b + self.a) & 0xFF
             self.left -= 1
             if self.left == 0:
                 self.state = 4
-            return
+            return True
         if st == 4:
-            self.state = 5 if c == self.a else 0
-            if self.state == 0:
+            if c != self.a:
                 self.bad += 1
+                self.state = 0
                 self.in_frame = False
-            return
+                return False
+            self.state = 5
+            return True
         # st == 5: CK_B
         self.state = 0
         self.in_frame = False
         if c != self.b:
             self.bad += 1
-            return
-        if self.hdr[2] == CLS_ACK and self.hdr[4] == 2:
-            key = (self.p0 << 8) | self.p1
-            if self.hdr[3] == ID_ACK_ACK:
+            return False
+        if raw[2] == CLS_ACK and raw[4] == 2 and raw[5] == 0:
+            key = (raw[6] << 8) | raw[7]
+            if raw[3] == ID_ACK_ACK:
                 self.acked = key
-            elif self.hdr[3] == ID_ACK_NAK:
+            elif raw[3] == ID_ACK_NAK:
                 self.naked = key
+        self.nraw = 0
+        return True

@@ -93,9 +93,10 @@ class JsdCanTx:
             return True
         return False
 
-    def send_cycle(self, out, now_us, mag):
+    def send_cycle(self, out, run_ms, mag):
         """One cycle: the decimated sample ``out`` (acc x y z [g], rate x y z [deg/s]), the slow item,
-        the run time, the magnetometer ``mag`` [mGauss] (None: IMU-only), the lossless position."""
+        the run time ``run_ms`` [ms since power-up], the magnetometer ``mag`` [mGauss] (None:
+        IMU-only), the lossless position."""
         self.cycles += 1
         if not self.ok:
             self.cycles_skipped += 1
@@ -118,7 +119,7 @@ class JsdCanTx:
             cf.pack_slow(f, SLOW_ORDER[k], self.slow_val[k])
             if self._send(cf.ID_SLOW):
                 self.slow_pending &= ~(1 << k)
-        cf.pack_time(f, now_us // 1000)
+        cf.pack_time(f, run_ms)
         self._send(cf.ID_TIME)
         if mag is not None:
             cf.pack_ff(f, mag[0], mag[1])

@@ -7,9 +7,24 @@ clears the flags it serves.  Units are the wire units of SPEC 5.1: acceleration 
 
 The timing of the data (docs/ekf.md): the decimated IMU sample carries the JSD's run time of
 sending in whole ms (0x14F); the sample itself is ``IMU_DELAY_S`` older -- the 51-tap FIR's
-25 ms and the sensors' age -- so ``imu_time()`` is its time on the unit's time axis.
+25 ms and the sensors' age -- so ``imu_time(epoch_ms)`` is its time on the unit's time axis,
+in seconds after ``epoch_ms``.  Receipt times are ticks [us] (``compat.ticks_*``: they wrap).
+
+A GPS fix is one epoch of several frames: its time (slow TYPE 1), latitude and longitude (our
+lossless 0x152/0x153; the thesis' float32 slow TYPE 2/4 where a JSD does not send those), and
+altitude (slow TYPE 8, a few cycles later).  ``gps_new`` is set when all four parts of one fix
+have arrived, never with a part of the previous fix; a part that arrives twice before the fix is
+complete starts the fix over (a frame of the old one was lost).  The fix's receipt time
+``gps_rx_us`` is that of its longitude.
 """
+from mcu_twin.compat import ticks_diff
 from mcu_twin.link import can_frames as cf
+
+FIX_TIME = 1               # the parts of a GPS fix
+FIX_LAT = 2
+FIX_LON = 4
+FIX_ALT = 8
+FIX_ALL = 15
 
 FIR_DELAY_S = 0.025        # [s] the JSD's 51-tap FIR at 1 kHz: (51 - 1) / 2 ms
 # [s] the gyro sample a JSD tick uses is the DSP-3100's mean over its 1 ms period (centre 0.5 ms before
@@ -33,10 +48,16 @@ class JsdData:
         self.have_mag = False
         self.mag_rx_us = 0
         self.mag_count = 0              # magnetometer samples since the aiding last took one
-        self.gps_lat = self.gps_lon = None     # [deg], lossless frames 0x152/0x153
-        self.gps_alt = 0.0              # [m] ellipsoidal, slow TYPE 8
-        self.gps_new = False            # a position (0x153 completes it) not yet served
+        self.gps_lat = self.gps_lon = None     # [deg] of the last complete fix
+        self.gps_alt = 0.0              # [m] ellipsoidal
+        self.gps_time = 0.0             # hhmmss.ss
+        self.gps_new = False            # a complete fix not yet served
         self.gps_rx_us = 0
+        self.fix = [0.0, 0.0, 0.0, 0.0]         # the fix being assembled: time, lat, lon, alt
+        self.fix_parts = 0
+        self.fix_lossless = False       # its latitude/longitude came as float64
+        self.fix_rx_us = 0
+        self.fixes_dropped = 0          # incomplete fixes (a part lost)
         self.gps_speed = 0.0            # [m/s] over ground, slow TYPE 16
         self.speed_new = False
         self.gps_course = float("nan")  # [deg] the receiver's course over ground (TYPE 32), for display; NaN: none yet
@@ -65,24 +86,47 @@ class JsdData:
             self.mag_rx_us = self.now_us
             self.mag_count += 1
         elif can_id == cf.ID_LAT_F64:
-            self.gps_lat = v[0]
+            self._fix_part(FIX_LAT, 1, v[0], True)
         elif can_id == cf.ID_LON_F64:
-            self.gps_lon = v[0]
-            self.gps_new = True
-            self.gps_rx_us = self.now_us
+            self._fix_part(FIX_LON, 2, v[0], True)
         elif can_id == cf.ID_SLOW:
-            if v[0] == cf.SLOW_ALT:
-                self.gps_alt = v[1]
-            elif v[0] == cf.SLOW_SPEED:
+            t = v[0]
+            if t == cf.SLOW_GPS_TIME:
+                self._fix_part(FIX_TIME, 0, v[1], False)
+            elif t == cf.SLOW_LAT or t == cf.SLOW_LON:
+                if not self.fix_lossless:          # the thesis' float32 position, without 0x152/0x153
+                    self._fix_part(FIX_LAT if t == cf.SLOW_LAT else FIX_LON, 1 if t == cf.SLOW_LAT else 2, v[1], False)
+            elif t == cf.SLOW_ALT:
+                self._fix_part(FIX_ALT, 3, v[1], False)
+            elif t == cf.SLOW_SPEED:
                 self.gps_speed = v[1]
                 self.speed_new = True
             elif v[0] == cf.SLOW_COURSE:
                 self.gps_course = v[1]
 
-    def imu_time(self):
-        """Time of the newest IMU sample on the unit's time axis [s]."""
-        return self.jsd_ms / 1000.0 - IMU_DELAY_S
+    def _fix_part(self, bit, k, value, lossless):
+        if self.fix_parts & bit:                   # this fix already has it: a new fix began
+            self.fixes_dropped += 1
+            self.fix_parts = 0
+            self.fix_lossless = False
+        self.fix[k] = value
+        self.fix_parts |= bit
+        if lossless:
+            self.fix_lossless = True
+        if bit == FIX_LON:
+            self.fix_rx_us = self.now_us
+        if self.fix_parts == FIX_ALL:
+            f = self.fix
+            self.gps_time, self.gps_lat, self.gps_lon, self.gps_alt = f[0], f[1], f[2], f[3]
+            self.gps_rx_us = self.fix_rx_us
+            self.gps_new = True
+            self.fix_parts = 0
+            self.fix_lossless = False
+
+    def imu_time(self, epoch_ms=0):
+        """Time of the newest IMU sample on the unit's time axis [s after ``epoch_ms``]."""
+        return (self.jsd_ms - epoch_ms) / 1000.0 - IMU_DELAY_S
 
     def age_s(self, rx_us):
-        """How long before the unit's present [s] something received at ``rx_us`` [us] arrived."""
-        return (self.now_us - rx_us) / 1e6
+        """How long before the unit's present [s] something received at tick ``rx_us`` [us] arrived."""
+        return ticks_diff(self.now_us, rx_us) / 1e6

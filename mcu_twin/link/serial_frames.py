@@ -13,6 +13,7 @@ the thesis' (u8 u16 u32 u64 f32 i8 i16 i32 i64), 10 = float64 is our
 extension (DESIGN 4); all little-endian.
 """
 import struct
+from array import array
 
 from mcu_twin.compat import const
 
@@ -50,8 +51,13 @@ STD_FIELDS = (
     ("STD_VN[m/s]", 5), ("STD_VE[m/s]", 5), ("STD_VD[m/s]", 5),
     ("STD_ROLL[deg]", 5), ("STD_PITCH[deg]", 5), ("STD_YAW[deg]", 5))
 AIDING_FIELDS = (("GPS_COURSE[deg]", 5), ("MAG_HEADING[deg]", 5))
+# the extended layout's last field: a CRC-16 of the whole message up to it ("##;X;" and the content),
+# so that a damaged message is rarely accepted (the mod-256 sum of SPEC 6.1 passes ~1 % of
+# multi-bit damage and does not cover the kind bytes); announced like any field, so a host that
+# does not know it decodes it as a number, and a capture without it has no CRC to check
+CRC_FIELD = ("CRC16[-]", 2)
 THESIS_F64_FIELDS = tuple((n, 10 if n in ("LAT[deg]", "LON[deg]") else t) for n, t in THESIS_FIELDS)
-EXTENDED_FIELDS = THESIS_F64_FIELDS + STD_FIELDS + AIDING_FIELDS
+EXTENDED_FIELDS = THESIS_F64_FIELDS + STD_FIELDS + AIDING_FIELDS + (CRC_FIELD,)
 
 
 def layout_fields(layout, sigmas=True):
@@ -60,12 +66,33 @@ def layout_fields(layout, sigmas=True):
     if layout == "thesis":
         return THESIS_FIELDS
     if layout == "extended":
-        return EXTENDED_FIELDS if sigmas else THESIS_F64_FIELDS + AIDING_FIELDS
+        return EXTENDED_FIELDS if sigmas else THESIS_F64_FIELDS + AIDING_FIELDS + (CRC_FIELD,)
     raise ValueError("unknown output layout %r" % layout)
 
 
 MAX_CONTENT = const(512)      # the info message is 257; a false length claim delays <= 44 ms at 115200
 _MAX_FRAME = MAX_CONTENT + 16
+
+
+def _crc_table():
+    t = array("H", [0] * 256)
+    for i in range(256):
+        c = i << 8
+        for _ in range(8):
+            c = ((c << 1) ^ 0x1021) if c & 0x8000 else (c << 1)
+        t[i] = c & 0xFFFF
+    return t
+
+
+CRC_TABLE = _crc_table()
+
+
+def crc16(buf, start, end, crc=0xFFFF):
+    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection) of ``buf[start:end]``."""
+    t = CRC_TABLE
+    for i in range(start, end):
+        crc = ((crc << 8) & 0xFF00) ^ t[((crc >> 8) ^ buf[i]) & 0xFF]
+    return crc
 
 
 def checksum(buf, start, end):
@@ -110,12 +137,15 @@ class Layout:
                 raise ValueError("unknown type code %d" % t)
         self.fmt = "<" + "".join(TYPES[t][0] for t in self.types)
         self.size = struct.calcsize(self.fmt)
+        self.crc = len(fields) > 0 and fields[-1][0] == CRC_FIELD[0] and fields[-1][1] == CRC_FIELD[1]
+        self.n_values = len(self.names) - (1 if self.crc else 0)       # the values a sender provides
+        self.fmt_values = "<" + "".join(TYPES[t][0] for t in self.types[:self.n_values])
 
     @classmethod
     def from_info(cls, fields):
         """From the decoded fields of an info message: [id, name, n, n codes, n names]."""
         n = int(fields[2])
-        if len(fields) < 3 + 2 * n:
+        if n <= 0 or len(fields) < 3 + 2 * n:
             raise ValueError("info message announces %d fields but carries fewer" % n)
         codes = [int(x) for x in fields[3:3 + n]]
         names = [x.decode() if isinstance(x, bytes) else x for x in fields[3 + n:3 + 2 * n]]
@@ -129,7 +159,8 @@ class Layout:
 
 
 class DataEncoder:
-    """``##`` data messages for one layout into a preallocated buffer (the 100 Hz path)."""
+    """``##`` data messages for one layout into a preallocated buffer (the 100 Hz path); a layout
+    ending in ``CRC_FIELD`` gets its CRC-16 computed here (``values`` are the fields before it)."""
 
     def __init__(self, layout):
         self.layout = layout
@@ -146,10 +177,14 @@ class DataEncoder:
 
     def encode(self, values):
         """Pack ``values`` (one per field, in order); returns the message buffer (valid until next call)."""
-        struct.pack_into(self.layout.fmt, self.buf, self.off, *values)
-        x = self.layout.size + 1
-        self.buf[self.off + x] = checksum(self.buf, self.off, self.off + x)
-        return self.buf
+        lay, buf, off = self.layout, self.buf, self.off
+        struct.pack_into(lay.fmt_values, buf, off, *values)
+        if lay.crc:
+            k = off + lay.size - 2
+            struct.pack_into("<H", buf, k, crc16(buf, 0, k))
+        x = lay.size + 1
+        buf[off + x] = checksum(buf, off, off + x)
+        return buf
 
 
 # decoder states
@@ -173,8 +208,14 @@ class Decoder:
     of the failed candidate are scanned again from the next ``$``/``#`` after
     its start, so an intact message that follows -- or hides inside -- damage
     is never lost (a false length claim delays it by at most MAX_CONTENT
-    bytes; call ``flush()`` at the end of a capture).  Counters: ``text``,
-    ``data``, ``bad``.
+    bytes; call ``flush()`` at the end of a capture).  The re-scan takes message
+    bodies as runs too, and a candidate that fails inside it restarts after its
+    first byte without a copy, so damage costs at most one body copy per false
+    start: the cost stays linear in the input.  ``data_x`` (0: any): the content
+    length a data message must have -- a host sets it from the info message's
+    layout, so a false header fails at its length (the thesis checksum does not
+    cover the kind bytes: ``$$;`` + noise + ``##;`` would pass as data).
+    Counters: ``text``, ``data``, ``bad``.
     """
 
     def __init__(self, on_text=None, on_data=None):
@@ -191,17 +232,23 @@ class Decoder:
         self.text = 0
         self.data = 0
         self.bad = 0
+        self.data_x = 0
 
     def feed(self, data, n=-1):
         """Bytes ``data[0:n]`` (default: all), as they arrive.  A message body -- nothing in it
         can break the candidate -- is taken as one run (a slice copy and a sum) instead of byte
         by byte: the same state, ~10x faster on a capture."""
-        if n < 0:
-            n = len(data)
+        self._scan(data, 0, len(data) if n < 0 else n, False)
+
+    def _scan(self, data, i, n, rescan):
+        """``data[i:n]`` through the state machine, bodies as runs.  ``rescan``: ``data`` is the
+        scratch copy of a failed candidate; one that starts and fails in it restarts after its
+        first byte (its bytes are all there); one still open at its end goes on with the input."""
         mv = memoryview(data)
-        i = 0
+        cand = i
         while i < n:
-            if self.state == _S_BODY:
+            st = self.state
+            if st == _S_BODY:
                 nb = self.nb
                 k = self.x - nb
                 if k > n - i:
@@ -217,7 +264,16 @@ class Decoder:
                 if nb + k == self.x:
                     self.state = _S_CK
                 continue
-            if not self._advance(data[i]):
+            b = data[i]
+            if st == _S_IDLE and (b == 0x24 or b == 0x23):
+                cand = i
+            if not self._advance(b):
+                if rescan:
+                    self.bad += 1
+                    self.state = _S_IDLE
+                    self.nraw = 0
+                    i = cand + 1
+                    continue
                 self._rescan()
             i += 1
 
@@ -226,13 +282,16 @@ class Decoder:
         reference the run-at-once path is tested and benchmarked against."""
         for i in range(len(data) if n < 0 else n):
             if not self._advance(data[i]):
-                self._rescan()
+                self._rescan_bytewise()
 
-    def flush(self):
+    def flush(self, bytewise=False):
         """End of the stream (a capture file): give up the pending candidate and re-scan its bytes."""
         while self.state != _S_IDLE:
             n = self.nraw
-            self._rescan()
+            if bytewise:
+                self._rescan_bytewise()
+            else:
+                self._rescan()
             if self.state != _S_IDLE and self.nraw >= n:
                 break
 
@@ -263,7 +322,8 @@ class Decoder:
             if 0x30 <= b <= 0x39 and self.nb < 4:
                 self.x = self.x * 10 + (b - 0x30)
                 self.nb += 1
-            elif b == 0x3B and self.nb > 0 and 0 < self.x <= MAX_CONTENT:
+            elif (b == 0x3B and self.nb > 0 and 0 < self.x <= MAX_CONTENT
+                  and (self.kind == 0x24 or self.data_x == 0 or self.x == self.data_x)):
                 self.state = _S_BODY
                 self.nb = 0
                 self.ck = 0
@@ -297,6 +357,16 @@ class Decoder:
 
     def _rescan(self):
         """Scan the failed candidate's bytes again, starting after its first byte."""
+        self.bad += 1
+        n = self.nraw
+        sc = self.scratch
+        sc[0:n] = self.raw[0:n]
+        self.state = _S_IDLE
+        self.nraw = 0
+        self._scan(sc, 1, n, True)
+
+    def _rescan_bytewise(self):
+        """``_rescan`` one byte at a time (the reference of ``feed_bytewise``)."""
         self.bad += 1
         n = self.nraw
         sc = self.scratch

@@ -134,6 +134,13 @@ class Mechanisation:
             self.ba[i] += x[IBA + i]
         self.q = qnormalize(qmul(qrot(x[IA], x[IA + 1], x[IA + 2]), self.q))
 
+    def rebase(self, shift_s):
+        """Times counted from an origin ``shift_s`` [s] later: the state's and its history's."""
+        self.t -= shift_s
+        for i in range(self.h_n):
+            j = (self.h_i - 1 - i) % HIST
+            self.h_t[j] -= shift_s
+
     def push_history(self):
         i = self.h_i
         self.h_t[i] = self.t

@@ -21,13 +21,14 @@ class NavOutput:
         self.vals = [0.0] * (30 if sigmas else 21)
         self.vals[0] = 0
 
-    def fill(self, now_us, filt, d, mag_heading_deg):
-        """The values at unit time ``now_us`` [us] from filter ``filt`` and the JSD data ``d``."""
+    def fill(self, up, epoch_ms, filt, d, mag_heading_deg):
+        """The values now -- the unit's run time ``up`` (``uptime.Uptime``), the filter's time being
+        in seconds after ``epoch_ms`` -- from filter ``filt`` and the JSD data ``d``."""
         n = filt.nav
         v = self.vals
         g = d.gyr
-        lat, lon, h, r, p_, y = n.extrapolate(now_us / 1e6 - n.t, (g[0] * DEG, g[1] * DEG, g[2] * DEG))
-        v[0] = now_us // 1000
+        lat, lon, h, r, p_, y = n.extrapolate(up.seconds(epoch_ms) - n.t, (g[0] * DEG, g[1] * DEG, g[2] * DEG))
+        v[0] = up.ms
         v[1], v[2], v[3] = d.acc
         v[4], v[5], v[6] = g
         v[7], v[8], v[9] = d.mag

@@ -14,12 +14,18 @@ frame's values (``link.jsd_data``); ``service(now_us)`` is one pass of the main 
   (``nav.output``, ``link.host_link``).
 * No new CAN time frame for > ``lost_ms``: "Sensor data lost - reset unit"; when data return the
   filter coasts over the gap and "EKF start" is sent again.
+* Time: ``now_us`` is a tick (``compat.ticks_us``: it wraps); the output's time[ms] is the unit's
+  run time since power-up (``uptime``).  The filter's time is in seconds after an epoch
+  (``epoch_ms`` of JSD run time) that moves ``EPOCH_STEP_S`` ahead whenever the filter is
+  ``EPOCH_MOVE_AT_S`` past it, so the times the filter keeps stay small (float32 keeps its
+  resolution in hour-long runs; in double the move is exact).
 * The VCP's ``layout``: "thesis", or "extended" (LAT/LON float64, the filter's standard
   deviations -- only a filter with a covariance has them, so "CF" announces a layout without
   them -- GPS course, magnetic heading); the RS-232 UART always carries the thesis layout.
 """
 import math
 
+from mcu_twin.compat import const, ticks_diff
 from mcu_twin.link import serial_frames as sf
 from mcu_twin.link.host_link import HostLink
 from mcu_twin.link.jsd_data import JsdData
@@ -29,21 +35,26 @@ from mcu_twin.nav.align import Align
 from mcu_twin.nav.cf import ComplementaryFilter
 from mcu_twin.nav.ekf import Ekf
 from mcu_twin.nav.output import NavOutput
+from mcu_twin.uptime import Uptime
 
 DEG = math.pi / 180.0
 G0 = 9.80665
 
-ST_WAITING = 0
-ST_INIT = 1
-ST_RUN = 2
-ST_LOST = 3
+ST_WAITING = const(0)
+ST_INIT = const(1)
+ST_RUN = const(2)
+ST_LOST = const(3)
+EPOCH_STEP_S = 100              # [s]: whole ms (an exact shift)
+EPOCH_MOVE_AT_S = 150.0         # [s]: the shift is exact in double for times in [50, 200] s (Sterbenz)
 
 
 class Jn:
     def __init__(self, ports, declination_deg=3.8, gps_latency_s=0.072, mag_latency_s=0.010,
                  init_s=60.0, mode="ekf", layout="thesis", mag_sigma_deg=0.1, lost_ms=100,
-                 gps_speed_sigma=0.05):
+                 gps_speed_sigma=0.05, power_up_us=0):
         self.p = ports
+        self.up = Uptime(power_up_us)
+        self.epoch_ms = 0
         self.init_s = init_s
         self.lost_ms = lost_ms
         if mode == "ekf":
@@ -77,8 +88,10 @@ class Jn:
 
     # ------------------------------------------------------------------ main loop
     def service(self, now_us):
+        """One pass of the main loop at tick ``now_us`` [us]."""
         self.now_us = now_us
         self.data.now_us = now_us
+        self.up.update(now_us)
         while self.ticks:
             self.ticks -= 1
             self._step(now_us)
@@ -86,7 +99,7 @@ class Jn:
     def _step(self, now_us):
         st = self.state
         d = self.data
-        if st != ST_WAITING and d.last_rx_us >= 0 and now_us - d.last_rx_us > self.lost_ms * 1000:
+        if st != ST_WAITING and d.last_rx_us >= 0 and ticks_diff(now_us, d.last_rx_us) > self.lost_ms * 1000:
             if st != ST_LOST:
                 self.lost_from = st
                 self.state = ST_LOST
@@ -97,7 +110,10 @@ class Jn:
                 self._output(now_us)
             return
         d.new_sample = False
-        t = d.imu_time()
+        t = d.imu_time(self.epoch_ms)
+        if st == ST_RUN and t >= EPOCH_MOVE_AT_S:
+            self._move_epoch()
+            t = d.imu_time(self.epoch_ms)
         if st == ST_WAITING:
             self.state = ST_INIT
             self.init_t0 = t
@@ -132,5 +148,12 @@ class Jn:
         self.state = ST_RUN
         self.host.send_status(self.start_status)
 
+    def _move_epoch(self):
+        """The filter's time origin ``EPOCH_STEP_S`` later: every time the filter keeps moves back."""
+        self.epoch_ms += EPOCH_STEP_S * 1000
+        self.filter.nav.rebase(EPOCH_STEP_S)
+        self.gps.rebase(EPOCH_STEP_S)
+        self.mag.rebase(EPOCH_STEP_S)
+
     def _output(self, now_us):
-        self.host.send_data(self.out.fill(now_us, self.filter, self.data, self.mag.heading_deg))
+        self.host.send_data(self.out.fill(self.up, self.epoch_ms, self.filter, self.data, self.mag.heading_deg))

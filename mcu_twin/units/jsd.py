@@ -38,14 +38,17 @@ from mcu_twin.drivers import ads1282, dsp3100, hmr2300, neo6, nmea
 from mcu_twin.drivers.ads1282 import LSB_V, V_PER_G
 from mcu_twin.dsp import fir, sem, tempcomp
 from mcu_twin.link import can_frames as cf
+from mcu_twin.compat import ticks_diff
 from mcu_twin.link.can_tx import K_STATUS, JsdCanTx
+from mcu_twin.uptime import Uptime
 
 
 class Jsd:
     def __init__(self, ports, sem_acc=sem.THESIS_ACC, sem_gyro=sem.THESIS_GYRO,
                  temp_poly=tempcomp.THESIS_POLY, tau_ref=tempcomp.TAU_REF_DEFAULT,
-                 fir_design="thesis", imu_only=False, boot_wait_us=20000000):
+                 fir_design="thesis", imu_only=False, boot_wait_us=20000000, power_up_us=0):
         self.p = ports
+        self.up = Uptime(power_up_us)
         self.sem_acc, self.sem_gyro = sem_acc, sem_gyro
         self.tau_ref = tau_ref
         self.temp_d = tuple(tempcomp.reexpand(poly, tau_ref) for poly in temp_poly)
@@ -101,15 +104,15 @@ class Jsd:
 
     # ------------------------------------------------------------------ main loop
     def service(self, now_us):
-        """One pass of the main loop at unit time ``now_us`` [us since power-up]."""
+        """One pass of the main loop at tick ``now_us`` [us] (``compat.ticks_us``: it wraps)."""
         self.now_us = now_us
+        now_ms = self.up.update(now_us)         # run time since power-up [ms]: the CAN time stamp
         if not self.booted:
             if self.boot_us < 0:
                 self.boot_us = now_us
-            if now_us - self.boot_us >= self.boot_wait_us:
+            if ticks_diff(now_us, self.boot_us) >= self.boot_wait_us:
                 self.booted = True
             return
-        now_ms = now_us // 1000
         if self.mag is not None and self.mag.state == hmr2300.ST_CONFIG:
             self.mag.poll(now_ms)
         if self.gps is not None and self.gps.state < neo6.G_RUNNING:
@@ -170,7 +173,7 @@ class Jsd:
         y3[2] = g[2].rate_dps
         sem.apply(self.sem_gyro, y3, x, 3)
         if self.dec.push(x):
-            self.tx.send_cycle(self.dec.out, now_us, None if self.mag is None else self.mag.mag_mgauss)
+            self.tx.send_cycle(self.dec.out, self.up.ms, None if self.mag is None else self.mag.mag_mgauss)
 
     def status(self):
         """Sensor failures as the bit mask of ``can_frames.STATUS_*``."""

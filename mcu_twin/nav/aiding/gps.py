@@ -1,6 +1,6 @@
 """GPS aiding: the receiver's position fix at its epoch, and its speed over ground (SPEC 6).
 
-A fix (lossless 0x152/0x153 with the newest altitude) is applied at its epoch -- receipt minus
+A fix (``link.jsd_data``: time, latitude, longitude and altitude of one epoch) is applied at its epoch -- receipt minus
 the receiver's ``latency_s`` (position computed, NMEA sent at 115200 baud, parsed, forwarded) --
 against the filter's position history; the speed over ground of the same epoch against the
 velocity history (above 2 m/s, ``Ekf.update_speed``).  During the initialisation the fixes are
@@ -36,6 +36,10 @@ class GpsAiding:
             return (self.sum[0] / self.n * DEG, self.sum[1] / self.n * DEG, self.sum[2] / self.n,
                     (2.0, 2.0, 5.0))
         return 0.0, 0.0, 0.0, (1e4, 1e4, 1e3)
+
+    def rebase(self, shift_s):
+        if self.t_fix is not None:
+            self.t_fix -= shift_s
 
     def fuse(self, nav, d, t):
         """A new fix and a new speed of ``d`` into the filter ``nav``, whose state is at time ``t``."""

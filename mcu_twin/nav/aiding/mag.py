@@ -28,6 +28,9 @@ class MagAiding:
         self.m = (0.0, 0.0, 0.0)                    # the pending sample [mGauss]
         self.heading_deg = 0.0
 
+    def rebase(self, shift_s):
+        self.t -= shift_s
+
     def fuse(self, nav, d, t):
         """Take a sample of ``d`` (``link.jsd_data.JsdData``) and fuse it once ``nav``'s time (now
         ``t``) has reached its epoch."""
