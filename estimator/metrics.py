@@ -55,6 +55,7 @@ def nees(est, truth, t_from=90.0, prob=0.95):
     the fraction inside the two-sided ``prob`` chi-square band with 9 degrees of freedom.
     """
     vals = []
+    unwrapped = {k: np.unwrap(np.radians(truth[k])) for k in ("yaw_deg", "pitch_deg", "roll_deg")}   # once, not per sample
     for i in range(len(est["t"])):
         t, lat, lon, h = (float(est[k][i]) for k in ("t", "lat", "lon", "h"))
         if t < t_from:
@@ -65,7 +66,7 @@ def nees(est, truth, t_from=90.0, prob=0.95):
               (math.radians(_interp(truth, "lon_deg", t)) - lon) * (rn + h) * math.cos(lat),
               -(_interp(truth, "alt_m", t) - h)]
         dv = [np.interp(t, truth["t"], truth["vel_ned_mps"][:, k]) - v[k] for k in range(3)]
-        eul = [np.interp(t, truth["t"], np.unwrap(np.radians(truth[k]))) for k in ("yaw_deg", "pitch_deg", "roll_deg")]
+        eul = [np.interp(t, truth["t"], unwrapped[k]) for k in ("yaw_deg", "pitch_deg", "roll_deg")]
         c_t = Rotation.from_euler("ZYX", eul).as_matrix()
         c_e = Rotation.from_quat([q[1], q[2], q[3], q[0]]).as_matrix()
         phi = Rotation.from_matrix(c_t @ c_e.T).as_rotvec()

@@ -37,7 +37,7 @@ def save(path, names, records, extra=None):
     mat = {"field_names": np.array(list(names), dtype=object), "units": {}}
     for n in names:
         v, u = var_name(n)
-        mat[v] = arrays[n].astype(float) if v != "time" else arrays[n]
+        mat[v] = arrays[n]                       # float64 already (time: int64), no copy
         mat["units"][v] = u
     if extra:
         mat.update(extra)

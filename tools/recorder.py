@@ -98,17 +98,22 @@ class Recorder:
         self.segments[-1][1] += content              # compact: decoded in bulk by ``arrays``
         self.n_records += 1
 
-    def arrays(self):
-        """The decoded log: field name -> array (every field announced by any info message; NaN
-        where a segment of another layout has no such field), in order."""
-        parts = [np.frombuffer(bytes(buf), dtype=layout_dtype(lay)) for lay, buf in self.segments]
+    def arrays(self, free=False):
+        """The decoded log: field name -> float64 array (a ``time`` field int64), every field
+        announced by any info message (NaN where a segment of another layout has none), in order.
+        ``free``: the recorder's bytes are released (the session is over)."""
+        parts = [np.frombuffer(buf, dtype=layout_dtype(lay)) for lay, buf in self.segments]     # views
         names = []
         for lay, _ in self.segments:
             names += [n for n in lay.names if n not in names]
         out = {}
         for n in names:
-            cols = [p[n] if n in p.dtype.names else np.full(len(p), np.nan) for p in parts]
-            out[n] = np.concatenate(cols) if cols else np.zeros(0)
+            dt = np.int64 if n.startswith("time") else np.float64
+            cols = [p[n].astype(dt) if n in p.dtype.names else np.full(len(p), np.nan) for p in parts]
+            out[n] = cols[0] if len(cols) == 1 else np.concatenate(cols)
+        del parts                                      # the views end: the buffers may grow again
+        if free:
+            self.segments = [[lay, bytearray()] for lay, _ in self.segments[-1:]]
         return out
 
     @property

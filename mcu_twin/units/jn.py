@@ -107,7 +107,7 @@ class Jn:
             return
         if not d.new_sample:
             if st == ST_RUN:
-                self._output(now_us)
+                self._output()
             return
         d.new_sample = False
         t = d.imu_time(self.epoch_ms)
@@ -135,7 +135,7 @@ class Jn:
         f.predict(t, (g[0] * DEG, g[1] * DEG, g[2] * DEG), (a[0] * G0, a[1] * G0, a[2] * G0))
         self.gps.fuse(f, d, t)
         self.mag.fuse(f, d, t)
-        self._output(now_us)
+        self._output()
 
     def _start_filter(self, t):
         lat, lon, h, sig_pos = self.gps.initial_position()
@@ -155,5 +155,5 @@ class Jn:
         self.gps.rebase(EPOCH_STEP_S)
         self.mag.rebase(EPOCH_STEP_S)
 
-    def _output(self, now_us):
+    def _output(self):
         self.host.send_data(self.out.fill(self.up, self.epoch_ms, self.filter, self.data, self.mag.heading_deg))
