@@ -6,8 +6,8 @@ each of DEMO_S, and ``tgins simulate --scenario static --duration 64800 --can-lo
 attached, 18 h).  Prints wall time, real-time factor and the peak resident memory of the process
 and its children (``os.wait4``), and for the demos the size of what they keep by design: the
 decoded log (the data messages as bytes, ``Recorder``), the 100 Hz truth for the report, the NEES
-samples.  Usage: python benchmarks/bench_long_runs.py [DEMO_S ...] [--static S] [--out DIR]
-(default 3600 14400, --static 64800).
+samples.  Usage: python benchmarks/bench_long_runs.py [DEMO_S ... | --no-demos] [--static S] [--out DIR]
+(default 3600 14400, --static 64800; --static 0: none).
 """
 import json
 import os
@@ -40,7 +40,9 @@ def main():
         k = args.index("--out")
         out_top = args[k + 1]
         del args[k:k + 2]
-    demos = [float(a) for a in args] or [3600.0, 14400.0]
+    no_demos = "--no-demos" in args
+    args = [a for a in args if a != "--no-demos"]
+    demos = [] if no_demos else ([float(a) for a in args] or [3600.0, 14400.0])
     out_top = out_top or tempfile.mkdtemp(prefix="tgins-long-")
     print(f"long runs in {out_top}; CPython {sys.version.split()[0]}, {os.cpu_count()} CPUs")
     print(f"{'run':44s} {'exit':>4s} {'wall [s]':>9s} {'x real':>7s} {'peak RSS [MiB]':>15s}  kept by design")

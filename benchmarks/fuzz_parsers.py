@@ -221,12 +221,13 @@ def fuzz_serial(rng, t):
     if rng.random() < 0.2:
         dam = b"##;512;" * rng.randrange(1, 4) + dam
     n0 = rec.n_records
-    rec.feed(junk(rng, 16) + dam)
+    fed = junk(rng, 16) + dam
+    rec.feed(fed)
     accepted = rec.n_records - n0
-    if accepted:
+    if accepted:                   # each must stand intact in what was fed (junk and damage may make one)
         for got in rec.records[n0:]:
             raw = bytes(_ENC.encode(list(got[:_LAYOUT.n_values])))
-            if not (raw in dam and _check_ok(raw)):
+            if not (raw in fed and _check_ok(raw)):
                 t.bad_accepted += 1
     tt = len(rec.texts)
     rec.feed(msgs[1] + status)

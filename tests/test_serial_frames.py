@@ -235,3 +235,14 @@ def test_the_crc_makes_accepted_corrupt_messages_rare():
                 wrong += [g for g in got if g == g] != [w for w in want if w == w]
         out[name] = wrong
     assert out["thesis"] > 50 and out["extended"] == 0, out
+
+
+def test_a_length_with_a_leading_zero_is_no_header():
+    """The sender writes X without leading zeros; ``##;0144;`` is damage (the CRC covers the
+    header as it was sent, so the host would otherwise pass it)."""
+    info, msgs, _ = _extended_stream(random.Random(4), 2)
+    bad = msgs[0].replace(b"##;", b"##;0", 1)
+    rec = Recorder()
+    rec.feed(info + bad + msgs[1])
+    rec.close()
+    assert rec.n_records == 1 and rec.records[0][0] == 10

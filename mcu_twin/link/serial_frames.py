@@ -319,7 +319,7 @@ class Decoder:
             self.x = 0
             self.nb = 0
         elif st == _S_LEN:
-            if 0x30 <= b <= 0x39 and self.nb < 4:
+            if 0x30 <= b <= 0x39 and self.nb < 4 and (self.nb > 0 or b != 0x30):     # X > 0: no leading zero
                 self.x = self.x * 10 + (b - 0x30)
                 self.nb += 1
             elif (b == 0x3B and self.nb > 0 and 0 < self.x <= MAX_CONTENT
