@@ -56,7 +56,7 @@ class Recorder:
         self.segments = []          # [layout, bytearray of the contents of its data messages], in order
         self.n_records = 0
         self.texts = []             # (receipt time, [fields as str]) of text messages
-        self.crc_head = b""
+        self.crc_seed = 0xFFFF      # the CRC-16 of the layout's data header "##;X;" (the same for every message)
         self.skipped = 0            # data messages before an info message, or not of its layout
         self.crc_errors = 0
         self.bad_info = 0
@@ -82,7 +82,7 @@ class Recorder:
                 self.segments.append([lay, bytearray()])
             self.layout = lay
             self.decoder.data_x = lay.size + 1          # a data header of another length is no message
-            self.crc_head = b"##;%d;" % (lay.size + 1)
+            self.crc_seed = binascii.crc_hqx(b"##;%d;" % (lay.size + 1), 0xFFFF)
 
     def _on_data(self, buf, x):
         lay = self.layout
@@ -92,7 +92,7 @@ class Recorder:
         content = bytes(buf[:x])
         if lay.crc:
             k = lay.size - 2
-            if binascii.crc_hqx(content[:k], binascii.crc_hqx(self.crc_head, 0xFFFF)) != content[k] | (content[k + 1] << 8):
+            if binascii.crc_hqx(content[:k], self.crc_seed) != content[k] | (content[k + 1] << 8):
                 self.crc_errors += 1
                 return
         self.segments[-1][1] += content              # compact: decoded in bulk by ``arrays``

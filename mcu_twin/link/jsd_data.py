@@ -93,15 +93,16 @@ class JsdData:
             t = v[0]
             if t == cf.SLOW_GPS_TIME:
                 self._fix_part(FIX_TIME, 0, v[1], False)
-            elif t == cf.SLOW_LAT or t == cf.SLOW_LON:
-                if not self.fix_lossless:          # the thesis' float32 position, without 0x152/0x153
-                    self._fix_part(FIX_LAT if t == cf.SLOW_LAT else FIX_LON, 1 if t == cf.SLOW_LAT else 2, v[1], False)
+            elif t == cf.SLOW_LAT and not self.fix_lossless:    # the thesis' float32 position, where
+                self._fix_part(FIX_LAT, 1, v[1], False)           # no 0x152/0x153 came with this fix
+            elif t == cf.SLOW_LON and not self.fix_lossless:
+                self._fix_part(FIX_LON, 2, v[1], False)
             elif t == cf.SLOW_ALT:
                 self._fix_part(FIX_ALT, 3, v[1], False)
             elif t == cf.SLOW_SPEED:
                 self.gps_speed = v[1]
                 self.speed_new = True
-            elif v[0] == cf.SLOW_COURSE:
+            elif t == cf.SLOW_COURSE:
                 self.gps_course = v[1]
 
     def _fix_part(self, bit, k, value, lossless):
