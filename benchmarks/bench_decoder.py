@@ -30,7 +30,7 @@ def main():
     dur = float(sys.argv[1]) if len(sys.argv) > 1 else 90.0
     rounds = int(sys.argv[2]) if len(sys.argv) > 2 else 3
     sc = scenarios.get("drive")
-    rig = SystemRig(sc, 1, jn_kwargs={"layout": "extended", "declination_deg": sc.mag.declination_deg, "init_s": 5.0})
+    rig = SystemRig(sc, 1, jn_kwargs={"layout": "extended", "init_s": 5.0})
     cap = bytearray()
     rig.connect("vcp", lambda t_ns, data: cap.extend(data))
     rig.run(dur)

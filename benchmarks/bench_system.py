@@ -69,7 +69,7 @@ def _fresh_two(dur, pure):
 def _time_two(dur):
     import scipy.signal  # noqa: F401  (imported before the timing, as in the same-process rows)
     sc = scenarios.get("drive")
-    t, rig = _timed(lambda: _system(dur, {"layout": "extended", "declination_deg": sc.mag.declination_deg}, True))
+    t, rig = _timed(lambda: _system(dur, {"layout": "extended"}, True))
     print(t, hashlib.sha1(bytes(rig.vcp_bytes)).hexdigest())
 
 
@@ -78,7 +78,7 @@ def main():
         return _time_two(float(sys.argv[2]))
     dur = float(sys.argv[1]) if len(sys.argv) > 1 else 120.0
     sc = scenarios.get("drive")
-    kw = {"layout": "extended", "declination_deg": sc.mag.declination_deg}
+    kw = {"layout": "extended"}
     rounds = int(sys.argv[2]) if len(sys.argv) > 2 else 3
     best, all_t = {}, {}
     with tempfile.TemporaryDirectory() as d:

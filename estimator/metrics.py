@@ -46,6 +46,41 @@ def report(log, truth, t_from=90.0):
             "pos_h_max_m": float(h[s].max())}
 
 
+def raw_gps(fix_errors, t_from=90.0):
+    """The receiver's own accuracy: RMSE of its fixes against the antenna's true position, from the
+    (t, dN, dE, dD) errors the world logged (outages excluded: no fix there)."""
+    e = np.asarray(fix_errors, dtype=float).reshape(-1, 4)
+    e = e[e[:, 0] >= t_from]
+    if not len(e):
+        return {}
+    return {"gps_raw_h_rmse_m": float(np.sqrt(np.mean(e[:, 1] ** 2 + e[:, 2] ** 2))),
+            "gps_raw_v_rmse_m": float(np.sqrt(np.mean(e[:, 3] ** 2))), "gps_raw_fixes": int(len(e))}
+
+
+def aiding_report(log, truth, windows, t_from=90.0):
+    """Beside the navigation: the magnetometer-only heading error (its tilt-compensated heading +
+    the unit's declination, MAG_HEADING, against the true yaw), and what a GPS-free window
+    (``windows["tunnel"]`` = (t0, duration)) added: the largest horizontal drift over it from the
+    error at its start, |e(t) - e(t0)|, up to 5 s after it."""
+    out = {}
+    e = nav_errors(log, truth)
+    s = e["t"] >= t_from
+    if "MAG_HEADING[deg]" in log:
+        t = e["t"]
+        ref = np.degrees(np.interp(t, truth["t"], np.unwrap(np.radians(truth["yaw_deg"]))))
+        d = (np.asarray(log["MAG_HEADING[deg]"]) - ref + 180.0) % 360.0 - 180.0
+        out["mag_heading_rmse_deg"] = float(np.sqrt(np.mean(d[s] ** 2)))
+    if windows and "tunnel" in windows:
+        t0, dur = windows["tunnel"]
+        w = (e["t"] >= t0) & (e["t"] <= t0 + dur + 5.0)
+        if w.any() and e["t"][-1] > t0 + dur:
+            i0 = int(np.argmax(w))
+            dn, de = e["n"][w] - e["n"][i0], e["e"][w] - e["e"][i0]
+            out["tunnel_drift_m"] = float(np.hypot(dn, de).max())
+            out["tunnel_entry_error_m"] = float(np.hypot(e["n"][i0], e["e"][i0]))
+    return out
+
+
 def nees(est, truth, t_from=90.0, prob=0.95):
     """NEES of (position, velocity, attitude) errors under the estimator's own 9x9 covariance.
 

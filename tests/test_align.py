@@ -54,7 +54,7 @@ def test_yaw_sources_are_weighted_by_their_variances():
 
 
 def test_alignment_on_the_jsd_twins_can_output():
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     rig = JsdRig(sc, seed=7)
     injected_err = [[] for _ in range(3)]          # every error sample each gyro's model drew
     for i, g in enumerate(rig.world.gyros):

@@ -33,7 +33,7 @@ def test_gyro_frames_match_scalar_encoder_and_hand_frame():
 
 def test_world_gyro_stream_rates_and_content(tmp_path):
     from tools import simulate
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     s = simulate.run(sc, 5.0, 7, str(tmp_path), noise=False, progress=False)
     for i, ax in enumerate("xyz"):
         data, idx = read_stream(str(tmp_path / "streams"), "gyro_" + ax)
@@ -100,7 +100,7 @@ def test_a_planned_series_waits_in_turn_and_is_delivered_at_idle_line_times():
 # ------------------------------------------------------------------ ADS1282
 @pytest.fixture
 def adc_world():
-    w = World(scenarios.get("drive"), seed=3, noise=False)
+    w = World(scenarios.get("ideal"), seed=3, noise=False)
     w.run(1.0)
     return w
 
@@ -171,7 +171,7 @@ def test_the_drdy_word_is_the_output_code_of_its_conversion():
     """The DRDY edge's word (its settled read is written out inline) is value_at's: with noise (so
     that neighbouring conversions differ), on both inputs, before, across and after the settling,
     and past the prepared conversions (the last one held)."""
-    w = World(scenarios.get("drive"), seed=3)
+    w = World(scenarios.get("ideal"), seed=3)
     w.run(1.0)
     adc = w.adcs[2]
     adc.drdy_cb = lambda axis: None
@@ -189,7 +189,7 @@ def test_the_drdy_word_is_the_output_code_of_its_conversion():
 
 
 def test_ads1282_dead_and_stopping():
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     sc.faults.dead_adc = 0
     sc.faults.adc_stops_axis, sc.faults.adc_stops_at_s = 2, 0.5
     w = World(sc, seed=1, noise=False)
@@ -264,7 +264,7 @@ def _split_ubx(data):
 
 def test_gps_baud_detection_ack_and_nmea(tmp_path):
     from tools import simulate
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     sc.override("gps.remembered_baud", 38400)
     s = simulate.run(sc, 8.0, 2, str(tmp_path), progress=False)
     data, idx = read_stream(str(tmp_path / "streams"), "gps")
@@ -289,7 +289,7 @@ def test_gps_baud_detection_ack_and_nmea(tmp_path):
 
 def test_gps_outage_and_nmea_noise(tmp_path):
     from tools import simulate
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     sc.override("gps.outages", [[3.0, 2.0]])
     sc.override("gps.nmea_error_rate", 0.2)
     simulate.run(sc, 8.0, 2, str(tmp_path), progress=False)
@@ -315,7 +315,7 @@ def test_gps_outage_and_nmea_noise(tmp_path):
 
 
 def test_device_wrong_baud_gets_garbage_and_no_ack():
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     w = World(sc, seed=1, noise=False)
     w.gps_rx.set_baud(19200)                       # module remembers 9600
     w.gps_rx.send(0, neo6.CFG_PRT_115200)
@@ -330,7 +330,7 @@ def test_device_wrong_baud_gets_garbage_and_no_ack():
 
 def test_recorded_adc_streams_show_dead_and_stopping_adcs(tmp_path):
     from tools import simulate
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     sc.override("faults.dead_adc", 0)
     sc.override("faults.adc_stops_axis", 2)
     sc.override("faults.adc_stops_at_s", 1.0)

@@ -10,7 +10,8 @@ from mcu_twin.nav import earth
 from mcu_twin.nav import covariance as cov
 from mcu_twin.nav.attitude import heading_of
 from mcu_twin.nav.covariance import IE, N, error_dynamics
-from mcu_twin.nav.ekf import Ekf
+from mcu_twin.nav.ekf import Ekf, EkfParams
+from mcu_twin.config import UnitConfig
 from mcu_twin.nav.mechanisation import IA, IBA, IBG, IP, IV
 
 DEG = math.pi / 180.0
@@ -43,7 +44,7 @@ def test_error_dynamics_match_finite_differences(seed):
     vdot0, cdot0, wie, wen = _nominal_rates(lat, h, v, C, w_meas, f_meas, bg, ba)
     F = array("f", [0.0] * (N * N))
     rows = tuple(tuple(r) for r in C)
-    error_dynamics(F, rows, tuple(C @ (f_meas - ba)), tuple(wie + wen), tuple(2 * wie + wen), 100.0)
+    error_dynamics(F, rows, tuple(C @ (f_meas - ba)), tuple(wie + wen), tuple(2 * wie + wen), 100.0, 300.0)
     F = np.array(F, dtype=float).reshape(N, N)
     dt = 1e-4
     for col, eps in [(IV + k, 1e-2) for k in range(3)] + [(IA + k, 1e-5) for k in range(3)] + \
@@ -73,7 +74,7 @@ def _orth(M):
 
 
 def test_scalar_joseph_update_equals_the_matrix_form():
-    e = Ekf()
+    e = Ekf(EkfParams(UnitConfig()))
     rng = np.random.default_rng(3)
     A = rng.normal(0, 1, (N, N))
     P0 = A @ A.T + N * np.eye(N)
@@ -95,18 +96,18 @@ def test_scalar_joseph_update_equals_the_matrix_form():
 
 
 def test_gating_rejects_an_outlier():
-    e = Ekf()
+    e = Ekf(EkfParams(UnitConfig()))
     for i in range(N):
         e.P[i * N + i] = 1.0
-    assert not e._scalar(100.0, (IP,), (1.0,), 1.0) and e.rejected == 1
+    assert not e._scalar(100.0, (IP,), (1.0,), 1.0, 0) and e.rejected == 1
     assert all(x == 0.0 for x in e.x)
     assert not cov.scalar_update(e.P, e.x, e.ph, e.k, 5.01, (IP,), (1.0,), 0.0, 5.0)     # just past 5 sigma
     assert cov.scalar_update(e.P, e.x, e.ph, e.k, 4.99, (IP,), (1.0,), 0.0, 5.0) and e.x[IP] != 0.0
 
 
 def test_ekf_in_micropython(micropython):
-    code = ("from mcu_twin.nav.ekf import Ekf\nimport math\ne = Ekf()\n"
-            "e.init(0.0, 0.874, 0.2517, 300.0, 0.0, 0.0, 2.27, (0.0, 0.0, 0.0), (2.0, 2.0, 5.0), 0.05, (1e-3, 1e-3, 1e-2), 1e-6, 1e-3)\n"
+    code = ("from mcu_twin.nav.ekf import Ekf, EkfParams\nfrom mcu_twin.config import UnitConfig\nimport math\ne = Ekf(EkfParams(UnitConfig()))\n"
+            "e.init(0.0, 0.874, 0.2517, 300.0, 0.0, 0.0, 2.27, (0.0, 0.0, 0.0), (2.0, 2.0, 5.0), 0.05, (1e-3, 1e-3, 1e-2))\n"
             "for k in range(1, 101):\n    e.predict(k * 0.01, (0.0, 0.0, 0.01), (0.1, 0.0, -9.81))\n"
             "e.update_gps(0.95, 0.874 + 1e-7, 0.2517, 300.5)\n"
             "print('%.10f %.10f %.6f %.8f' % (e.nav.lat, e.nav.lon, e.nav.h, e.P[0]))")
@@ -123,16 +124,16 @@ def test_ekf_in_micropython(micropython):
 def test_magnetometer_jacobian_includes_the_tilt_coupling():
     """Level, heading 0, field inclined 66.5 deg: a roll error moves the tilt-compensated heading by
     ~tan(I) times it (the field's vertical part leaks into east), which H must contain."""
-    e = Ekf()
-    e.init(0.0, 0.87, 0.25, 300.0, 0.0, 0.0, 0.0, (0.0, 0.0, 0.0), 1.0, 0.1, (1e-3, 1e-3, 1e-3), 1e-6, 1e-3)
+    e = Ekf(EkfParams(UnitConfig()))
+    e.init(0.0, 0.87, 0.25, 300.0, 0.0, 0.0, 0.0, (0.0, 0.0, 0.0), 1.0, 0.1, (1e-3, 1e-3, 1e-3))
     inc = 66.5 * DEG
     m_b = (200.0, 0.0, 200.0 * math.tan(inc))
     captured = {}
     inner = e._scalar
 
-    def spy(z, hidx, hval, r):
+    def spy(z, hidx, hval, r, src):
         captured["h"] = dict(zip(hidx, hval))
-        return inner(z, hidx, hval, r)
+        return inner(z, hidx, hval, r, src)
     e._scalar = spy
     e.update_mag(m_b, 0.0, 0.01)
     h = captured["h"]
@@ -144,8 +145,8 @@ def test_magnetometer_jacobian_includes_the_tilt_coupling():
 
 def _yaw_after_ramp(rate_of_t):
     """Yaw [rad] after 1 s of 100 Hz point samples of a body z rate (level, at rest, 50 deg N)."""
-    e = Ekf()
-    e.init(0.0, 50.0 * DEG, 14.0 * DEG, 300.0, 0.0, 0.0, 0.0, [0.0] * 3, 1.0, 0.05, (1e-4,) * 3, 1e-6, 1e-3)
+    e = Ekf(EkfParams(UnitConfig()))
+    e.init(0.0, 50.0 * DEG, 14.0 * DEG, 300.0, 0.0, 0.0, 0.0, [0.0] * 3, 1.0, 0.05, (1e-4,) * 3)
     f = (0.0, 0.0, -earth.gravity(50.0 * DEG, 300.0))
     for k in range(0, 101):
         t = k / 100.0
@@ -159,3 +160,33 @@ def test_attitude_integration_has_no_half_sample_lead():
     time-tag error: in a turn that is twice the yaw sigma and broke the NEES bar)."""
     yaw = _yaw_after_ramp(lambda t: 0.1 * t) - _yaw_after_ramp(lambda t: 0.0)
     assert abs(yaw - 0.05) < 2e-6, yaw
+
+
+def test_car_constraint_jacobian_matches_finite_differences():
+    """measurements.nhc: H on velocity, attitude and mounting against the vehicle-frame velocity
+    recomputed for a perturbed true state (C_true = (I + [phi x]) C, mu_true = mu + d_mu)."""
+    from mcu_twin.nav import measurements
+    from mcu_twin.nav.attitude import quat_from_euler
+    from mcu_twin.nav.covariance import IBM
+    from mcu_twin.nav.mechanisation import Mechanisation
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        nav = Mechanisation()
+        nav.q = quat_from_euler(*rng.uniform([-0.1, -0.1, -3], [0.1, 0.1, 3]))
+        nav.v = list(rng.normal(0, 8, 3))
+        mount = list(rng.normal(0, 0.01, 2))
+
+        def v_vehicle(C, v, mu):
+            vb = C.T @ v
+            return vb - np.cross([0.0, mu[0], mu[1]], vb)
+        C = Rotation.from_quat([nav.q[1], nav.q[2], nav.q[3], nav.q[0]]).as_matrix()
+        for k in (1, 2):
+            z, hidx, hval = measurements.nhc(nav, mount, k)
+            assert abs(z + v_vehicle(C, np.array(nav.v), mount)[k]) < 1e-9
+            dx = np.zeros(N)
+            dx[IV:IV + 3], dx[IA:IA + 3], dx[IBM:IBM + 2] = rng.normal(0, 1e-3, 3), rng.normal(0, 1e-5, 3), rng.normal(0, 1e-5, 2)
+            phi = dx[IA:IA + 3]
+            Ct = (np.eye(3) + np.array([[0, -phi[2], phi[1]], [phi[2], 0, -phi[0]], [-phi[1], phi[0], 0]])) @ C
+            true = v_vehicle(Ct, np.array(nav.v) + dx[IV:IV + 3], np.array(mount) + dx[IBM:IBM + 2])[k]
+            lin = -z + sum(h * dx[i] for i, h in zip(hidx, hval))
+            assert abs(true - lin) < 2e-7, (k, true, lin)

@@ -7,6 +7,8 @@ import sys
 import numpy as np
 import pytest
 
+from hil.rigs.system import IDEAL_UNIT_CONFIG, unit_config_default
+
 from estimator import metrics
 from hil.replay import jn as mpy_jn, jsd as mpy_jsd
 from hil.rigs.system import SystemRig
@@ -33,7 +35,7 @@ def _request(rig, msg_id, port="vcp"):
 
 
 def test_status_sequence_info_and_requests():
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     rig = SystemRig(sc, seed=2, jn_kwargs={"init_s": 5.0, "layout": "extended"})
     rec, _ = _host(rig)
     uart, uart_raw = _host(rig, "uart")
@@ -56,7 +58,7 @@ def test_jsd_side_in_a_second_process_gives_the_same_bytes():
     """parallel=True (the world's open-loop half produced in this process, its events and the JSD
     in a forked one, CAN frames streamed back per chunk) against one process: the same VCP bytes,
     decoded records and truth, also across a resumed run with a host request."""
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     got = []
     for parallel in (False, True):
         rig = SystemRig(sc, seed=2, jn_kwargs={"init_s": 5.0, "layout": "extended"}, parallel=parallel)
@@ -77,7 +79,7 @@ def test_jsd_side_in_a_second_process_gives_the_same_bytes():
 
 def test_the_output_does_not_depend_on_the_chunk_length():
     """The JN catches up after every world chunk; 2 s (the default) and 7 s chunks give the same bytes."""
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     out = []
     for chunk_s in (2.0, 7.0):
         rig = SystemRig(sc, seed=3, jn_kwargs={"init_s": 5.0}, parallel=False)
@@ -90,7 +92,7 @@ def test_the_output_does_not_depend_on_the_chunk_length():
 
 
 def test_sensor_data_lost_and_recovery():
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     rig = SystemRig(sc, seed=2, jn_kwargs={"init_s": 3.0}, jsd_kwargs={"can_faults": ((6.0, 0.5),)})
     rec, _ = _host(rig)
     rig.run(9.0)
@@ -101,39 +103,43 @@ def test_sensor_data_lost_and_recovery():
     assert 6.1e9 <= t_lost <= 6.13e9                    # > 100 ms without data, reported on the next tick
 
 
+IDEAL_UNIT = unit_config_default(IDEAL_UNIT_CONFIG)     # the ideal world's vehicle: antenna at the IMU
+
+
 @pytest.fixture(scope="module")
 def drives():
     out = {}
     for seed in (1, 3):
-        sc = scenarios.get("drive")
-        rig = SystemRig(sc, seed, jn_kwargs={"layout": "extended"})
+        sc = scenarios.get("ideal")
+        rig = SystemRig(sc, seed, jn_kwargs={"layout": "extended"}, unit_config=IDEAL_UNIT)
         rec, _ = _host(rig)
         tr = TruthRecorder(100)
         rig.world.observers.append(tr)
         rig.run(sc.default_duration_s)
         truth = tr.arrays()
         log = matlog.log_arrays(rec.layout.names, rec.records)
-        out[seed] = (metrics.report(log, truth), metrics.nees(rig.probe.arrays(), truth)[1])
+        vals, frac, (lo, hi) = metrics.nees(rig.probe.arrays(), truth)
+        out[seed] = (metrics.report(log, truth), frac, float(np.mean(vals > hi)))
     return out
 
 
 @pytest.mark.parametrize("seed", [1, 3])
-def test_accuracy_bars_on_the_default_drive(drives, seed):
-    rep, nees_frac = drives[seed]
+def test_accuracy_bars_in_the_ideal_world(drives, seed):
+    """The ideal world is easier than the unit configuration says a real unit is (its GPS error
+    mostly fast, its calibration exact): the filter must meet the bars and never claim more than
+    it has -- epochs above the NEES band at most 5 % -- but may be cautious (below the band)."""
+    rep, nees_frac, above = drives[seed]
     assert rep["pos_h_rmse_m"] <= 1.0, rep
     assert rep["yaw_rmse_deg"] <= 0.3, rep
     assert rep["roll_rmse_deg"] <= 0.05 and rep["pitch_rmse_deg"] <= 0.05, rep
-    # the filter knows how good it is: NEES inside the 95 % chi-square band for >= 90 % of epochs
-    # (seeds 1-5 measured 0.93-0.97; a 5 ms time-tag error in the attitude, as the rectangle rule
-    # made before the trapezoid, gives 0.86)
-    assert nees_frac >= 0.9, nees_frac
+    assert above <= 0.05, (above, nees_frac)
 
 
 def test_a_30_s_gps_outage_adds_at_most_3_m():
     worst = {}
-    for name in ("drive", "outage"):
+    for name in ("ideal", "outage"):
         sc = scenarios.get(name)
-        rig = SystemRig(sc, 1, jn_kwargs={"layout": "extended"})
+        rig = SystemRig(sc, 1, jn_kwargs={"layout": "extended"}, unit_config=IDEAL_UNIT)
         rec, _ = _host(rig)
         tr = TruthRecorder(100)
         rig.world.observers.append(tr)
@@ -142,13 +148,13 @@ def test_a_30_s_gps_outage_adds_at_most_3_m():
         w = (e["t"] >= 400.0) & (e["t"] <= 440.0)
         worst[name] = float(np.hypot(e["n"], e["e"])[w].max())
     assert sc.gps.outages == ((400.0, 30.0),)
-    assert worst["outage"] - worst["drive"] <= 3.0, worst
-    assert worst["outage"] > worst["drive"]               # the outage did degrade something
+    assert worst["outage"] - worst["ideal"] <= 3.0, worst
+    assert worst["outage"] > worst["ideal"]               # the outage did degrade something
 
 
 def test_complementary_filter_mode():
-    sc = scenarios.get("drive")
-    rig = SystemRig(sc, 2, jn_kwargs={"mode": "cf", "layout": "extended"})
+    sc = scenarios.get("ideal")
+    rig = SystemRig(sc, 2, jn_kwargs={"mode": "cf", "layout": "extended"}, unit_config=IDEAL_UNIT)
     rec, _ = _host(rig)
     tr = TruthRecorder(100)
     rig.world.observers.append(tr)
@@ -192,8 +198,8 @@ def test_demo_bad_input(tmp_path, capsys):
 
 
 def test_both_units_in_micropython_on_90_s(tmp_path):
-    sc = scenarios.get("drive")
-    kw = {"layout": "extended", "declination_deg": sc.mag.declination_deg}
+    sc = scenarios.get("ideal")
+    kw = {"layout": "extended"}
     rig = SystemRig(sc, 4, jn_kwargs=kw, record_hal=True)
     rig.run(90.0)
     a = mpy_jsd.replay(rig.jsd, str(tmp_path / "jsd.bin"))
@@ -230,7 +236,7 @@ def test_output_comparison_is_float32_rounding_at_the_field_scale():
 
 def test_a_failing_jsd_side_process_is_reported_not_hung():
     """The JSD side raises in the forked process: the JN side gets its traceback as an error."""
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     rig = SystemRig(sc, seed=2, jn_kwargs={"init_s": 5.0}, parallel=True)
     unit, calls = rig.jsd.unit, [0]
     inner = unit._on_tick
@@ -249,10 +255,26 @@ def test_a_failing_jsd_side_process_is_reported_not_hung():
 def test_an_interpreter_whose_jsd_side_failed_still_exits():
     """Chunks queued for a JSD side that died are dropped at exit, not waited for (it used to hang)."""
     code = ("from hil.world import scenarios\nfrom hil.rigs.system import SystemRig\n"
-            "rig = SystemRig(scenarios.get('drive'), seed=2, jn_kwargs={'init_s': 5.0}, parallel=True)\n"
+            "rig = SystemRig(scenarios.get('ideal'), seed=2, jn_kwargs={'init_s': 5.0}, parallel=True)\n"
             "def boom(now_us):\n    raise ZeroDivisionError('injected')\n"
             "rig.jsd.unit._on_tick = boom\n"
             "try:\n    rig.run(30.0)\nexcept RuntimeError as e:\n    print('failed', 'injected' in str(e))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
                          cwd=os.path.join(os.path.dirname(__file__), ".."))
     assert out.returncode == 0 and out.stdout.split() == ["failed", "True"], out.stdout + out.stderr
+
+
+def test_the_realistic_default_drive_meets_the_issue_12_bars(tmp_path):
+    """The default drive (the realistic world, 1779 s, seed 5: one unit; seeds 1-5 in
+    benchmarks/accuracy_drive.py): the navigation beats the magnetometer's heading and the raw
+    GPS fixes, the tunnel costs at most 5 m, and the filter is consistent."""
+    from tools import demo
+    rep = demo.run(scenarios.get("drive"), scenarios.get("drive").default_duration_s, 5, str(tmp_path),
+                   progress=False, plot=False)
+    assert rep["yaw_rmse_deg"] <= 0.3 and rep["yaw_rmse_deg"] < rep["mag_heading_rmse_deg"] / 5, rep
+    assert rep["roll_rmse_deg"] <= 0.05 and rep["pitch_rmse_deg"] <= 0.05, rep
+    assert rep["pos_h_over_gps_raw"] <= 0.8, rep
+    assert rep["tunnel_drift_m"] <= 5.0, rep
+    assert rep["nees_in_bounds_frac"] >= 0.9, rep
+    assert rep["zupt_updates"] > 0 and rep["nhc_updates"] > 0           # the stops and the car's constraint were used
+    assert set(rep["rejected_by_source"]) == {"gps", "velocity", "mag", "zupt", "nhc"}

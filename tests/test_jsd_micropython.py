@@ -13,7 +13,7 @@ from tools import cli
 
 @pytest.fixture(scope="module")
 def rig20():
-    r = JsdRig(scenarios.get("drive"), seed=4, record_hal=True)
+    r = JsdRig(scenarios.get("ideal"), seed=4, record_hal=True)
     r.run(20.0)
     return r
 

@@ -98,7 +98,7 @@ def _reference(sc, ins, gyro_periods, t_end):
 
 @pytest.fixture(scope="module")
 def no_noise_run():
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     sc.thermal.t_start_c = sc.thermal.t_steady_c          # "after warm-up": no thermal transient
     rig = JsdRig(sc, seed=3, noise=False)
     ins = _Instrumented(rig)
@@ -159,7 +159,7 @@ def _run_against_reference(unit_kwargs=None, noise=False, seconds=40.0, over=Non
     With ``noise`` the reference is built from the raw values the sensor models produced
     (true value + injected error, before quantisation): the residual vs. truth is then
     exactly what the error model injected, seen through the firmware's SEM."""
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     sc.thermal.t_start_c = sc.thermal.t_steady_c
     for k, v in (over or {}).items():
         sc.override(k, v)
@@ -223,7 +223,7 @@ def test_with_noise_the_residual_is_what_the_error_model_injected():
 
 # ------------------------------------------------------------------ faults
 def test_gyro_checksum_errors_are_counted_and_skipped():
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     sc.faults.gyro_checksum_error_rate = 0.01
     rig = JsdRig(sc, seed=2)
     rig.run(10.0)
@@ -234,7 +234,7 @@ def test_gyro_checksum_errors_are_counted_and_skipped():
 
 
 def test_dead_adc_is_reported_and_the_other_axes_flow():
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     sc.faults.dead_adc = 0
     rig = JsdRig(sc, seed=2)
     rig.run(8.0)
@@ -249,7 +249,7 @@ def test_dead_adc_is_reported_and_the_other_axes_flow():
 
 
 def test_adc_that_stops_is_reinitialised_within_32_ms():
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     sc.faults.adc_stops_axis, sc.faults.adc_stops_at_s = 1, 4.0
     rig = JsdRig(sc, seed=2)
     times = []
@@ -264,7 +264,7 @@ def test_adc_that_stops_is_reinitialised_within_32_ms():
 
 
 def test_can_bus_off_stops_sending_and_recovers():
-    rig = JsdRig(scenarios.get("drive"), seed=2, can_faults=((5.0, 1.0),))
+    rig = JsdRig(scenarios.get("ideal"), seed=2, can_faults=((5.0, 1.0),))
     rig.run(9.0)
     u = rig.unit
     t = np.array([f[0] for f in _frames(rig, cf.ID_ACC_XY)])
@@ -276,7 +276,7 @@ def test_can_bus_off_stops_sending_and_recovers():
 
 
 def test_imu_only_mode_sends_inertial_frames_only():
-    rig = JsdRig(scenarios.get("drive"), seed=2, imu_only=True)
+    rig = JsdRig(scenarios.get("ideal"), seed=2, imu_only=True)
     rig.run(4.0)
     ids = {i for _, i, _ in rig.can.sent}
     assert {cf.ID_ACC_XY, cf.ID_ACC_Z_GYR_X, cf.ID_GYR_YZ, cf.ID_TIME, cf.ID_SLOW} <= ids
@@ -295,9 +295,9 @@ def test_parameters_file_replaces_the_thesis_constants(tmp_path):
                              "fir": "kaiser_b3"}))
     kw = twin_params.load(str(p))
     assert kw["sem_acc"][1][2] == b[2] + 0.001 and kw["fir_design"] == "kaiser_b3"
-    base = JsdRig(scenarios.get("drive"), seed=1, noise=False)
+    base = JsdRig(scenarios.get("ideal"), seed=1, noise=False)
     base.run(3.0)
-    mod = JsdRig(scenarios.get("drive"), seed=1, noise=False, unit_kwargs=kw)
+    mod = JsdRig(scenarios.get("ideal"), seed=1, noise=False, unit_kwargs=kw)
     mod.run(3.0)
     za = _can_samples(base)[-20:, 2]
     zb = _can_samples(mod)[-20:, 2]

@@ -6,23 +6,27 @@ History: the house refactor (issue 10, a103c8d) kept every byte of 1077538 (the 
 the CAN log, the report; the UART capture gained the first status message the old demo missed).
 Issue 11 changed the demo's bytes on purpose -- GPS fixes applied with their own altitude (the
 vertical RMSE of this run 0.479 -> 0.415 m), a CRC-16 field closing the extended layout (2 bytes
-a message) -- and left the measurement unit's CAN output as it was."""
+a message) -- and left the measurement unit's CAN output as it was.  Issue 12 changed the demo on
+purpose: the default drive is the realistic world (another route, the unit's errors drawn), the
+navigation unit takes the unit configuration and runs the 21-state filter with GPS velocity,
+standstill and the car's constraint; the ideal world's CAN output (``--scenario ideal``) is still
+exactly 1077538's."""
 import hashlib
 import json
 
 from tools import cli
 
 # tgins demo --duration 100 --no-plots (seed 1, two processes)
-DEMO_CAPTURE = "769eeaebcea430f2353aec11fdd29a3d3ef1f7d67435b453caae266d9b4d4c2c"
-DEMO_UART = "7cc01f3cf8759150bb4a19997b2a8434bb4e856f76c5197eb710db4cee1b947e"
+DEMO_CAPTURE = "9b88474ffd680ddad85a3caa730df5fefe4a058ebb17c88aa6a842e5a9ee2412"
+DEMO_UART = "0448112393b652bf9a91a10169597686394992e9a4d4d221ec4993f258bb6b82"
 DEMO_REPORT = {
-    "pos_h_rmse_m": 0.21612871286335583, "pos_v_rmse_m": 0.4149968245420974, "vel_rmse_mps": 0.0702327238615707,
-    "roll_rmse_deg": 0.010490606222112264, "pitch_rmse_deg": 0.0027672815909290647,
-    "yaw_rmse_deg": 0.008667028239000587, "pos_h_max_m": 0.4418585752675357, "nees_in_bounds_frac": 1.0,
-    "data_messages": 3946, "gps_updates": 198, "heading_updates": 395, "speed_updates": 189,
-    "rejected_updates": 0, "decoder_bad": 0, "capture_bytes": 576658,
+    "pos_h_rmse_m": 0.9497236772314236, "pos_v_rmse_m": 1.753520931978959, "vel_rmse_mps": 0.025527895433529093,
+    "roll_rmse_deg": 0.016358437888114724, "pitch_rmse_deg": 0.016595211782878212,
+    "yaw_rmse_deg": 0.14389813803013324, "pos_h_max_m": 1.197179846508758, "nees_in_bounds_frac": 1.0,
+    "data_messages": 3946, "gps_updates": 198, "heading_updates": 395, "speed_updates": 188, "zupt_updates": 0,
+    "nhc_updates": 370, "rejected_updates": 0, "decoder_bad": 0, "capture_bytes": 576658,
     "status_messages": ["Waiting for data of sensors", "Start init 60 second", "EKF start"]}
-# tgins simulate --no-noise --duration 30 --seed 5 --can-log can.log: as at 1077538
+# tgins simulate --scenario ideal --no-noise --duration 30 --seed 5 --can-log can.log: as at 1077538
 SIM_CAN_LOG = "d43188e3b7d30f6deb8a504f2f197b219b168ce2ca540f29d30d0aa3062e567f"
 
 
@@ -41,6 +45,6 @@ def test_demo_writes_the_recorded_bytes_and_report(tmp_path, capsys):
 
 def test_simulate_no_noise_can_log_is_the_same_as_before(tmp_path, capsys):
     out = tmp_path / "sim"
-    assert cli.main(["simulate", "--no-noise", "--duration", "30", "--seed", "5", "--quiet",
+    assert cli.main(["simulate", "--scenario", "ideal", "--no-noise", "--duration", "30", "--seed", "5", "--quiet",
                      "--can-log", str(out / "can.log"), "--out", str(out)]) == 0
     assert _sha(out / "can.log") == SIM_CAN_LOG

@@ -32,7 +32,7 @@ def test_gyro_parser_frames_checksums_and_junk():
 
 
 def test_gyro_parser_on_the_world_with_checksum_faults():
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     sc.faults.gyro_checksum_error_rate = 0.01
     w = World(sc, seed=4, noise=False, gyro_mode="deliver")
     parsers = [dsp3100.GyroParser() for _ in range(3)]
@@ -47,7 +47,7 @@ def test_gyro_parser_on_the_world_with_checksum_faults():
 
 def _world(seed, over):
     """The drive scenario with dotted-name overrides, random errors off."""
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     for k, v in over.items():
         sc.override(k, v)
     return World(sc, seed=seed, noise=False)

@@ -13,7 +13,7 @@ from mcu_twin.uptime import Uptime
 def _run(period, offset_us, seconds=100.0):
     compat.set_ticks_period(period)
     try:
-        rig = SystemRig(scenarios.get("drive"), seed=2, jn_kwargs={"layout": "extended", "init_s": 20.0},
+        rig = SystemRig(scenarios.get("ideal"), seed=2, jn_kwargs={"layout": "extended", "init_s": 20.0},
                         tick_offset_us=offset_us)
         vcp = bytearray()
         rig.connect("vcp", lambda t, d: vcp.extend(d))

@@ -19,7 +19,7 @@ class _W:
 
 @pytest.fixture(scope="module")
 def drive_truth(tmp_path_factory):
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     tr = sc.trajectory()
     rec = TruthRecorder(100)
     for ch in tr.chunks(tr.duration):
@@ -91,7 +91,7 @@ def test_turn_segment_turns_by_its_angle():
 
 
 def test_chunking_does_not_change_truth():
-    sc = scenarios.get("drive")
+    sc = scenarios.get("ideal")
     tr = sc.trajectory()
     a = list(tr.chunks(120.0, chunk_s=10.0))
     b = list(tr.chunks(120.0, chunk_s=7.0))

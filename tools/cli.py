@@ -114,17 +114,56 @@ def cmd_simulate(a):
     return 0
 
 
+# the scenarios on the ideal world's vehicle (antenna at the IMU) default to its configuration
+IDEAL_VEHICLE_SCENARIOS = ("ideal", "outage", "faults")
+
+
+def _unit_config(path, scenario=None):
+    """The navigation unit's configuration file (default: the shipped config/unit.json, or
+    config/unit_ideal.json for a scenario on the ideal world's vehicle)."""
+    from mcu_twin import config
+    from hil.rigs.system import DEFAULT_UNIT_CONFIG, IDEAL_UNIT_CONFIG
+    path = path or (IDEAL_UNIT_CONFIG if scenario in IDEAL_VEHICLE_SCENARIOS else DEFAULT_UNIT_CONFIG)
+    try:
+        return config.load(path)
+    except OSError as e:
+        raise CliError(f"--unit-config: cannot read {path!r}: {e.strerror or e}")
+    except ValueError as e:                     # bad JSON (json.JSONDecodeError is one) or a bad key
+        raise CliError(f"--unit-config {path}: {str(e).splitlines()[0]}")
+
+
 def cmd_demo(a):
     sc, duration = _scenario_args(a)           # bad input is told before the heavy imports
     if a.mavlink:
         raise CliError("--mavlink: the MAVLink publisher is not built yet (ROADMAP: mavlink_out)")
+    cfg = _unit_config(a.unit_config, a.scenario)
     out = _out_dir(a.out)
     from tools import demo
     rep = demo.run(sc, duration, a.seed, out, progress=not a.quiet, mode=a.mode,
-                   mcu_runtime=a.mcu_runtime, plot=not a.no_plots, processes=a.processes)
+                   mcu_runtime=a.mcu_runtime, plot=not a.no_plots, processes=a.processes, unit_config=cfg)
     demo.print_summary(rep, sys.stdout)
     print(f"wrote {out}/capture.bin, {out}/{rep['log']}, {out}/truth.mat, {out}/report.json"
           + ("" if a.no_plots else ", track.png, errors.png, headings.png"))
+    return 0
+
+
+def cmd_unit_config(a):
+    from tools import unit_config
+    from hil.rigs.system import DEFAULT_UNIT_CONFIG
+    if not (-90.0 <= a.lat <= 90.0 and -180.0 <= a.lon <= 360.0 and -500.0 <= a.alt <= 10000.0):
+        raise CliError("--lat/--lon/--alt out of range (-90..90 deg, -180..360 deg, -500..10000 m)")
+    try:
+        date = unit_config.parse_date(a.date)
+    except ValueError:
+        raise CliError(f"--date {a.date!r}: need YYYY-MM-DD")
+    _out_dir(os.path.dirname(os.path.abspath(a.out)))
+    base = a.base or DEFAULT_UNIT_CONFIG
+    _unit_config(base)
+    try:
+        d = unit_config.write(base, a.out, a.lat, a.lon, a.alt, date)
+    except ValueError as e:
+        raise CliError(str(e))
+    print(f"declination {d['site']['declination_deg']:.4f} deg ({d['sources']['site.declination_deg']}); wrote {a.out}")
     return 0
 
 
@@ -188,10 +227,21 @@ def build_parser():
     d.add_argument("--processes", type=int, default=2, choices=[1, 2],
                    help="2 (default): the world's events and the JSD in a second process, identical output "
                         "(1 with --mcu-runtime micropython)")
+    d.add_argument("--unit-config", default=None, metavar="UNIT.json",
+                   help="the navigation unit's configuration (default: config/unit.json; config/unit_ideal.json for "
+                        "ideal, outage, faults; 'tgins unit-config' writes one)")
     d.add_argument("--no-plots", action="store_true")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
     d.add_argument("--pure-python", action="store_true", help=_PURE_HELP)
     d.set_defaults(func=cmd_demo)
+    u = sub.add_parser("unit-config", help="write a unit configuration with the site's WMM declination")
+    u.add_argument("--lat", type=float, required=True, help="site latitude [deg]")
+    u.add_argument("--lon", type=float, required=True, help="site longitude [deg]")
+    u.add_argument("--alt", type=float, default=0.0, help="site height [m]")
+    u.add_argument("--date", required=True, help="date of the drive, YYYY-MM-DD")
+    u.add_argument("--base", default=None, metavar="UNIT.json", help="start from this configuration (default: the shipped one)")
+    u.add_argument("--out", required=True, metavar="UNIT.json")
+    u.set_defaults(func=cmd_unit_config)
     c = sub.add_parser("compile", help="compile the simulation's hot modules with Cython (same sources, ~1.4x faster)")
     c.add_argument("--status", action="store_true", help="list which modules have a compiled copy of their current source")
     c.add_argument("--jobs", type=int, default=None, help="parallel compiler jobs (default: CPUs)")

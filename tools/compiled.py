@@ -42,7 +42,8 @@ HOT_MODULES = (
     "mcu_twin.link.can_tx",
     "mcu_twin.nav.earth", "mcu_twin.nav.attitude", "mcu_twin.nav.align", "mcu_twin.nav.mechanisation",
     "mcu_twin.nav.covariance", "mcu_twin.nav.ekf", "mcu_twin.nav.cf", "mcu_twin.nav.output",
-    "mcu_twin.nav.aiding.gps", "mcu_twin.nav.aiding.mag",
+    "mcu_twin.nav.aiding.gps", "mcu_twin.nav.aiding.mag", "mcu_twin.nav.aiding.zupt", "mcu_twin.nav.aiding.nhc",
+    "mcu_twin.nav.measurements",
     "mcu_twin.units.jsd", "mcu_twin.units.jn",
 )
 
@@ -66,6 +67,8 @@ TYPED_CLASSES = {
     "mcu_twin.nav.output": ("NavOutput",),
     "mcu_twin.nav.aiding.gps": ("GpsAiding",),
     "mcu_twin.nav.aiding.mag": ("MagAiding",),
+    "mcu_twin.nav.aiding.zupt": ("ZuptAiding",),
+    "mcu_twin.nav.aiding.nhc": ("NhcAiding",),
     "mcu_twin.link.jsd_data": ("JsdData",),
     "mcu_twin.link.host_link": ("HostLink",),
     "mcu_twin.link.can_tx": ("JsdCanTx",),

@@ -28,14 +28,14 @@ from tools.recorder import CaptureFile, Recorder
 
 
 def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runtime="cpython", plot=True,
-        processes=2):
+        processes=2, unit_config=None):
     """``processes=2``: the world's events and the JSD in a second process (the same bytes, ~1.2-1.35x
     faster on two cores); the MicroPython check needs one."""
     cap = os.path.join(out_dir, "capture.bin")
-    jn_kw = {"layout": "extended", "declination_deg": scenario.mag.declination_deg, "mode": mode}
+    jn_kw = {"layout": "extended", "mode": mode}
     mpy = mcu_runtime == "micropython"
     rig = SystemRig(scenario, seed, jn_kwargs=jn_kw, jsd_kwargs={"keep_can": False}, record_hal=mpy,
-                    parallel=(processes > 1 and not mpy))
+                    parallel=(processes > 1 and not mpy), unit_config=unit_config)
     rec = Recorder(cap)                                   # the host end: what `tgins record` does on a port
     rig.connect("vcp", lambda t_ns, data: rec.feed(data, t_ns / 1e9))
     uart_cap = CaptureFile(os.path.join(out_dir, "uart_capture.bin"))
@@ -60,14 +60,21 @@ def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runt
            "compiled_modules": len(compiled.loaded())}
     if rec.n_records and log["time[ms]"][-1] / 1000.0 > 90.0:
         rep.update(metrics.report(log, t))
+    if rec.n_records and log["time[ms]"][-1] / 1000.0 > 90.0:
+        rep.update(metrics.aiding_report(log, t, scenario.windows))
+        rep.update(metrics.raw_gps((rig.jsd_stats or {}).get("gps_fix_errors", [])))
+        if "gps_raw_h_rmse_m" in rep:
+            rep["pos_h_over_gps_raw"] = rep["pos_h_rmse_m"] / rep["gps_raw_h_rmse_m"]
     if rig.probe.samples:
-        _, frac, _ = metrics.nees(rig.probe.arrays(), t)
+        vals, frac, _ = metrics.nees(rig.probe.arrays(), t)
         rep["nees_in_bounds_frac"] = frac
+        rep["nees_mean"] = float(vals.mean()) if len(vals) else float("nan")
     c = rig.unit_counters()
     rep.update({"mode": mode, "seed": seed, "scenario": scenario.name, "data_messages": rec.n_records,
                 "status_messages": rec.status_messages(),
                 "gps_updates": c["gps_updates"], "heading_updates": c["heading_updates"],
-                "speed_updates": c["speed_updates"], "rejected_updates": c["rejected_updates"],
+                "speed_updates": c["speed_updates"], "zupt_updates": c["zupt_updates"], "nhc_updates": c["nhc_updates"],
+                "rejected_updates": c["rejected_updates"], "rejected_by_source": c["rejected_by_source"],
                 "decoder_bad": rec.decoder.bad, "capture_bytes": os.path.getsize(cap),
                 "log": os.path.basename(log_path)})
     if mcu_runtime == "micropython":
@@ -97,7 +104,11 @@ def print_summary(rep, stream):
     rows = [("horizontal position RMSE", "pos_h_rmse_m", "m", 1.0), ("vertical position RMSE", "pos_v_rmse_m", "m", None),
             ("velocity RMSE", "vel_rmse_mps", "m/s", None), ("roll RMSE", "roll_rmse_deg", "deg", 0.05),
             ("pitch RMSE", "pitch_rmse_deg", "deg", 0.05), ("yaw RMSE", "yaw_rmse_deg", "deg", 0.3),
-            ("max horizontal error", "pos_h_max_m", "m", None), ("NEES in 95 % band", "nees_in_bounds_frac", "", 0.9)]
+            ("max horizontal error", "pos_h_max_m", "m", None), ("NEES in 95 % band", "nees_in_bounds_frac", "", 0.9),
+            ("raw GPS fixes, horiz. RMSE", "gps_raw_h_rmse_m", "m", None),
+            ("navigation / raw GPS", "pos_h_over_gps_raw", "", 0.8),
+            ("magnetometer heading RMSE", "mag_heading_rmse_deg", "deg", None),
+            ("tunnel drift (60 s)", "tunnel_drift_m", "m", 5.0)]
     if "pos_h_rmse_m" not in rep:
         stream.write("no navigation to score: the filter starts after the 60 s alignment and is scored from "
                      "t = 90 s; this run was %g s (--duration > 90)\n" % rep["duration_s"])
@@ -107,8 +118,11 @@ def print_summary(rep, stream):
         if key in rep:
             g = "" if goal is None else ((">= " if key.startswith("nees") else "<= ") + str(goal))
             stream.write("%-26s %10.4f %-4s %s\n" % (label, rep[key], unit, g))
-    stream.write("%d data messages, %d GPS / %d speed / %d heading updates, %d rejected\n" % (
-        rep["data_messages"], rep["gps_updates"], rep["speed_updates"], rep["heading_updates"], rep["rejected_updates"]))
+    stream.write("%d data messages, %d GPS / %d velocity / %d heading / %d standstill / %d car-constraint updates, "
+                 "%d rejected (%s)\n" % (
+        rep["data_messages"], rep["gps_updates"], rep["speed_updates"], rep["heading_updates"], rep["zupt_updates"],
+        rep["nhc_updates"],
+        rep["rejected_updates"], ", ".join("%s %d" % kv for kv in rep["rejected_by_source"].items())))
     m = rep.get("micropython")
     if m:
         stream.write("MicroPython: JSD %d/%d CAN frames identical; JN %d/%d messages identical, all within float32 "

@@ -5,6 +5,8 @@ The CPython run (a ``SystemRig`` with ``record_hal=True``) records the JN's port
 (``hil/replay/mpy/jn_main.py``) and compares its VCP output with the CPython run's, message by
 message (``compare_serial``).
 """
+import json
+
 from hil.replay.hal_log import writes
 from hil.replay.jsd import ReplayMismatch
 from hil.replay.micropython import MicroPython, MicroPythonError
@@ -22,8 +24,9 @@ def replay_jn(srig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None):
         mp.load_package("mcu_twin")
         mp.load_package("hil/replay/mpy")
         mp.put_file("/jn_events.bin", buf)
+        mp.put_file("/unit.json", json.dumps(srig.unit_config.values).encode())    # the unit's configuration file
         try:
-            out = mp.exec("from hil.replay.mpy import jn_main\nprint(*jn_main.run('/jn_events.bin', '/vcp.bin', %r))"
+            out = mp.exec("from hil.replay.mpy import jn_main\nprint(*jn_main.run('/jn_events.bin', '/vcp.bin', %r, '/unit.json'))"
                           % dict(unit_kwargs or {}, power_up_us=srig.power_up_us))
         except MicroPythonError as e:
             raise ReplayMismatch(str(e).strip().splitlines()[-1])

@@ -24,16 +24,19 @@ they are handed is this process's idle copy), and ``rig.jsd`` is not the live JS
 """
 import collections
 import multiprocessing
+import os
 import multiprocessing.queues
 import queue
 import traceback
 import types
 
+import hil
 from hil.rigs.jsd import JsdRig, unit_ticks
 from hil.rigs.ports import SimCan, SimTimer, SimUart
 from hil.rigs.probe import FilterProbe
 from hil.world.clock import SimClock
 from hil.world.wires import UartLine
+from mcu_twin import config as unit_config
 from mcu_twin.units.jn import Jn
 
 BAUD = 115200
@@ -41,11 +44,19 @@ CHUNK_S = 2.0             # world chunk [s]: the JN catches up after each; short
                           # the pipeline fills and drains quickly (the output does not depend on it)
 PIPELINE_CHUNKS = 3       # parallel: chunks the JSD side may be ahead of the JN side
 VCP_BAUD = 12_000_000
+# the unit configuration shipped with TG-INS (what the unit knows of itself: config/unit.json)
+# (found from the package, not this module: a compiled copy of this module lives in a cache)
+CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(hil.__file__)), "..", "config")
+DEFAULT_UNIT_CONFIG = os.path.join(CONFIG_DIR, "unit.json")
+# the same unit in the ideal world's vehicle, whose antenna sits at the IMU (no lever arm)
+IDEAL_UNIT_CONFIG = os.path.join(CONFIG_DIR, "unit_ideal.json")
 
 
 class SystemRig:
     def __init__(self, scenario, seed=1, noise=True, jn_kwargs=None, jsd_kwargs=None, record_hal=False, parallel=False,
-                 tick_offset_us=0):
+                 tick_offset_us=0, unit_config=None):
+        """``unit_config``: the navigation unit's configuration (``mcu_twin.config.UnitConfig``;
+        default: config/unit.json) -- the JN gets that and its ports, nothing of ``scenario``."""
         if parallel and (record_hal or (jsd_kwargs or {}).get("can_log") or (jsd_kwargs or {}).get("can_bus")):
             raise ValueError("the MicroPython replay and CAN logs/buses need the JSD side in this process "
                              "(parallel=False)")
@@ -69,9 +80,10 @@ class SystemRig:
         p.systick = SimTimer(clock)
         self.ticks = unit_ticks(clock, tick_offset_us)
         self.power_up_us = self.ticks()
-        kw = dict(declination_deg=scenario.mag.declination_deg, power_up_us=self.power_up_us)
+        self.unit_config = unit_config or unit_config_default()
+        kw = dict(power_up_us=self.power_up_us)
         kw.update(jn_kwargs or {})
-        self.jn = Jn(p, **kw)
+        self.jn = Jn(p, self.unit_config, **kw)
         self.ports = p
         for port in (p.can, p.uart, p.vcp, p.systick):
             port.after = self._service
@@ -100,7 +112,9 @@ class SystemRig:
         """The JN's counters: its filter's updates, the messages it sent, the CAN frames it took."""
         f, jn = self.jn.filter, self.jn
         return {"gps_updates": f.gps_updates, "heading_updates": f.heading_updates,
-                "speed_updates": f.speed_updates, "rejected_updates": f.rejected,
+                "speed_updates": f.speed_updates, "zupt_updates": f.zupt_updates, "nhc_updates": f.nhc_updates,
+                "rejected_updates": f.rejected,
+                "rejected_by_source": dict(zip(("gps", "velocity", "mag", "zupt", "nhc"), f.rejected_by)),
                 "messages_sent": jn.host.messages_sent, "can_frames_rx": jn.data.frames_rx}
 
     # ------------------------------------------------------------------ running
@@ -184,7 +198,8 @@ class SystemRig:
     def _jsd_counters(self):
         u, w = self.jsd.unit, self.world
         return {"can_frames": self.jsd.can.frames_sent, "cycles": u.tx.cycles, "ticks": u.ticks,
-                "clock_events": w.clock.events_run}
+                "clock_events": w.clock.events_run,
+                "gps_fix_errors": w.gps_model.log}     # (t, dN, dE, dD) of every fix: the raw GPS accuracy
 
     def close(self):
         if self._child is not None:
@@ -225,3 +240,8 @@ class WideQueue(multiprocessing.queues.Queue):
             fcntl.fcntl(self._writer.fileno(), fcntl.F_SETPIPE_SZ, size)
         except (ImportError, AttributeError, OSError):
             pass                              # not Linux, or not allowed: the default pipe works, slower
+
+
+def unit_config_default(path=DEFAULT_UNIT_CONFIG):
+    """A shipped unit configuration: config/unit.json (default), or ``IDEAL_UNIT_CONFIG``."""
+    return unit_config.load(path)

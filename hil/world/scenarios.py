@@ -13,7 +13,7 @@ import json
 import math
 
 from hil.world import sensors
-from hil.world.trajectory import Segment, Trajectory
+from hil.world.trajectory import BodyMotion, Segment, Trajectory
 from mcu_twin.drivers import neo6
 
 INF = math.inf
@@ -38,6 +38,20 @@ LIMITS = {
     "gps.latency_s": (0.0, 0.15, False), "gps.geoid_sep_m": (-120.0, 120.0, False), "gps.num_sats": (0, 32, False),
     "gps.hdop": (0.0, 99.99, False), "gps.nmea_error_rate": (0.0, 1.0, False),
     "gps.remembered_baud": (min(neo6.BAUD_RATES), max(neo6.BAUD_RATES), False),
+    "gyro.unit_spread": (0.0, 0.9, False), "gyro.sf_residual_ppm": (0.0, 1e5, False),
+    "gyro.misalign_residual_deg": (0.0, 5.0, False),
+    "accel.unit_spread": (0.0, 0.9, False), "accel.sf_residual_ppm": (0.0, 1e5, False),
+    "accel.misalign_residual_deg": (0.0, 5.0, False),
+    "mag.anomaly_nT": (0.0, 5000.0, False), "mag.hard_iron_residual_mgauss": (0.0, 500.0, False),
+    "mag.soft_iron_residual": (0.0, 0.2, False), "mag.misalign_deg": (0.0, 10.0, False),
+    "mag.tempco_ppm_per_c": (-1e4, 1e4, False), "mag.tempco_spread_ppm_per_c": (0.0, 1e4, False),
+    "mag.tempco_ref_c": (-60.0, 120.0, False), "mag.random_disturbances_per_min": (0.0, 60.0, False),
+    "mag.urban_disturbances_per_min": (0.0, 60.0, False),
+    "gps.sigma_h_total_m": (0.0, 1000.0, False), "gps.sigma_v_total_m": (0.0, 1000.0, False),
+    "gps.latency_jitter_s": (0.0, 0.05, False), "gps.sats_variation": (0, 8, False), "gps.urban_sats": (4, 32, False),
+    "gps.urban_noise_factor": (0.0, 100.0, False), "gps.multipath_per_min": (0.0, 60.0, False),
+    "vehicle.roll_per_lat_acc_deg": (0.0, 5.0, False), "vehicle.slip_per_lat_acc_deg": (0.0, 5.0, False), "vehicle.pitch_per_lon_acc_deg": (0.0, 5.0, False),
+    "vehicle.body_osc_speed_mps": (0.0, 100.0, True), "vehicle.imu_mount_sigma_deg": (0.0, 10.0, False),
     "faults.gyro_checksum_error_rate": (0.0, 1.0, False), "faults.dead_adc": (-1, 2, False),
     "faults.adc_stops_axis": (-1, 2, False), "faults.adc_stops_at_s": (0.0, INF, False),
 }
@@ -46,8 +60,27 @@ CHOICES = {"gps.remembered_baud": neo6.BAUD_RATES}
 SHAPES = {
     "gps.outages": (("n", "n"), "((start [s] >= 0, duration [s] > 0), ...)"),
     "mag.disturbances": (("n", "n", ("n", "n", "n")), "((start [s] >= 0, duration [s] > 0, (dN, dE, dD) [mGauss]), ...)"),
+    "gps.urban": (("n", "n"), "((start [s] >= 0, duration [s] > 0), ...)"),
+    "vehicle.vibration": (("n", ("n", "n", "n"), ("n", "n", "n")),
+                          "((f [Hz] > 0, (rate x, y, z) [deg/s], (acc N, E, D) [m/s^2]), ...)"),
 }
-NOT_SETTABLE = ("name", "segments", "default_duration_s")
+# ranges (lo, hi), 0 <= lo <= hi <= the limit; an empty one where the default is empty
+RANGES = {"gps.sigma_h_slow_range_m": 1000.0, "gps.tc_slow_range_s": 1e6, "gps.multipath_m": 1000.0,
+          "gps.multipath_s": 1e4, "mag.random_disturbance_mgauss": 2000.0, "mag.random_disturbance_s": 1e4}
+NOT_SETTABLE = ("name", "segments", "default_duration_s", "windows")
+
+
+@dataclasses.dataclass
+class VehicleParams:
+    """What the car body adds to the path (``trajectory.BodyMotion``); zeros: a rigid ideal body."""
+    roll_per_lat_acc_deg: float = 0.0       # suspension roll per lateral acceleration [deg / (m/s^2)]
+    pitch_per_lon_acc_deg: float = 0.0      # squat / dive per longitudinal acceleration [deg / (m/s^2)]
+    slip_per_lat_acc_deg: float = 0.0       # sideslip at the IMU per lateral acceleration [deg / (m/s^2)]
+    body_osc_deg: tuple = (0.0, 0.0)        # road-excited body roll and pitch amplitudes [deg] ...
+    body_osc_hz: tuple = (1.6, 1.2)         # ... at these frequencies [Hz]
+    body_osc_speed_mps: float = 8.0         # ... half of the amplitude at this speed
+    vibration: tuple = ()                   # ((f [Hz], (rate x, y, z) [deg/s], (acc N, E, D) [m/s^2]), ...) amplitudes
+    imu_mount_sigma_deg: float = 0.0        # IMU-to-vehicle misalignment, drawn per unit, per axis (1 sigma)
 
 
 @dataclasses.dataclass
@@ -72,10 +105,21 @@ class Scenario:
     mag: sensors.MagParams = dataclasses.field(default_factory=sensors.MagParams)
     gps: sensors.GpsParams = dataclasses.field(default_factory=sensors.GpsParams)
     faults: Faults = dataclasses.field(default_factory=Faults)
+    vehicle: VehicleParams = dataclasses.field(default_factory=VehicleParams)
     default_duration_s: float = 0.0
+    windows: dict = dataclasses.field(default_factory=dict)     # named times of the route: {"tunnel": (t0, d)}
 
-    def trajectory(self):
-        return Trajectory(self.segments, self.lat0_deg, self.lon0_deg, self.h0_m, self.yaw0_deg)
+    def trajectory(self, seed=None):
+        """The truth's motion; ``seed``: the unit whose mounting misalignment is drawn (None: none)."""
+        v = self.vehicle
+        body = None
+        if v.roll_per_lat_acc_deg or v.pitch_per_lon_acc_deg or v.slip_per_lat_acc_deg or any(v.body_osc_deg) or v.vibration or \
+                (v.imu_mount_sigma_deg and seed is not None):
+            mount = (0.0, 0.0, 0.0)
+            if v.imu_mount_sigma_deg and seed is not None:
+                mount = tuple(sensors.rng_for(seed, "imu-mount").normal(0.0, math.radians(v.imu_mount_sigma_deg), 3))
+            body = BodyMotion(v, mount)
+        return Trajectory(self.segments, self.lat0_deg, self.lon0_deg, self.h0_m, self.yaw0_deg, body=body)
 
     def override(self, key, value):
         """Set a parameter by dotted name, e.g. ``gps.sigma_h_fast_m``, after checking the value."""
@@ -134,8 +178,13 @@ def checked(key, old, value):
         if key in SHAPES:
             elem, what = SHAPES[key]
             if not isinstance(value, (list, tuple)) or not all(_like(elem, x) for x in value) \
-                    or any(x[0] < 0 or x[1] <= 0 for x in value):
+                    or any(x[0] < 0 or (x[1] <= 0 if _number(x[1]) else x[0] <= 0) for x in value):
                 raise ValueError(f"parameter {key!r} takes {what}, not {value!r}")
+        elif key in RANGES:
+            if not (isinstance(value, (list, tuple)) and (len(value) == 0 or (
+                    len(value) == 2 and all(_number(x) for x in value) and 0 <= value[0] <= value[1] <= RANGES[key]))):
+                raise ValueError(f"parameter {key!r} takes a range [lo, hi] with 0 <= lo <= hi <= {RANGES[key]:g}, "
+                                 f"not {value!r}")
         elif key == "gps.start_utc":
             try:
                 ok = _like(old, value) and datetime.datetime(*[int(x) for x in value[:5]]) and 0 <= value[5] < 60
@@ -168,20 +217,154 @@ def _drive_segments():
             S("accelerate", 10.0, -12.0), S("static", 20.0)]
 
 
+def ideal():
+    """The ideal world (the default drive until issue 12): 60 s static alignment, then a ~10 min
+    car drive with straights, turns and hills; the sensors' errors are their noise processes only
+    -- the world applies the firmware's own calibration inverted, the magnetometer is perfect, the
+    GPS error mostly fast.  For exactness tests, not for accuracy claims."""
+    return Scenario("ideal", _drive_segments())
+
+
+def _road():
+    """The realistic route: segments, and the windows of its tunnel and urban segment (docs/simulation.md)."""
+    S = Segment
+    segs, marks, t = [], {}, 0.0
+
+    def add(*items):
+        nonlocal t
+        for it in items:
+            segs.append(it)
+            t += it.T
+
+    def mark(name):
+        marks[name] = t
+
+    add(S("static", 60.0),                                                      # alignment, engine running
+        S("accelerate", 10.0, 12.0), S("cruise", 35.0), S("turn", 10.0, 90.0),   # out of the car park, right
+        S("cruise", 30.0), S("climb", 6.0, 3.0), S("cruise", 45.0), S("climb", 6.0, 0.0),   # a hill
+        S("turn", 12.0, -90.0), S("accelerate", 8.0, 6.0), S("cruise", 60.0),   # left, onto the main road
+        S("accelerate", 10.0, -18.0), S("static", 25.0),                        # lights
+        S("accelerate", 12.0, 15.0), S("cruise", 50.0), S("turn", 15.0, 120.0), S("cruise", 40.0),
+        S("climb", 5.0, -2.5), S("cruise", 40.0), S("climb", 5.0, 0.0), S("cruise", 20.0))
+    mark("tunnel_start")
+    add(S("cruise", 90.0))                                                      # the tunnel: GPS lost 60 s
+    mark("tunnel_end")
+    add(S("turn", 10.0, -45.0), S("accelerate", 8.0, -7.0), S("cruise", 20.0))
+    mark("urban_start")                                                         # the town: canyons, stops
+    add(S("turn", 8.0, 90.0), S("cruise", 30.0), S("accelerate", 6.0, -8.0), S("static", 20.0),
+        S("accelerate", 6.0, 8.0), S("turn", 8.0, -90.0), S("cruise", 35.0), S("turn", 8.0, -90.0),
+        S("cruise", 25.0), S("accelerate", 5.0, -8.0), S("static", 30.0), S("accelerate", 6.0, 9.0),
+        S("turn", 9.0, 90.0), S("cruise", 40.0), S("turn", 9.0, 45.0), S("cruise", 30.0))
+    mark("urban_end")
+    add(S("accelerate", 12.0, 10.0), S("cruise", 80.0), S("turn", 20.0, -150.0), S("cruise", 60.0),
+        S("climb", 6.0, 2.0), S("cruise", 40.0), S("climb", 6.0, 0.0), S("turn", 14.0, 75.0),
+        S("cruise", 70.0), S("accelerate", 10.0, -19.0), S("static", 25.0),     # lights
+        S("accelerate", 12.0, 14.0), S("turn", 12.0, -100.0), S("cruise", 60.0), S("turn", 15.0, 140.0),
+        S("cruise", 50.0), S("accelerate", 10.0, 8.0), S("cruise", 120.0),     # the highway, 22 m/s
+        S("turn", 20.0, -60.0), S("cruise", 60.0), S("accelerate", 10.0, -8.0), S("turn", 10.0, 30.0),
+        S("cruise", 40.0), S("accelerate", 8.0, -6.0), S("turn", 10.0, -85.0), S("cruise", 50.0),
+        S("accelerate", 12.0, -8.0), S("static", 30.0))                         # parked
+    tunnel = (marks["tunnel_start"] + 15.0, 60.0)
+    urban = (marks["urban_start"], marks["urban_end"] - marks["urban_start"])
+    return segs, {"tunnel": tunnel, "urban": urban}
+
+
 def drive():
-    """60 s static alignment, then a ~10 min car drive with straights, turns and hills."""
-    return Scenario("drive", _drive_segments())
+    """The default: a ~30 min test drive in a realistic world -- each seed another unit on another
+    day, its true errors drawn from the datasheets' spread (docs/simulation.md, 'realistic
+    defaults'): stops at lights, hills, turns both ways, a tunnel (60 s without GPS), a town with
+    multipath and magnetic disturbances; suspension, body oscillation, engine and road vibration."""
+    segs, win = _road()
+    s = Scenario("drive", segs, windows=win)
+    realistic(s)
+    return s
+
+
+def realistic(s):
+    """Set the realistic defaults on scenario ``s`` (its ``windows`` name the tunnel and the town).
+    Magnitudes and their sources: docs/simulation.md."""
+    g, a, m, p, v = s.gyro, s.accel, s.mag, s.gps, s.vehicle
+    g.bias_instability_deg_h, g.rrw_deg_h_sqrt_h, g.unit_spread = 0.62, 0.03, 0.45
+    g.sf_residual_ppm, g.misalign_residual_deg = 300.0, 0.03
+    a.bias_instability_g, a.unit_spread = 18e-6, 0.7
+    a.sf_residual_ppm, a.misalign_residual_deg = 200.0, 0.01
+    v_per_g = 0.228                                     # Ra Iz [V/g]: Tab. 7's residual std [V] -> [g]
+    a.thermal_residual_g = tuple(math.sqrt(3.0) * r / v_per_g for r in (5.4e-5, 1.46e-4, 5.98e-4))
+    m.igrf, m.anomaly_nT = True, 60.0
+    m.hard_iron_residual_mgauss, m.soft_iron_residual, m.misalign_deg = 1.5, 0.005, 0.3
+    m.tempco_ppm_per_c, m.tempco_spread_ppm_per_c = -600.0, 50.0
+    m.random_disturbances_per_min, m.urban_disturbances_per_min = 1.0, 4.0
+    p.sigma_h_total_m, p.sigma_v_total_m = 2.12, 4.0
+    p.sigma_h_slow_m, p.sigma_v_slow_m = 1.5, 2.5
+    p.sigma_h_slow_range_m, p.tc_slow_range_s = (1.0, 2.0), (60.0, 300.0)
+    p.sigma_vel_mps = 0.1
+    p.latency_s, p.latency_jitter_s = 0.05, 0.04
+    p.antenna_lever_arm_m = (0.52, -0.08, -1.02)
+    p.num_sats, p.sats_variation, p.hdop = 10, 3, 0.9
+    p.urban_sats, p.urban_noise_factor, p.multipath_per_min = 6, 1.8, 2.0
+    p.multipath_m, p.multipath_s = (3.0, 15.0), (2.0, 8.0)
+    if "tunnel" in s.windows:
+        p.outages = (s.windows["tunnel"],)
+    if "urban" in s.windows:
+        p.urban = (s.windows["urban"],)
+    v.roll_per_lat_acc_deg, v.pitch_per_lon_acc_deg, v.slip_per_lat_acc_deg = 0.5, 0.15, 0.1
+    v.body_osc_deg = (0.05, 0.08)
+    v.vibration = ((12.0, (0.05, 0.05, 0.03), (0.10, 0.10, 0.30)), (28.0, (0.08, 0.06, 0.04), (0.15, 0.15, 0.40)),
+                   (45.0, (0.05, 0.05, 0.03), (0.10, 0.10, 0.30)), (70.0, (0.03, 0.03, 0.02), (0.10, 0.10, 0.20)))
+    v.imu_mount_sigma_deg = 0.3
+
+
+# the realistic world's error sources, each a group of parameters (the error budget turns one on at a time)
+ERROR_SOURCES = {
+    "gps": ("gps.sigma_h_total_m", "gps.sigma_v_total_m", "gps.sigma_h_slow_m", "gps.sigma_v_slow_m",
+            "gps.sigma_h_slow_range_m", "gps.tc_slow_range_s", "gps.sigma_vel_mps", "gps.latency_s",
+            "gps.latency_jitter_s", "gps.num_sats", "gps.sats_variation", "gps.urban", "gps.urban_sats",
+            "gps.urban_noise_factor", "gps.multipath_per_min", "gps.multipath_m", "gps.multipath_s"),
+    "tunnel": ("gps.outages",),
+    "mag": ("mag.igrf", "mag.anomaly_nT", "mag.hard_iron_residual_mgauss", "mag.soft_iron_residual", "mag.misalign_deg",
+            "mag.tempco_ppm_per_c", "mag.tempco_spread_ppm_per_c", "mag.random_disturbances_per_min",
+            "mag.urban_disturbances_per_min", "gps.urban"),
+    "gyro": ("gyro.bias_instability_deg_h", "gyro.rrw_deg_h_sqrt_h", "gyro.unit_spread", "gyro.sf_residual_ppm",
+             "gyro.misalign_residual_deg"),
+    "accel": ("accel.bias_instability_g", "accel.unit_spread", "accel.sf_residual_ppm", "accel.misalign_residual_deg",
+              "accel.thermal_residual_g"),
+    "vehicle": ("vehicle.roll_per_lat_acc_deg", "vehicle.pitch_per_lon_acc_deg", "vehicle.slip_per_lat_acc_deg",
+                "vehicle.body_osc_deg",
+                "vehicle.vibration", "vehicle.imu_mount_sigma_deg"),
+}
+
+
+INSTALLATION = ("gps.antenna_lever_arm_m",)     # the car's geometry: in every budget run (the configuration has it)
+
+
+def drive_with(sources):
+    """The default route and installation with only the error ``sources`` (names of
+    ``ERROR_SOURCES``) at their realistic values, the rest as in the ideal world: the error
+    budget's runs."""
+    segs, win = _road()
+    s = Scenario("drive", segs, windows=win)
+    real = drive()
+    for key in INSTALLATION:
+        a, b = key.split(".")
+        setattr(getattr(s, a), b, getattr(getattr(real, a), b))
+    for src in sources:
+        for key in ERROR_SOURCES[src]:
+            a, b = key.split(".")
+            setattr(getattr(s, a), b, getattr(getattr(real, a), b))
+    s.default_duration_s = sum(x.T for x in segs)
+    s.name = "drive[" + "+".join(sources) + "]" if sources else "drive[ideal sensors]"
+    return s
 
 
 def outage():
-    """The drive with a 30 s GPS outage on a straight (t = 400..430 s)."""
+    """The ideal drive with a 30 s GPS outage on a straight (t = 400..430 s)."""
     s = Scenario("outage", _drive_segments())
     s.gps.outages = ((400.0, 30.0),)
     return s
 
 
 def faults():
-    """The drive with gyro checksum errors, an ADC that stops at 120 s, NMEA noise,
+    """The ideal drive with gyro checksum errors, an ADC that stops at 120 s, NMEA noise,
     a magnetometer disturbance and a GPS outage."""
     s = Scenario("faults", _drive_segments())
     s.faults.gyro_checksum_error_rate = 0.001
@@ -219,7 +402,7 @@ def thermal():
     return s
 
 
-SCENARIOS = {"drive": drive, "static": static, "tumble": tumble, "thermal": thermal,
+SCENARIOS = {"drive": drive, "ideal": ideal, "static": static, "tumble": tumble, "thermal": thermal,
              "outage": outage, "faults": faults}
 
 

@@ -19,6 +19,7 @@ removes), accelerometer temperature drift dA(tau) from the thesis
 polynomials driven by a warm-up temperature profile, and quantisation (gyro
 LSB, ADC LSB).
 """
+import bisect
 import dataclasses
 import math
 import zlib
@@ -106,6 +107,11 @@ class GyroParams:
     rate_spread: float = 0.02               # per-gyro clock rate within +-2 % of 1 kHz
     sem: tuple = sem.THESIS_GYRO            # the firmware's SEM; raw output = its inverse
     lsb_dps: float = dsp3100.LSB_DPS
+    # the unit drawn per seed (0: the ideal unit): noise figures x U(1 - spread, 1 + spread), and the
+    # residuals of the calibration the firmware applies (its SEM is not the truth)
+    unit_spread: float = 0.0                # relative spread of B and K between units (N repeats well)
+    sf_residual_ppm: float = 0.0            # 1-sigma scale-factor error left after the SEM, per axis
+    misalign_residual_deg: float = 0.0      # 1-sigma axis misalignment left after the SEM, per pair
 
 
 @dataclasses.dataclass
@@ -119,6 +125,12 @@ class AccelParams:
     temp_poly: tuple = tempcomp.THESIS_POLY
     tau_ref_v: float = tempcomp.TAU_REF_DEFAULT
     temp_noise_k: float = 0.005             # temperature-channel reading noise [K] (not of the drift)
+    unit_spread: float = 0.0                # as GyroParams
+    sf_residual_ppm: float = 0.0
+    misalign_residual_deg: float = 0.0
+    # the temperature model's residual: the true drift is the firmware's polynomial plus r_j(T) =
+    # a_j u_j (T - T_steady) / 15 K, u_j ~ N(0, 1) per unit, so a_j / sqrt(3) is its RMS over 15 K
+    thermal_residual_g: tuple = (0.0, 0.0, 0.0)
 
 
 @dataclasses.dataclass
@@ -150,6 +162,19 @@ class MagParams:
     hard_iron_mgauss: tuple = (0.0, 0.0, 0.0)
     soft_iron: tuple = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
     disturbances: tuple = ()                # ((t0 [s], duration [s], (dN, dE, dD) [mGauss]), ...)
+    igrf: bool = False                      # the Earth's field from IGRF-14 at the site and start date
+                                            # (ppigrf) instead of field_nT / inclination / declination
+    anomaly_nT: float = 0.0                 # 1-sigma local crustal anomaly per NED component
+    hard_iron_residual_mgauss: float = 0.0  # 1-sigma per axis left after the hard-iron calibration
+    soft_iron_residual: float = 0.0         # 1-sigma of each soft-iron matrix element left (symmetric)
+    misalign_deg: float = 0.0               # 1-sigma mounting misalignment to the IMU, per axis
+    tempco_ppm_per_c: float = 0.0           # sensitivity temperature coefficient (all axes) ...
+    tempco_spread_ppm_per_c: float = 0.0    # ... and its 1-sigma axis-to-axis difference
+    tempco_ref_c: float = 25.0              # temperature of the calibration
+    random_disturbances_per_min: float = 0.0        # passing vehicles, bridges, rails: Poisson events
+    random_disturbance_mgauss: tuple = (1.0, 50.0)  # log-uniform magnitude range
+    random_disturbance_s: tuple = (1.0, 5.0)        # uniform duration range
+    urban_disturbances_per_min: float = 0.0         # more of them in the urban windows (GpsParams.urban)
 
     def field_ned_mgauss(self):
         F = self.field_nT * 1e-5 * 1e3       # nT -> mGauss (1 G = 1e5 nT)
@@ -178,13 +203,72 @@ class GpsParams:
     nmea_error_rate: float = 0.0            # fault: fraction of sentences with a corrupted byte
     remembered_baud: int = 9600             # the module's stored baud at power-up
     start_utc: tuple = (2015, 5, 20, 10, 0, 0.0)
+    # the unit drawn per seed: (lo, hi) uniform ranges of the slow part's horizontal sigma and time
+    # constant (empty: sigma_h_slow_m, tc_slow_s); sigma_h_total_m > 0 sets the fast part so that
+    # fast and slow add up to that total per axis (the datasheet's CEP); the same for vertical
+    sigma_h_slow_range_m: tuple = ()
+    tc_slow_range_s: tuple = ()
+    sigma_h_total_m: float = 0.0
+    sigma_v_total_m: float = 0.0
+    latency_jitter_s: float = 0.0           # uniform 0 .. this added to latency_s, per epoch
+    antenna_lever_arm_m: tuple = (0.0, 0.0, 0.0)    # antenna in the IMU body frame (x fwd, y right, z down)
+    sats_variation: int = 0                 # the satellite count wanders by up to this below num_sats
+    urban: tuple = ()                       # ((t0 [s], duration [s]), ...): urban canyon
+    urban_sats: int = 6                     # satellites in view there
+    urban_noise_factor: float = 1.0         # the fast part's sigma times this there
+    multipath_per_min: float = 0.0          # urban multipath jumps: Poisson events
+    multipath_m: tuple = (3.0, 15.0)        # uniform horizontal jump range
+    multipath_s: tuple = (2.0, 8.0)         # uniform duration range
 
     def in_outage(self, t):
-        t = np.asarray(t, dtype=float)
-        out = np.zeros(t.shape, dtype=bool)
-        for t0, d in self.outages:
-            out |= (t >= t0) & (t < t0 + d)
+        return in_windows(t, self.outages)
+
+    def in_urban(self, t):
+        return in_windows(t, self.urban)
+
+
+def in_windows(t, windows):
+    """True where ``t`` [s] falls into one of the ((t0, duration), ...) windows."""
+    t = np.asarray(t, dtype=float)
+    out = np.zeros(t.shape, dtype=bool)
+    for t0, d in windows:
+        out |= (t >= t0) & (t < t0 + d)
+    return out
+
+
+def unit_factor(rng, spread):
+    """One unit's noise figure relative to the nominal: U(1 - spread, 1 + spread) (1 if no spread)."""
+    return 1.0 + rng.uniform(-spread, spread) if spread > 0 else 1.0
+
+
+def calibration_residual(rng, sf_ppm, misalign_deg):
+    """I + E: what a triad's calibration left -- scale errors on the diagonal, small axis
+    misalignments off it (u_true = (I + E) u_calibrated)."""
+    E = np.zeros((3, 3))
+    if sf_ppm > 0:
+        E[np.diag_indices(3)] = rng.normal(0.0, sf_ppm * 1e-6, 3)
+    if misalign_deg > 0:
+        off = ~np.eye(3, dtype=bool)
+        E[off] = rng.normal(0.0, math.radians(misalign_deg), 6)
+    return np.eye(3) + E
+
+
+def events(rng, rate_per_min, windows, duration_s, size_range, dur_range, log_size=False):
+    """Poisson events over [0, duration_s] (or only inside ``windows``): (t0, length, size) tuples."""
+    out = []
+    if rate_per_min <= 0:
         return out
+    spans = windows if windows else ((0.0, duration_s),)
+    for a, d in spans:
+        t = a
+        while True:
+            t += rng.exponential(60.0 / rate_per_min)
+            if t >= min(a + d, duration_s):
+                break
+            lo, hi = size_range
+            size = math.exp(rng.uniform(math.log(lo), math.log(hi))) if log_size else rng.uniform(lo, hi)
+            out.append((t, rng.uniform(*dur_range), size))
+    return out
 
 
 def sem_ts(params):
@@ -219,29 +303,63 @@ TEMP_V_PER_K = ads1282.V_PER_K
 
 
 class MagModel:
-    """Body-frame field [counts] from attitude: soft . (C_bn (m_n + disturbance)) + hard + noise.
+    """Body-frame field [counts] from attitude: G(T) (soft . R (C_bn (m_n + disturbance)) + hard) + noise.
 
-    One sample at a time (the HMR-2300's 10-100 Hz stream), so in plain floats: the same sums
-    as the matrix form, without numpy's per-call cost on 3-vectors."""
+    m_n: the Earth's field at the site (IGRF-14 when ``igrf``, plus a drawn local anomaly);
+    soft, hard: the installation's soft and hard iron as set, times / plus what a calibration left
+    (drawn per unit); R: the sensor's mounting misalignment to the IMU (drawn); G(T): the
+    sensitivity's temperature coefficient per axis (drawn spread) at the unit's temperature.
+    Disturbances: the scenario's fixed list plus Poisson events (passing vehicles, bridges; more
+    in urban windows), each a constant NED field for seconds.  One sample at a time (the
+    HMR-2300's 10-100 Hz stream), so in plain floats: the same sums as the matrix form, without
+    numpy's per-call cost on 3-vectors."""
 
-    def __init__(self, params, rng, noise=True):
+    def __init__(self, params, rng, noise=True, unit_rng=None, site=None, thermal=None, duration_s=0.0, urban=()):
         self.p, self.rng, self.noise = params, rng, noise
-        self.m_n = params.field_ned_mgauss()
-        self.soft = np.asarray(params.soft_iron, dtype=float)
-        self.hard = np.asarray(params.hard_iron_mgauss, dtype=float)
+        self.m_n = params.field_ned_mgauss() if not params.igrf else igrf_ned_mgauss(*site)
+        soft = np.asarray(params.soft_iron, dtype=float)
+        hard = np.asarray(params.hard_iron_mgauss, dtype=float)
+        dist = [(float(t0), float(d), tuple(float(v) for v in vec)) for t0, d, vec in params.disturbances]
+        self.gain_tc = None
+        if noise and unit_rng is not None:
+            u = unit_rng
+            self.m_n = self.m_n + u.normal(0.0, params.anomaly_nT * 1e-2, 3)      # nT -> mGauss
+            hard = hard + u.normal(0.0, params.hard_iron_residual_mgauss, 3)
+            S = u.normal(0.0, params.soft_iron_residual, (3, 3))
+            soft = soft @ (np.eye(3) + 0.5 * (S + S.T))
+            a = u.normal(0.0, math.radians(params.misalign_deg), 3)
+            soft = soft @ _small_rotation(a)
+            if params.tempco_ppm_per_c or params.tempco_spread_ppm_per_c:
+                self.gain_tc = tuple((params.tempco_ppm_per_c + u.normal(0.0, params.tempco_spread_ppm_per_c, 3)) * 1e-6)
+            for rate, windows in ((params.random_disturbances_per_min, ()),
+                                  (params.urban_disturbances_per_min, urban)):
+                for t0, d, size in events(u, rate, windows, duration_s, params.random_disturbance_mgauss,
+                                          params.random_disturbance_s, log_size=True):
+                    v = u.normal(0.0, 1.0, 3)
+                    dist.append((t0, d, tuple((size * v / np.linalg.norm(v)).tolist())))
+        self.thermal = thermal
+        self.soft, self.hard = soft, hard
         self._m_n = tuple(self.m_n.tolist())
-        self._soft = tuple(tuple(r) for r in self.soft.tolist())
-        self._hard = tuple(self.hard.tolist())
-        self._dist = tuple((float(t0), float(d), tuple(float(v) for v in vec)) for t0, d, vec in params.disturbances)
+        self._soft = tuple(tuple(r) for r in soft.tolist())
+        self._hard = tuple(hard.tolist())
+        dist.sort()
+        self._dist = tuple(dist)
+        self._dist_t0 = [x[0] for x in dist]
+        self._dist_max = max([x[1] for x in dist], default=0.0)
 
     def _field(self, t, c_nb):
         """(x, y, z) [mGauss] in the body frame at time ``t`` [s], attitude ``c_nb`` (3x3, body to NED)."""
         mx, my, mz = self._m_n
-        for t0, d, (dx, dy, dz) in self._dist:
-            if t0 <= t < t0 + d:
-                mx += dx
-                my += dy
-                mz += dz
+        if self._dist:
+            k = bisect.bisect_right(self._dist_t0, t) - 1
+            dist = self._dist
+            while k >= 0 and dist[k][0] > t - self._dist_max:
+                t0, d, (dx, dy, dz) = dist[k]
+                if t < t0 + d:
+                    mx += dx
+                    my += dy
+                    mz += dz
+                k -= 1
         (a, b, c), (d_, e, f), (g, h, i) = c_nb.tolist()
         bx = a * mx + d_ * my + g * mz                 # C_bn m = C_nb^T m
         by = b * mx + e * my + h * mz
@@ -251,6 +369,11 @@ class MagModel:
         x = s00 * bx + s01 * by + s02 * bz + hx
         y = s10 * bx + s11 * by + s12 * bz + hy
         z = s20 * bx + s21 * by + s22 * bz + hz
+        if self.gain_tc is not None:
+            dT = float(self.thermal.temperature_c(t)) - self.p.tempco_ref_c
+            x *= 1.0 + self.gain_tc[0] * dT
+            y *= 1.0 + self.gain_tc[1] * dT
+            z *= 1.0 + self.gain_tc[2] * dT
         if self.noise:
             nx, ny, nz = self.rng.normal(0.0, self.p.noise_mgauss, 3).tolist()
             x += nx
@@ -266,16 +389,69 @@ class MagModel:
         return tuple(max(MAG_MIN, min(MAG_MAX, int(round(v / q)))) for v in self._field(t, c_nb))
 
 
-class GpsFixModel:
-    """Fix errors: fast + slow first-order Gauss-Markov per axis (N, E, D), white velocity noise."""
+def _small_rotation(a):
+    """The rotation matrix of the rotation vector ``a`` [rad] (Rodrigues)."""
+    th = float(np.linalg.norm(a))
+    if th == 0.0:
+        return np.eye(3)
+    k = np.asarray(a) / th
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(th) * K + (1.0 - math.cos(th)) * K @ K
 
-    def __init__(self, params, rng, noise=True):
+
+_IGRF = {}
+
+
+def igrf_ned_mgauss(lat_deg, lon_deg, h_m, utc):
+    """The IGRF-14 main field [mGauss] (N, E, D) at a site and date (``ppigrf``; cached)."""
+    key = (lat_deg, lon_deg, h_m, tuple(utc[:3]))
+    if key not in _IGRF:
+        import datetime
+        import warnings
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            import ppigrf                       # here: it brings pandas, ~1 s; only a world with igrf=True
+            be, bn, bu = ppigrf.igrf(lon_deg, lat_deg, h_m / 1000.0, datetime.datetime(*[int(x) for x in utc[:3]]))
+        _IGRF[key] = np.array([float(np.ravel(bn)[0]), float(np.ravel(be)[0]), -float(np.ravel(bu)[0])]) * 1e-2
+    return _IGRF[key].copy()
+
+
+class GpsFixModel:
+    """Fix errors: fast + slow first-order Gauss-Markov per axis (N, E, D), white velocity noise;
+    for a drawn unit (``unit_rng``) the slow part's sigma and time constant from their ranges, the
+    fast part the rest of the datasheet total; in urban windows a noisier fast part and multipath
+    jumps (a constant horizontal offset for seconds).  The fix is of the antenna: the IMU's
+    position plus C_nb l, its velocity plus C_nb (w x l).  ``log`` keeps every fix's error
+    (t, dN, dE, dD) [s, m] against the antenna's true position, the raw GPS accuracy."""
+
+    def __init__(self, params, rng, noise=True, unit_rng=None, duration_s=0.0):
         self.p, self.rng, self.noise = params, rng, noise
         sh, sv = params.sigma_h_fast_m, params.sigma_v_fast_m
-        self.sig = np.array([[sh, sh, sv], [params.sigma_h_slow_m, params.sigma_h_slow_m, params.sigma_v_slow_m]])
-        self.tc = np.array([params.tc_fast_s, params.tc_slow_s])
+        ssh, ssv, tcs = params.sigma_h_slow_m, params.sigma_v_slow_m, params.tc_slow_s
+        self.multipath = []
+        if noise and unit_rng is not None:
+            u = unit_rng
+            if params.sigma_h_slow_range_m:
+                ssh = float(u.uniform(*params.sigma_h_slow_range_m))
+                ssv = ssh * params.sigma_v_slow_m / max(params.sigma_h_slow_m, 1e-9)
+            if params.tc_slow_range_s:
+                tcs = float(u.uniform(*params.tc_slow_range_s))
+            if params.sigma_h_total_m > 0:
+                sh = math.sqrt(max(params.sigma_h_total_m ** 2 - ssh ** 2, 0.01))
+            if params.sigma_v_total_m > 0:
+                sv = math.sqrt(max(params.sigma_v_total_m ** 2 - ssv ** 2, 0.01))
+            for t0, d, size in events(u, params.multipath_per_min, params.urban, duration_s,
+                                      params.multipath_m, params.multipath_s):
+                az = u.uniform(0.0, 2 * math.pi)
+                self.multipath.append((t0, d, size * math.cos(az), size * math.sin(az)))
+        self.sigma_slow_h, self.tc_slow = ssh, tcs          # this unit's (for the report)
+        self.sig = np.array([[sh, sh, sv], [ssh, ssh, ssv]])
+        self.tc = np.array([params.tc_fast_s, tcs])
         self.x = rng.normal(0.0, 1.0, (2, 3)) * self.sig if noise else np.zeros((2, 3))
         self.t_last = None
+        self.lever = np.asarray(params.antenna_lever_arm_m, dtype=float)
+        self.has_lever = bool(np.any(self.lever))
+        self.log = []
 
     def error_ned(self, t):
         if not self.noise:
@@ -284,16 +460,38 @@ class GpsFixModel:
             phi = np.exp(-(t - self.t_last) / self.tc)[:, None]
             self.x = phi * self.x + np.sqrt(1.0 - phi * phi) * self.sig * self.rng.normal(0.0, 1.0, (2, 3))
         self.t_last = t
+        if self.p.urban and self.p.in_urban(t):
+            e = self.x[0] * self.p.urban_noise_factor + self.x[1]
+            for t0, d, dn, de in self.multipath:
+                if t0 <= t < t0 + d:
+                    e = e + np.array([dn, de, 0.0])
+            return e
         return self.x.sum(axis=0)
 
-    def fix(self, t, lat, lon, h, vel_n):
-        """(lat_deg, lon_deg, alt_msl [m], vn, ve, vd) with errors, or None in an outage."""
+    def quality(self, t):
+        """(satellites used, HDOP) at ``t`` [s]: fewer satellites in the urban windows, a slow wander
+        elsewhere; HDOP ~ 1/sqrt(satellites)."""
+        p = self.p
+        n = p.num_sats
+        if p.urban and p.in_urban(t):
+            n = p.urban_sats
+        elif p.sats_variation:
+            n -= int(round(p.sats_variation * 0.5 * (1.0 + math.sin(2 * math.pi * t / 420.0 + 0.7 * math.sin(t / 97.0)))))
+        return n, p.hdop * math.sqrt(p.num_sats / max(n, 4))
+
+    def fix(self, t, lat, lon, h, vel_n, c_nb=None, w_b=None):
+        """(lat_deg, lon_deg, alt_msl [m], vn, ve, vd) of the antenna with errors, or None in an outage."""
         e = self.error_ned(t)
         if self.p.in_outage(t):
             return None
         rm, rn = earth.radii(lat)
         v = np.asarray(vel_n, dtype=float)
+        if self.has_lever and c_nb is not None:
+            lv = c_nb @ self.lever
+            lat, lon, h = lat + lv[0] / (rm + h), lon + lv[1] / ((rn + h) * math.cos(lat)), h - lv[2]
+            v = v + c_nb @ np.cross(w_b, self.lever)
         if self.noise:
             v = v + self.rng.normal(0.0, self.p.sigma_vel_mps, 3)
+        self.log.append((t, float(e[0]), float(e[1]), float(e[2])))
         return (math.degrees(lat + e[0] / (rm + h)), math.degrees(lon + e[1] / ((rn + h) * math.cos(lat))),
                 h - e[2] - self.p.geoid_sep_m, float(v[0]), float(v[1]), float(v[2]))

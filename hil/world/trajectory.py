@@ -72,6 +72,17 @@ def _window(tau, T, Tr):
     return w, W
 
 
+def _window_rate(tau, T, Tr):
+    """dw/dtau of ``_window`` at local times tau."""
+    k = math.pi / Tr
+    d = np.zeros_like(tau)
+    a = (tau > 0.0) & (tau < Tr)
+    d[a] = 0.5 * k * np.sin(k * tau[a])
+    b = (tau > T - Tr) & (tau < T)
+    d[b] = -0.5 * k * np.sin(k * (T - tau[b]))
+    return d
+
+
 def _smoothstep(tau, T):
     """S(tau) from 0 to 1 over T (raised cosine) and dS/dtau."""
     x = np.clip(tau / T, 0.0, 1.0)
@@ -86,8 +97,9 @@ _VARS = ("s", "c", "g", "phi", "th", "ps")
 class Trajectory:
     """Segments + start point -> truth at any time, in chunks."""
 
-    def __init__(self, segments, lat0_deg, lon0_deg, h0, yaw0_deg=0.0, speed0=0.0):
+    def __init__(self, segments, lat0_deg, lon0_deg, h0, yaw0_deg=0.0, speed0=0.0, body=None):
         self.segments = list(segments)
+        self.body = body            # ``BodyMotion`` on top of the path (suspension, vibration, mounting), or None
         self.lat0, self.lon0, self.h0 = lat0_deg * DEG, lon0_deg * DEG, float(h0)
         self.t_start = np.zeros(len(self.segments))
         self.start_state = []
@@ -108,16 +120,20 @@ class Trajectory:
         seg, st = self.segments[i], self.start_state[i]
         out = {v: np.full_like(tau, st[v]) for v in _VARS}
         out.update({v + "_dot": np.zeros_like(tau) for v in _VARS})
+        out["s_ddot"] = np.zeros_like(tau)
+        out["c_ddot"] = np.zeros_like(tau)
         if seg.kind == "accelerate":
             w, W = _window(tau, seg.T, seg.ramp)
             A = seg.value / (seg.T - seg.ramp)
             out["s"] = st["s"] + A * W
             out["s_dot"] = A * w
+            out["s_ddot"] = A * _window_rate(tau, seg.T, seg.ramp)
         elif seg.kind == "turn":
             w, W = _window(tau, seg.T, seg.ramp)
             R = seg.value * DEG / (seg.T - seg.ramp)
             out["c"] = st["c"] + R * W
             out["c_dot"] = R * w
+            out["c_ddot"] = R * _window_rate(tau, seg.T, seg.ramp)
         elif seg.kind == "climb":
             S, dS = _smoothstep(tau, seg.T)
             d = seg.value * DEG - st["g"]
@@ -135,7 +151,7 @@ class Trajectory:
         """Analytic state at times ``t`` [s] (array): dict of arrays (see _VARS)."""
         t = np.asarray(t, dtype=float)
         idx = np.clip(np.searchsorted(self.t_start, t, side="right") - 1, 0, len(self.segments) - 1)
-        out = {k: np.empty_like(t) for k in list(_VARS) + [v + "_dot" for v in _VARS]}
+        out = {k: np.empty_like(t) for k in list(_VARS) + [v + "_dot" for v in _VARS] + ["s_ddot", "c_ddot"]}
         for i in np.unique(idx):
             sel = idx == i
             tau = t[sel] - self.t_start[i]
@@ -164,6 +180,8 @@ class Trajectory:
         j = np.arange(2 * k0, 2 * k1 + 1)
         t = j * hstep
         kin = self.kinematics(t)
+        if self.body is not None:
+            self.body.add(t, kin)
         s, c, g = kin["s"], kin["c"], kin["g"]
         cg, sg, cc, sc = np.cos(g), np.sin(g), np.cos(c), np.sin(c)
         u = np.stack([cg * cc, cg * sc, -sg], axis=1)
@@ -171,6 +189,9 @@ class Trajectory:
         du_dc = np.stack([-cg * sc, cg * cc, np.zeros_like(c)], axis=1)
         du_dg = np.stack([-sg * cc, -sg * sc, -cg], axis=1)
         dv = kin["s_dot"][:, None] * u + s[:, None] * (du_dc * kin["c_dot"][:, None] + du_dg * kin["g_dot"][:, None])
+        if "v_vib" in kin:                      # linear vibration of the unit (NED), tiny displacements
+            v = v + kin["v_vib"]
+            dv = dv + kin["a_vib"]
 
         # position: h first (independent of lat), then lat iterated, then lon
         lat0, lon0, h0 = pos0
@@ -202,6 +223,65 @@ class Trajectory:
         dvel = (hstep / 3.0) * (f_b[0:-2:2] + 4.0 * f_b[1:-1:2] + f_b[2::2])
         return TruthChunk(k0, dt, t[e], lat[e], lon[e], h[e], v[e], roll[e], pitch[e], yaw[e],
                           c_nb[e], w_ib_b[e], f_b[e], dtheta, dvel)
+
+
+class BodyMotion:
+    """What a car body adds to the path's attitude: suspension roll and pitch from the lateral and
+    longitudinal accelerations, sideslip (the velocity at the IMU turned from the body's axis in a
+    turn), the body's road-excited oscillation (growing with speed), engine
+    and road vibration (sums of sinusoids, tens of Hz: rates and specific force the 51-tap FIR and
+    the decimation must handle), and a constant IMU-to-vehicle mounting misalignment.  All analytic
+    in time (angles and their rates exactly), so the truth still obeys the strapdown equations.
+
+    ``params``: ``scenarios.VehicleParams``; ``mount_rad``: (roll, pitch, yaw) offsets [rad]."""
+
+    def __init__(self, params, mount_rad=(0.0, 0.0, 0.0)):
+        self.p = params
+        self.mount = mount_rad
+        # deterministic phases: each vibration line its own, per axis (the car, not the unit)
+        self.phases = [[(0.61803398875 * (7 * i + 3 * ax + 1)) % 1.0 * 2 * math.pi for ax in range(6)]
+                       for i in range(len(params.vibration))]
+
+    def add(self, t, kin):
+        p = self.p
+        s, sd, sdd, cd, cdd = kin["s"], kin["s_dot"], kin["s_ddot"], kin["c_dot"], kin["c_ddot"]
+        lat_a, lat_ad = s * cd, sd * cd + s * cdd          # lateral acceleration [m/s^2] and its rate
+        roll = -p.roll_per_lat_acc_deg * DEG * lat_a       # the body leans out of the turn
+        roll_d = -p.roll_per_lat_acc_deg * DEG * lat_ad
+        pitch = p.pitch_per_lon_acc_deg * DEG * sd         # squat when accelerating, dive when braking
+        pitch_d = p.pitch_per_lon_acc_deg * DEG * sdd
+        yaw = -p.slip_per_lat_acc_deg * DEG * lat_a        # the body points out of the turn: sideslip
+        yaw_d = -p.slip_per_lat_acc_deg * DEG * lat_ad
+        if any(p.body_osc_deg):
+            q = s / (s + p.body_osc_speed_mps)                # road excitation grows with speed
+            qd = p.body_osc_speed_mps / (s + p.body_osc_speed_mps) ** 2 * sd
+            for k, (amp, f, ph) in enumerate(((p.body_osc_deg[0], p.body_osc_hz[0], 0.3),
+                                              (p.body_osc_deg[1], p.body_osc_hz[1], 1.7))):
+                w = 2 * math.pi * f
+                sn, cs = np.sin(w * t + ph), np.cos(w * t + ph)
+                a = amp * DEG
+                if k == 0:
+                    roll, roll_d = roll + a * q * sn, roll_d + a * (qd * sn + q * w * cs)
+                else:
+                    pitch, pitch_d = pitch + a * q * sn, pitch_d + a * (qd * sn + q * w * cs)
+        v_vib = np.zeros((len(t), 3))
+        a_vib = np.zeros((len(t), 3))
+        ang, ang_d = [roll, pitch, yaw], [roll_d, pitch_d, yaw_d]
+        for i, (f, rate_dps, acc) in enumerate(p.vibration):
+            w = 2 * math.pi * f
+            for ax in range(3):
+                ph = self.phases[i][ax]
+                a = rate_dps[ax] * DEG
+                ang[ax] = ang[ax] + a / w * np.sin(w * t + ph)
+                ang_d[ax] = ang_d[ax] + a * np.cos(w * t + ph)
+                ph = self.phases[i][3 + ax]
+                v_vib[:, ax] += -acc[ax] / w * np.cos(w * t + ph)
+                a_vib[:, ax] += acc[ax] * np.sin(w * t + ph)
+        for name, a, ad, m in zip(("phi", "th", "ps"), ang, ang_d, self.mount):
+            kin[name] = kin[name] + a + m
+            kin[name + "_dot"] = kin[name + "_dot"] + ad
+        if p.vibration:
+            kin["v_vib"], kin["a_vib"] = v_vib, a_vib
 
 
 class TrajectoryCursor:

@@ -37,7 +37,8 @@ class World:
         self.scenario, self.seed, self.noise, self.gyro_mode = scenario, int(seed), noise, gyro_mode
         sc = scenario
         self.clock = SimClock()
-        self.traj = sc.trajectory()
+        self.traj = sc.trajectory(self.seed if noise else None)
+        run_s = max(self.traj.duration, sc.default_duration_s)
         self.integ_w, self.integ_f = RunningIntegral("w"), RunningIntegral("f")
         f = sc.faults
         self.gyros = [Dsp3100(i, sc.gyro, seed, noise, f.gyro_checksum_error_rate) for i in range(3)]
@@ -48,15 +49,21 @@ class World:
         drdy = SameInstant(self.clock)                  # one conversion clock: simultaneous DRDY edges
         for adc in self.adcs:
             adc.events = drdy
-        self.mag_model = sensors.MagModel(sc.mag, sensors.rng_for(seed, "mag"), noise)
+        site = (sc.lat0_deg, sc.lon0_deg, sc.h0_m, sc.gps.start_utc)
+        self.mag_model = sensors.MagModel(sc.mag, sensors.rng_for(seed, "mag"), noise, sensors.rng_for(seed, "mag-unit"),
+                                          site, sc.thermal, run_s, sc.gps.urban)
         self.mag_tx = UartLine(self.clock, hmr_proto.BAUD, hmr_proto.BITS_PER_CHAR, "mag")
         self.mag_rx = UartLine(self.clock, hmr_proto.BAUD, hmr_proto.BITS_PER_CHAR, "mcu->mag")
         self.mag = Hmr2300(self.clock, self.mag_tx, self._mag_counts)
         self.mag_rx.connect(self.mag.receive)
-        self.gps_model = sensors.GpsFixModel(sc.gps, sensors.rng_for(seed, "gps"), noise)
+        self.gps_model = sensors.GpsFixModel(sc.gps, sensors.rng_for(seed, "gps"), noise,
+                                             sensors.rng_for(seed, "gps-unit"), run_s)
         self.gps_tx = UartLine(self.clock, sc.gps.remembered_baud, neo_proto.BITS_PER_CHAR, "gps")
         self.gps_rx = UartLine(self.clock, neo_proto.FACTORY_BAUD, neo_proto.BITS_PER_CHAR, "mcu->gps")
-        self.gps = Neo6(self.clock, self.gps_tx, self._gps_fix, sc.gps, sensors.rng_for(seed, "gps-faults"))
+        realistic = noise and (sc.gps.urban or sc.gps.sats_variation or sc.gps.latency_jitter_s)
+        self.gps = Neo6(self.clock, self.gps_tx, self._gps_fix, sc.gps, sensors.rng_for(seed, "gps-faults"),
+                        self.gps_model.quality if realistic else None,
+                        sensors.rng_for(seed, "gps-latency") if realistic else None)
         self.gps_rx.connect(self.gps.receive, baud_of=self.gps.rx_baud)
         self.chunk = None
         self._nodes = None         # (first node time [s], node spacing [s], last index) of self.chunk
@@ -75,7 +82,8 @@ class World:
 
     def _gps_fix(self, t_s):
         c, i = self.chunk, self._node(t_s)
-        return self.gps_model.fix(t_s, c.lat[i], c.lon[i], c.h[i], c.vel_n[i])
+        return self.gps_model.fix(t_s, c.lat[i], c.lon[i], c.h[i], c.vel_n[i], c.c_nb[i],
+                                  None if c.w_ib_b is None else c.w_ib_b[i])
 
     # -------------------------------------------------------------- running
     def run(self, until_s, chunk_s=10.0):
@@ -111,7 +119,9 @@ class World:
             # looks a little ahead (an ADC latching its next conversion) always finds truth prepared;
             # at the end of a run() they run, and a later run() continues after them
             t_run = int(round(t_end * NS_PER_S)) - (0 if cur.k >= k_end else LOOKAHEAD_NS)
-            yield ChunkInputs(chunk, gyro, adc, t_run)
+            inputs = ChunkInputs(chunk, gyro, adc, t_run)
+            inputs.gps_lever = self.gps_model.has_lever
+            yield inputs
 
     def consume(self, inputs):
         """The event half of ``run``: hand a chunk's device output to the lines and ADCs, run the
@@ -160,6 +170,7 @@ class ChunkInputs:
 
     def __init__(self, chunk, gyro, adc, t_run):
         self.chunk, self.gyro, self.adc, self.t_run = chunk, gyro, adc, t_run
+        self.gps_lever = False          # the GPS model needs the body rate (an antenna lever arm)
 
     def for_events(self):
         """The same inputs with only what ``consume`` reads, for another process: the truth the
@@ -168,7 +179,7 @@ class ChunkInputs:
         instead of 1.8, so that one fits whole in the pipe (``hil.rigs.system``)."""
         c = self.chunk
         truth = TruthChunk(c.k0, c.dt, c.t, c.lat, c.lon, c.h, c.vel_n, None, None, None, c.c_nb,
-                           None, None, None, None)
+                           c.w_ib_b if self.gps_lever else None, None, None, None)
         adc = [None if b is None else (b[0], b[1].astype(np.int32), b[2].astype(np.int32), None)
                for b in self.adc]
         return ChunkInputs(truth, self.gyro, adc, self.t_run)

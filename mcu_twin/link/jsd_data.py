@@ -61,6 +61,7 @@ class JsdData:
         self.gps_speed = 0.0            # [m/s] over ground, slow TYPE 16
         self.speed_new = False
         self.gps_course = float("nan")  # [deg] the receiver's course over ground (TYPE 32), for display; NaN: none yet
+        self.course_new = False         # a course (with the speed just before it) not yet served
 
     def on_frame(self, can_id, data, n):
         """CAN receive callback: one frame's values into the store."""
@@ -104,6 +105,7 @@ class JsdData:
                 self.speed_new = True
             elif t == cf.SLOW_COURSE:
                 self.gps_course = v[1]
+                self.course_new = True
 
     def _fix_part(self, bit, k, value, lossless):
         if self.fix_parts & bit:                   # this fix already has it: a new fix began

@@ -28,10 +28,13 @@ class ComplementaryFilter:
         self.gps_updates = 0
         self.heading_updates = 0
         self.speed_updates = 0
+        self.zupt_updates = 0
+        self.nhc_updates = 0
         self.rejected = 0
+        self.rejected_by = [0, 0, 0, 0, 0]
 
-    def init(self, t, lat, lon, h, roll, pitch, yaw, bg, sig_pos=None, sig_vel=None, sig_att=None, sig_bg=None,
-             sig_ba=None):
+    def init(self, t, lat, lon, h, roll, pitch, yaw, bg, sig_pos=None, sig_vel=None, sig_att=None, mag_share=1.0,
+             sig_bg=None):
         """Start from the alignment (the sigmas are the EKF's; a fixed-gain filter has no use for them)."""
         self.nav.init(t, lat, lon, h, roll, pitch, yaw, bg)
 
@@ -44,7 +47,7 @@ class ComplementaryFilter:
         for i in range(N_NAV):
             x[i] = 0.0
 
-    def update_gps(self, t_fix, lat, lon, h, sig=None, dt_fix=0.2):
+    def update_gps(self, t_fix, lat, lon, h, dt_fix=0.2):
         n = self.nav
         la, lo, hh = n.position_at(t_fix)
         rm, rn = earth.radii(la)
@@ -57,8 +60,14 @@ class ComplementaryFilter:
         self.gps_updates += 1
         return 3
 
-    def update_speed(self, t_fix, speed, sigma):
+    def update_velocity(self, t_fix, vn, ve, w_b):
         return False                          # the position loop already damps velocity
+
+    def update_zero_velocity(self, sigma):
+        return 0
+
+    def update_nhc(self, sigma_lat, sigma_vert):
+        return 0
 
     def update_mag(self, m_b, declination, sigma):
         """The magnetometer's tilt-compensated heading (+ declination) into the heading loop."""

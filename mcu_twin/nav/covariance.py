@@ -1,18 +1,22 @@
 """The EKF's covariance maths as functions of plain float32 arrays (docs/ekf.md).
 
 Matrices are flat ``array('f')`` of n*n, row-major; nothing here allocates a matrix, so the
-same functions run on a board.  The error state of the navigation unit is 18 long
-(``mcu_twin.nav.ekf``), but only ``error_dynamics`` knows its blocks.
+same functions run on a board.  The error state of the navigation unit is 21 long
+(``mcu_twin.nav.ekf``): 15 navigation errors, 3 of the GPS receiver, 1 of the magnetometer, 2
+of the mounting;
+only ``error_dynamics`` and ``transition_pattern`` know its blocks.
 """
 from mcu_twin.compat import const
 from mcu_twin.nav.mechanisation import IA, IBA, IBG, IP, IV
 
 IE = const(15)     # the GPS receiver's correlated position error (after the 15 navigation errors)
-N = const(18)
+IM = const(18)     # the magnetometer's heading error (residual iron, mounting, declination model)
+IBM = const(19)    # the IMU-to-vehicle mounting: pitch, yaw (constants; the car's constraint observes them)
+N = const(21)
 
 
 def _skew_into(m, r0, c0, v, s):
-    """Write s * [v x] into the 18x18 flat matrix m at block (r0, c0)."""
+    """Write s * [v x] into the N x N flat matrix m at block (r0, c0)."""
     m[r0 * N + c0 + 1] = -s * v[2]
     m[r0 * N + c0 + 2] = s * v[1]
     m[(r0 + 1) * N + c0] = s * v[2]
@@ -27,8 +31,9 @@ def _block_into(m, r0, c0, c, s):
             m[(r0 + i) * N + c0 + j] = s * c[i][j]
 
 
-def error_dynamics(F, c_nb, f_n, w_in, w_cor, tc_e):
-    """Fill the continuous error-dynamics matrix F (18x18 flat) -- docs/ekf.md.
+def error_dynamics(F, c_nb, f_n, w_in, w_cor, tc_e, tc_m):
+    """Fill the continuous error-dynamics matrix F (N x N flat) -- docs/ekf.md; ``tc_e``, ``tc_m``:
+    the time constants [s] of the GPS and magnetometer errors (first-order Gauss-Markov).
 
     c_nb: 3x3 (tuple of rows); f_n, w_in = w_ie + w_en, w_cor = 2 w_ie + w_en: NED 3-vectors.
     """
@@ -37,11 +42,34 @@ def error_dynamics(F, c_nb, f_n, w_in, w_cor, tc_e):
     for i in range(3):
         F[(IP + i) * N + IV + i] = 1.0
         F[(IE + i) * N + IE + i] = -1.0 / tc_e
+    F[IM * N + IM] = -1.0 / tc_m
     _skew_into(F, IV, IA, f_n, -1.0)           # -[f_n x]
     _skew_into(F, IV, IV, w_cor, -1.0)          # -(2 w_ie + w_en) x
     _block_into(F, IV, IBA, c_nb, -1.0)         # -C_nb
     _skew_into(F, IA, IA, w_in, -1.0)           # -[w_in x]
     _block_into(F, IA, IBG, c_nb, -1.0)         # -C_nb
+
+
+def alignment_correlations(P, c, sig_ba, g, mag_share, sig_m):
+    """What a static alignment correlates, into P: the levelling takes the accelerometer bias for
+    tilt (at rest phi_N = (C b)_E / g, phi_E = -(C b)_N / g, ``c`` = C_nb as rows, ``sig_ba`` the
+    bias sigmas per body axis [m/s^2]), and the magnetic yaw, ``mag_share`` of the heading,
+    carries the magnetometer's error (phi_D = -share e_mag, ``sig_m`` [rad])."""
+    rows = ((IA, 1, 1.0), (IA + 1, 0, -1.0))
+    for r, k, sg in rows:
+        for j in range(3):
+            v = sg * c[k][j] * sig_ba[j] * sig_ba[j] / g
+            P[r * N + IBA + j] = v
+            P[(IBA + j) * N + r] = v
+    for r, k, sg in rows:
+        for r2, k2, sg2 in rows:
+            s = 0.0
+            for j in range(3):
+                s += c[k][j] * c[k2][j] * sig_ba[j] * sig_ba[j]
+            P[r * N + r2] += sg * sg2 * s / (g * g)
+    P[IM * N + IM] = sig_m * sig_m
+    P[(IA + 2) * N + IA + 2] += (mag_share * sig_m) ** 2
+    P[(IA + 2) * N + IM] = P[IM * N + IA + 2] = -mag_share * sig_m * sig_m
 
 
 def transition_pattern():
@@ -55,6 +83,7 @@ def transition_pattern():
         for i in range(3):
             for j in range(3):
                 a[r0 + i][c0 + j] = True
+    a[IM][IM] = True
     for i in range(N):
         for j in range(N):
             if a[i][j]:

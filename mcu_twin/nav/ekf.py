@@ -1,51 +1,85 @@
 """Error-state EKF of the navigation unit: equations in docs/ekf.md.
 
 The nominal state is a ``Mechanisation`` (``nav``, double where SPEC 2 needs it); the error state
-x = [dp, dv, phi, db_g, db_a, e_gps] (18, NED, SI) and its covariance live in preallocated
+x = [dp, dv, phi, db_g, db_a, e_gps, e_mag, d_mount] (21, NED, SI) and its covariance live in preallocated
 ``array('f')`` float32 buffers, worked by the functions of ``nav.covariance``.  Inputs are
 plain samples -- time, body rate [rad/s], specific force [m/s^2] -- so the filter is not welded
-to CAN frames (ROADMAP).
+to CAN frames (ROADMAP).  Every noise figure comes from the unit configuration
+(``mcu_twin.config``: datasheets, calibration, installation), never from the world.
 
 The navigation-filter interface (``Ekf`` and ``cf.ComplementaryFilter``; the unit and the aiding
 modules use only this): ``nav`` (the nominal state), ``init``, ``predict``, ``update_gps``,
-``update_speed``, ``update_mag``, ``covariance()`` (the 18x18 flat P, or None for a filter without
-one), ``sigma(i)``, and the counters ``gps_updates``, ``speed_updates``, ``heading_updates``,
-``rejected``.
+``update_velocity``, ``update_zero_velocity``, ``update_mag``, ``update_nhc``, ``covariance()`` (the N x N flat P,
+or None for a filter without one), ``sigma(i)``, the counters ``gps_updates``,
+``speed_updates``, ``heading_updates``, ``zupt_updates``, ``nhc_updates``, ``rejected`` and
+``rejected_by`` (per source: gps, velocity, mag, zupt, nhc).
 """
 import math
 from array import array
 
 from mcu_twin.compat import const
-from mcu_twin.nav import covariance as cov, earth
-from mcu_twin.nav.attitude import heading_of, quat_to_dcm
-from mcu_twin.nav.covariance import IE, N
+from mcu_twin.nav import covariance as cov, earth, measurements as meas
+from mcu_twin.nav.attitude import quat_to_dcm
+from mcu_twin.nav.covariance import IBM, IE, IM, N
 from mcu_twin.nav.mechanisation import IA, IBA, IBG, IP, IV, Mechanisation
 
 COV_STEPS = const(10)      # covariance propagation every 10 IMU samples
 
 DEG = math.pi / 180.0
+G0 = 9.80665
+CEP_TO_SIGMA = 1.0 / 1.1774     # circular normal: CEP = 1.1774 sigma per axis
+SRC_GPS = const(0)
+SRC_VEL = const(1)
+SRC_MAG = const(2)
+SRC_ZUPT = const(3)
+SRC_NHC = const(4)
 
 
 class EkfParams:
-    """Noise and model constants (docs/ekf.md); every one a default a parameters file may replace."""
+    """Noise and model constants, derived from the unit configuration ``cfg`` (docs/ekf.md)."""
 
-    def __init__(self):
-        self.q_g = (0.0648 * DEG / 60.0) ** 2          # gyro ARW^2 [rad^2/s]
-        self.q_a = (0.012671 / 60.0) ** 2              # accelerometer VRW^2 [(m/s)^2/s]
-        # gyro bias random walk [(rad/s)^2/s]: the DSP-3100's flicker (B = 0.347 deg/h) as the random
-        # walk of equal Allan deviation at tau = 250 s, K = 0.664 B sqrt(3 / tau) = 0.025 deg/h/sqrt(s)
-        self.q_bg = (0.025 * DEG / 3600.0) ** 2
-        self.q_ba = (5e-6 * 9.80665) ** 2 / 30.0       # accelerometer bias random walk [(m/s^2)^2/s]
-        self.gps_tc_slow = 100.0                       # [s]
-        self.gps_sig_slow = (0.3, 0.3, 1.0)            # [m] N, E, D
-        self.gps_sig_fast = (1.74, 1.74, 4.9)          # [m]
-        self.gps_tc_fast = 1.0                         # [s]
-        self.gate_sigma = 5.0
+    def __init__(self, cfg):
+        g = lambda k: cfg.get("gyro", k)       # noqa: E731
+        a = lambda k: cfg.get("accel", k)      # noqa: E731
+        p = lambda k: cfg.get("gps", k)        # noqa: E731
+        self.q_g = (g("arw_deg_sqrt_h") * DEG / 60.0) ** 2                  # gyro ARW^2 [rad^2/s]
+        self.q_a = (a("vrw_mps_sqrt_h") / 60.0) ** 2                         # VRW^2 [(m/s)^2/s]
+        # bias random walks: the bias instability B as the random walk of equal Allan deviation at
+        # tau = 250 s (K = 0.664 B sqrt(3 / tau)), plus the rate random walk
+        k_bi = 0.664 * g("bias_instability_deg_h") * math.sqrt(3.0 / 250.0)        # [deg/h/sqrt(s)]
+        self.q_bg = ((k_bi * k_bi + (g("rrw_deg_h_sqrt_h") / 60.0) ** 2)) * (DEG / 3600.0) ** 2
+        k_ba = 0.664 * a("bias_instability_ug") * 1e-6 * G0 * math.sqrt(3.0 / 250.0)
+        # the temperature model's residual: Tab. 7 gives its std over the calibration's range; taken
+        # as linear in temperature, it is sqrt(3) x that at the range's ends -- a cold start -- and
+        # falls from there to zero over the warm-up: a walk of that variance per warm-up time
+        th = [math.sqrt(3.0) * x * 1e-6 * G0 for x in a("thermal_residual_ug")]
+        self.q_ba = [k_ba * k_ba + th[i] ** 2 / a("warmup_s") for i in range(3)]
+        self.sig_ba0 = [math.sqrt((a("turn_on_bias_ug") * 1e-6 * G0) ** 2 + th[i] ** 2) for i in range(3)]
+        self.sig_bg0 = g("turn_on_bias_deg_h") * DEG / 3600.0
+        # scale-factor and axis-misalignment residuals: attitude error variance per radian turned
+        self.sf2 = (g("scale_factor_ppm") * 1e-6) ** 2
+        self.mis2 = (g("axis_misalignment_deg") * DEG) ** 2
+        sc, vf = p("corr_sigma_m"), p("vertical_factor")
+        tot = p("cep_m") * CEP_TO_SIGMA
+        fast = math.sqrt(max(tot * tot - sc * sc, 0.25 * tot * tot))
+        self.gps_tc_slow = p("corr_tc_s")                # [s]
+        self.gps_sig_slow = (sc, sc, sc * vf)            # [m] N, E, D
+        self.gps_sig_fast = (fast, fast, fast * vf)      # [m]
+        self.gps_tc_fast = p("fast_tc_s")                # [s]
+        self.gps_lat_jitter = p("latency_jitter_s")      # [s] 1-sigma
+        self.vel_sigma = p("vel_sigma_mps")
+        self.lever = cfg.get("install", "gps_antenna_m")  # [m] body
+        self.mag_sig_b = cfg.get("mag", "bias_sigma_deg") * DEG
+        self.mag_tc = cfg.get("mag", "bias_tc_s")
+        self.gate_sigma = cfg.get("filter", "gate_sigma")
+        m = cfg.get("install", "imu_to_vehicle_deg")
+        self.mount0 = (m[1] * DEG, m[2] * DEG)           # the installation's measured mounting: pitch, yaw
+        self.sig_mount = cfg.get("install", "imu_to_vehicle_sigma_deg") * DEG
 
 
 class Ekf:
-    def __init__(self, params=None):
-        self.p = params or EkfParams()
+    def __init__(self, params):
+        self.p = params
         self.nav = Mechanisation()
         self.P = array("f", [0.0] * (N * N))
         self.F = array("f", [0.0] * (N * N))
@@ -62,23 +96,37 @@ class Ekf:
         self.gps_updates = 0
         self.heading_updates = 0
         self.speed_updates = 0
+        self.zupt_updates = 0
         self.rejected = 0
+        self.nhc_updates = 0
+        self.rejected_by = [0, 0, 0, 0, 0]      # gps, velocity, mag, zupt, nhc
+        self.mount = [0.0, 0.0]                 # IMU-to-vehicle mounting estimate: pitch, yaw [rad]
+        self.rot = [0.0, 0.0, 0.0]              # |body rotation| per axis over the covariance interval [rad]
+        self.lever_n = [0.0, 0.0, 0.0]          # the antenna lever arm in NED now [m]
 
     # ------------------------------------------------------------------ start
-    def init(self, t, lat, lon, h, roll, pitch, yaw, bg, sig_pos, sig_vel, sig_att, sig_bg, sig_ba):
+    def init(self, t, lat, lon, h, roll, pitch, yaw, bg, sig_pos, sig_vel, sig_att, mag_share=1.0, sig_bg=None):
         """Start at time ``t`` [s] from the alignment; the sigmas (per axis, or one for all three) are
-        the initial standard deviations of position [m], velocity [m/s], attitude [rad], gyro bias
-        [rad/s] and accelerometer bias [m/s^2]."""
+        the initial standard deviations of position [m], velocity [m/s], attitude [rad] and gyro
+        bias [rad/s] the alignment gives (``sig_bg`` None: the configuration's turn-on bias); the
+        accelerometer bias's from the configuration.  The levelling took the accelerometer
+        bias for tilt (phi_N = (C b)_E / g, phi_E = -(C b)_N / g at rest), and the yaw -- ``mag_share``
+        of it from the magnetometer -- carries the magnetometer's error (phi_D = -share e_mag):
+        both correlations start in P."""
         self.nav.init(t, lat, lon, h, roll, pitch, yaw, bg)
         self.e_gps = [0.0, 0.0, 0.0]
         P = self.P
+        p = self.p
         for i in range(N * N):
             P[i] = 0.0
-        diag = (sig_pos, sig_vel, sig_att, sig_bg, sig_ba, self.p.gps_sig_slow)
+        diag = (sig_pos, sig_vel, sig_att, p.sig_bg0 if sig_bg is None else sig_bg, p.sig_ba0, p.gps_sig_slow)
         for b in range(6):
             for i in range(3):
                 s = diag[b][i] if isinstance(diag[b], (tuple, list)) else diag[b]
                 P[(3 * b + i) * N + 3 * b + i] = s * s
+        cov.alignment_correlations(P, quat_to_dcm(self.nav.q), p.sig_ba0, G0, mag_share, p.mag_sig_b)
+        self.mount = [p.mount0[0], p.mount0[1]]
+        P[IBM * N + IBM] = P[(IBM + 1) * N + IBM + 1] = p.sig_mount * p.sig_mount
         self.acc_T = 0.0
         self.acc_n = 0
 
@@ -99,6 +147,10 @@ class Ekf:
         acc[9] += fn[0] * dt
         acc[10] += fn[1] * dt
         acc[11] += fn[2] * dt
+        rot = self.rot
+        rot[0] += abs(w_b[0]) * dt
+        rot[1] += abs(w_b[1]) * dt
+        rot[2] += abs(w_b[2]) * dt
         self.acc_T += dt
         self.acc_n += 1
         if self.acc_n >= COV_STEPS:
@@ -127,18 +179,29 @@ class Ekf:
         w_cor = (2 * wie[0] + wen[0], 2 * wie[1] + wen[1], 2 * wie[2] + wen[2])
         F = self.F
         p = self.p
-        cov.error_dynamics(F, c, fn, w_in, w_cor, p.gps_tc_slow)
+        cov.error_dynamics(F, c, fn, w_in, w_cor, p.gps_tc_slow, p.mag_tc)
         P = self.P
         cov.propagate(P, F, self.A2, self.M, self.nzr, T)
         phi_e = math.exp(-T / p.gps_tc_slow)
+        # the scale-factor and misalignment residuals: an attitude error that grows with the angle
+        # turned, as a walk of variance per radian turned -- scale factor on the axis turned about,
+        # misalignment on the others (a car's yaw turn leaks into roll and pitch): for the level
+        # car, body x, y ~ the horizontal errors, body z ~ the down one
+        rot = self.rot
+        rh = rot[0] + rot[1]
+        q_h = p.sf2 * rh + p.mis2 * (rot[2] + rh)
+        q_v = p.sf2 * rot[2] + p.mis2 * rh
+        rot[0] = rot[1] = rot[2] = 0.0
         for i in range(3):
             P[(IV + i) * N + IV + i] += p.q_a * T
-            P[(IA + i) * N + IA + i] += p.q_g * T
+            P[(IA + i) * N + IA + i] += p.q_g * T + (q_v if i == 2 else q_h)
             P[(IBG + i) * N + IBG + i] += p.q_bg * T
-            P[(IBA + i) * N + IBA + i] += p.q_ba * T
+            P[(IBA + i) * N + IBA + i] += p.q_ba[i] * T
             s = p.gps_sig_slow[i]
             P[(IE + i) * N + IE + i] += s * s * (1.0 - phi_e * phi_e)
             self.e_gps[i] *= phi_e
+        phi_m = math.exp(-T / p.mag_tc)
+        P[IM * N + IM] += p.mag_sig_b * p.mag_sig_b * (1.0 - phi_m * phi_m)
 
     def flush(self):
         """Propagate the covariance to the present (before a measurement)."""
@@ -146,80 +209,100 @@ class Ekf:
             self.propagate()
 
     # ------------------------------------------------------------------ updates
-    def _scalar(self, z, hidx, hval, r):
-        """One scalar update z = H x + noise; False (counted) if gated out."""
+    def _scalar(self, z, hidx, hval, r, src):
+        """One scalar update z = H x + noise; False (counted, per source ``src``) if gated out."""
         if cov.scalar_update(self.P, self.x, self.ph, self.k, z, hidx, hval, r, self.p.gate_sigma):
             return True
         self.rejected += 1
+        self.rejected_by[src] += 1
         return False
 
-    def update_gps(self, t_fix, lat, lon, h, sig=None, dt_fix=0.2):
-        """GPS position fix of time ``t_fix`` (lat/lon [rad], h ellipsoidal [m]); returns #accepted."""
+    def _lever(self):
+        """The antenna lever arm in NED [m] with the present attitude (C_nb l)."""
+        c = quat_to_dcm(self.nav.q)
+        l = self.p.lever
+        for i in range(3):
+            self.lever_n[i] = c[i][0] * l[0] + c[i][1] * l[1] + c[i][2] * l[2]
+        return c
+
+    def update_gps(self, t_fix, lat, lon, h, dt_fix=0.2):
+        """GPS position fix of time ``t_fix`` (lat/lon [rad], h ellipsoidal [m]) of the antenna
+        (the lever arm from the configuration); returns the number of axes accepted."""
         self.flush()
         la, lo, hh = self.nav.position_at(t_fix)
         rm, rn = earth.radii(la)
-        z = ((lat - la) * (rm + hh) - self.e_gps[0],
-             (lon - lo) * (rn + hh) * math.cos(la) - self.e_gps[1],
-             -(h - hh) - self.e_gps[2])
+        self._lever()
+        ln = self.lever_n
+        z = ((lat - la) * (rm + hh) - ln[0] - self.e_gps[0],
+             (lon - lo) * (rn + hh) * math.cos(la) - ln[1] - self.e_gps[1],
+             -(h - hh) - ln[2] - self.e_gps[2])
         p = self.p
         rho = math.exp(-dt_fix / p.gps_tc_fast)
         infl = (1.0 + rho) / (1.0 - rho)
+        v = self.nav.v
         ok = 0
         for i in range(3):
-            s = (sig[i] if sig else p.gps_sig_fast[i])
-            if self._scalar(z[i], (IP + i, IE + i), (1.0, 1.0), s * s * infl):
+            s = p.gps_sig_fast[i]
+            r = s * s * infl
+            if i < 2:                          # the latency's jitter smears the fix along the track
+                r += (v[i] * p.gps_lat_jitter) ** 2
+            if self._scalar(z[i], (IP + i, IE + i), (1.0, 1.0), r, SRC_GPS):
                 ok += 1
         self._inject()
         if ok:
             self.gps_updates += 1
         return ok
 
-    def update_speed(self, t_fix, speed, sigma):
-        """GPS speed over ground [m/s] of time ``t_fix``: z = speed - |v_h|, H = [v_N, v_E] / |v_h|."""
+    def update_velocity(self, t_fix, vn, ve, w_b):
+        """GPS horizontal velocity [m/s] (speed and course over ground) of time ``t_fix``, of the
+        antenna: v + C_nb (w x l), ``w_b`` the body rate [rad/s] less the bias."""
         self.flush()
-        vn, ve = self.nav.velocity_at(t_fix)
-        s = math.sqrt(vn * vn + ve * ve)
-        if s < 2.0:
-            return False
-        ok = self._scalar(speed - s, (IV, IV + 1), (vn / s, ve / s), sigma * sigma)
+        nvn, nve = self.nav.velocity_at(t_fix)
+        an, ae = meas.lever_velocity(self._lever(), self.p.lever, w_b)
+        s2 = self.p.vel_sigma ** 2
+        ok = self._scalar(vn - nvn - an, (IV,), (1.0,), s2, SRC_VEL)
+        ok = self._scalar(ve - nve - ae, (IV + 1,), (1.0,), s2, SRC_VEL) and ok
         self._inject()
         if ok:
             self.speed_updates += 1
         return ok
 
-    def update_mag(self, m_b, declination, sigma):
-        """Magnetometer field ``m_b`` (body): the heading it gives through the *estimated* tilt.
-
-        z = psi_m(m_b, C) - psi(C).  Tilt errors reach psi_m amplified by ~tan(inclination), so
-        H is the derivative of z with respect to all three attitude errors, by central
-        differences with the field in NED taken from the measurement (m_n = C m_b) and
-        m_b(phi) = C^T (I - [phi x]) m_n (docs/ekf.md)."""
+    def update_zero_velocity(self, sigma):
+        """The vehicle stands: velocity 0 in all three axes, noise ``sigma`` [m/s]."""
         self.flush()
-        c = quat_to_dcm(self.nav.q)
-        r, p_, y = self.nav.euler()
-        mn = [c[i][0] * m_b[0] + c[i][1] * m_b[1] + c[i][2] * m_b[2] for i in range(3)]
-        z0 = heading_of(m_b, r, p_) + declination - y
-        z0 = math.atan2(math.sin(z0), math.cos(z0))
-        h = [0.0, 0.0, 0.0]
-        eps = 1e-5
-        for k in range(3):
-            zz = []
-            for sgn in (1.0, -1.0):
-                ph = [0.0, 0.0, 0.0]
-                ph[k] = sgn * eps
-                # (I - [phi x]) m_n, then back into the body with the estimated attitude
-                v = (mn[0] - (ph[1] * mn[2] - ph[2] * mn[1]),
-                     mn[1] - (ph[2] * mn[0] - ph[0] * mn[2]),
-                     mn[2] - (ph[0] * mn[1] - ph[1] * mn[0]))
-                mb = [c[0][i] * v[0] + c[1][i] * v[1] + c[2][i] * v[2] for i in range(3)]
-                d = heading_of(mb, r, p_) - heading_of(m_b, r, p_)
-                zz.append(math.atan2(math.sin(d), math.cos(d)))
-            # z(phi) = psi_m(m_b(phi)) + D - psi(C): only the data move with the true attitude
-            h[k] = (zz[0] - zz[1]) / (2 * eps)
-        ok = self._scalar(z0, (IA, IA + 1, IA + 2), (h[0], h[1], h[2]), sigma * sigma)
+        v = self.nav.v
+        ok = 0
+        for i in range(3):
+            if self._scalar(-v[i], (IV + i,), (1.0,), sigma * sigma, SRC_ZUPT):
+                ok += 1
+        self._inject()
+        if ok == 3:
+            self.zupt_updates += 1
+        return ok
+
+    def update_mag(self, m_b, declination, sigma):
+        """Magnetometer field ``m_b`` (body): the heading it gives through the *estimated* tilt
+        (``measurements.mag_heading``), its error state included."""
+        self.flush()
+        z0, h = meas.mag_heading(self.nav, m_b, declination)
+        ok = self._scalar(z0, (IA, IA + 1, IA + 2, IM), (h[0], h[1], h[2], 1.0), sigma * sigma, SRC_MAG)
         self._inject()
         if ok:
             self.heading_updates += 1
+        return ok
+
+    def update_nhc(self, sigma_lat, sigma_vert):
+        """The car's non-holonomic constraint: no velocity across or up in the vehicle frame,
+        the IMU-to-vehicle mounting (pitch, yaw) estimated (``measurements.nhc``)."""
+        self.flush()
+        ok = 0
+        for k, sig in ((1, sigma_lat), (2, sigma_vert)):
+            z, hidx, hval = meas.nhc(self.nav, self.mount, k)
+            if self._scalar(z, hidx, hval, sig * sig, SRC_NHC):
+                ok += 1
+        self._inject()
+        if ok:
+            self.nhc_updates += 1
         return ok
 
     def _inject(self):
@@ -228,12 +311,14 @@ class Ekf:
         self.nav.correct(x)
         for i in range(3):
             self.e_gps[i] += x[IE + i]
+        self.mount[0] += x[IBM]
+        self.mount[1] += x[IBM + 1]
         for i in range(N):
             x[i] = 0.0
 
     # ------------------------------------------------------------------ outputs
     def covariance(self):
-        """The error-state covariance (18x18 flat float32, docs/ekf.md order)."""
+        """The error-state covariance (N x N flat float32, docs/ekf.md order)."""
         return self.P
 
     def sigma(self, i):

@@ -31,9 +31,11 @@ from mcu_twin.link.host_link import HostLink
 from mcu_twin.link.jsd_data import JsdData
 from mcu_twin.nav.aiding.gps import GpsAiding
 from mcu_twin.nav.aiding.mag import MagAiding
+from mcu_twin.nav.aiding.nhc import NhcAiding
+from mcu_twin.nav.aiding.zupt import ZuptAiding
 from mcu_twin.nav.align import Align
 from mcu_twin.nav.cf import ComplementaryFilter
-from mcu_twin.nav.ekf import Ekf
+from mcu_twin.nav.ekf import Ekf, EkfParams
 from mcu_twin.nav.output import NavOutput
 from mcu_twin.uptime import Uptime
 
@@ -49,16 +51,16 @@ EPOCH_MOVE_AT_S = 150.0         # [s]: the shift is exact in double for times in
 
 
 class Jn:
-    def __init__(self, ports, declination_deg=3.8, gps_latency_s=0.072, mag_latency_s=0.010,
-                 init_s=60.0, mode="ekf", layout="thesis", mag_sigma_deg=0.1, lost_ms=100,
-                 gps_speed_sigma=0.05, power_up_us=0):
+    def __init__(self, ports, config, init_s=60.0, mode="ekf", layout="thesis", lost_ms=100, power_up_us=0):
+        """``config``: the unit configuration (``mcu_twin.config``) -- all the unit knows of itself."""
         self.p = ports
+        self.cfg = config
         self.up = Uptime(power_up_us)
         self.epoch_ms = 0
         self.init_s = init_s
         self.lost_ms = lost_ms
         if mode == "ekf":
-            self.filter = Ekf()
+            self.filter = Ekf(EkfParams(config))
         elif mode == "cf":
             self.filter = ComplementaryFilter()
         else:
@@ -66,9 +68,11 @@ class Jn:
         self.start_status = sf.STATUS_CF if mode == "cf" else sf.STATUS_EKF
         sigmas = self.filter.covariance() is not None
         self.data = JsdData()
-        self.gps = GpsAiding(gps_latency_s, gps_speed_sigma)
-        self.mag = MagAiding(declination_deg, mag_latency_s, mag_sigma_deg)
-        self.align = Align()
+        self.gps = GpsAiding(config)
+        self.mag = MagAiding(config)
+        self.zupt = ZuptAiding(config)
+        self.nhc = NhcAiding(config)
+        self.align = Align(config.get("gyro", "turn_on_bias_deg_h") / 3600.0, 0.0)
         self.host = HostLink(ports.uart, ports.vcp, sf.layout_fields(layout, sigmas))
         self.out = NavOutput(sigmas)
         self.state = ST_WAITING
@@ -133,20 +137,42 @@ class Jn:
         g, a = d.gyr, d.acc
         f = self.filter
         f.predict(t, (g[0] * DEG, g[1] * DEG, g[2] * DEG), (a[0] * G0, a[1] * G0, a[2] * G0))
-        self.gps.fuse(f, d, t)
+        bg = f.nav.bg
+        w = (g[0] * DEG - bg[0], g[1] * DEG - bg[1], g[2] * DEG - bg[2])
+        self.gps.fuse(f, d, t, w)
         self.mag.fuse(f, d, t)
+        self.zupt.fuse(f, self.gps, d, t, w)
+        if not self.zupt.standing:
+            self.nhc.fuse(f, w)
         self._output()
 
     def _start_filter(self, t):
-        lat, lon, h, sig_pos = self.gps.initial_position()
+        lat, lon, h, sig_pos = self.gps.initial_position(self.cfg.get("gps", "cep_m"))
         a = self.align
         a.solve(lat, self.mag.declination)
         bg = [b * DEG for b in a.gyro_bias]
+        # the alignment's own sigmas (noise); the filter adds the biases' share from the configuration
+        share = 1.0
+        if a.sigma_yaw_mag > 0.0:
+            vm, vg = a.sigma_yaw_mag ** 2, a.sigma_yaw_gc ** 2
+            share = vg / (vm + vg)
         self.filter.init(t, lat, lon, h, a.roll, a.pitch, a.yaw, bg, sig_pos, 0.05,
-                         (max(a.sigma_roll, 2e-4), max(a.sigma_pitch, 2e-4), a.sigma_yaw),
-                         0.5 * DEG / 3600.0, 100e-6 * G0)     # accelerometer bias: the sensor spec (docs/simulation.md)
+                         (max(a.sigma_roll, 2e-5), max(a.sigma_pitch, 2e-5), a.sigma_yaw), share,
+                         self._gyro_bias_sigma(lat, share, t - self.init_t0))
         self.state = ST_RUN
         self.host.send_status(self.start_status)
+
+    def _gyro_bias_sigma(self, lat, mag_share, t_init):
+        """Per axis, how well the alignment measured the gyro bias [rad/s]: the rate noise averaged
+        over ``t_init`` [s], the Earth rate it subtracted through a yaw known only to the
+        magnetometer's error (horizontal axes), and the bias instability (configuration)."""
+        c = self.cfg
+        white = c.get("gyro", "arw_deg_sqrt_h") * DEG / 60.0 / math.sqrt(max(t_init, 1.0))
+        drift = 0.664 * c.get("gyro", "bias_instability_deg_h") * DEG / 3600.0
+        yaw = mag_share * c.get("mag", "bias_sigma_deg") * DEG
+        earth_h = 7.292115e-5 * math.cos(lat) * yaw
+        h = math.sqrt(white * white + drift * drift + earth_h * earth_h)
+        return (h, h, math.sqrt(white * white + drift * drift))
 
     def _move_epoch(self):
         """The filter's time origin ``EPOCH_STEP_S`` later: every time the filter keeps moves back."""

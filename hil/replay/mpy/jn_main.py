@@ -1,7 +1,9 @@
 """Replays a HAL log into mcu_twin's JN (runs INSIDE MicroPython): ``run(events, out, unit_kw)``
-writes what the firmware wrote to its VCP to ``out`` and returns (records, bytes)."""
+writes what the firmware wrote to its VCP to ``out`` and returns (records, bytes); the unit's
+configuration comes from the JSON file ``config_path``, as on a board."""
 from hil.replay.mpy import hal_format as hf
 from hil.replay.mpy.ports import Log, Out, Ports, Timer, run as run_log
+from mcu_twin import config
 from mcu_twin.units.jn import Jn
 
 
@@ -13,14 +15,14 @@ class JnCan:
         self.cb = cb
 
 
-def run(events, out, unit_kw):
+def run(events, out, unit_kw, config_path):
     log = Log(open(events, "rb").read())
     p = Ports()
     p.can = JnCan()
     p.uart = Out(log, 5)
     p.vcp = Out(log, 6)
     p.systick = Timer(log)
-    unit = Jn(p, **unit_kw)
+    unit = Jn(p, config.load(config_path), **unit_kw)
     unit.start()
     d = log.d
 

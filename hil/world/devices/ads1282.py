@@ -41,7 +41,16 @@ class Ads1282:
         self.events = clock        # where DRDY edges are scheduled (the world shares one SameInstant)
         # the three ADCs share one 4.096 MHz clock: conversions at the same instants (SPEC 3.2)
         self.phase_ns = int(sensors.rng_for(seed, "adc-clock").integers(0, CONV_NS))
-        self.row = np.linalg.inv(sensors.sem_ts(acc.sem))[axis]
+        M = np.linalg.inv(sensors.sem_ts(acc.sem))
+        f = (1.0, 1.0, 1.0)
+        self.thermal_residual = 0.0       # [g] per unit of (T - T_steady) / 15 K
+        if noise and (acc.unit_spread or acc.sf_residual_ppm or acc.misalign_residual_deg or any(acc.thermal_residual_g)):
+            # this unit (drawn once for the triad): noise figures, calibration and temperature-model residuals
+            u = sensors.rng_for(seed, "accel-unit")
+            f = tuple(sensors.unit_factor(u, acc.unit_spread) for _ in range(3))
+            M = M @ sensors.calibration_residual(u, acc.sf_residual_ppm, acc.misalign_residual_deg)
+            self.thermal_residual = float(u.normal(0.0, 1.0, 3)[axis]) * acc.thermal_residual_g[axis]
+        self.row = M[axis]
         self.bias_raw = acc.sem[1][axis]
         self.poly = acc.temp_poly[axis]
         self.err = None
@@ -49,7 +58,7 @@ class Ads1282:
         if noise:
             self.err = sensors.ErrorProcess(
                 rng, GROUP * CONV_NS / NS_PER_S, N=acc.vrw_mps_sqrt_h / 60.0 / sensors.G0,
-                B=acc.bias_instability_g, K=acc.rrw_g_sqrt_s, bias=rng.normal(0.0, acc.turn_on_bias_g))
+                B=f[1] * acc.bias_instability_g, K=f[2] * acc.rrw_g_sqrt_s, bias=rng.normal(0.0, acc.turn_on_bias_g))
             self.temp_rng = sensors.rng_for(seed, f"adc{axis}-temp")
         self.dead, self.stops_at_ns = dead, None if stops_at_s is None else int(stops_at_s * NS_PER_S)
         # the device answers at times before this [ns]; None: always (0 for a dead ADC)
@@ -89,6 +98,8 @@ class Ads1282:
                 self.g_first = have - len(keep)
                 self.err_groups = np.concatenate([keep, new])
             y = y + self.err_groups[n // GROUP - self.g_first]
+        if self.thermal_residual:                            # what the temperature model leaves [g]
+            y = y + self.thermal_residual * (T_k - proto.KELVIN_OFFSET - self.thermal.t_steady_c) / 15.0
         tau = T_k * sensors.TEMP_V_PER_K                     # the true temperature drives the drift ...
         v_acc = y * sensors.ACC_V_PER_G + sensors.temp_drift_v(self.poly, self.acc.tau_ref_v, tau)
         if self.temp_rng is not None:                        # ... the temperature channel reads it with noise

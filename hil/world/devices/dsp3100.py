@@ -32,14 +32,20 @@ class Dsp3100:
         self.first_s = self.period_s + rng.uniform(0.0, 0.004)   # first frame <= 5 ms after power-up
         self.char_ns = proto.BITS_PER_CHAR * NS_PER_S / proto.BAUD
         M = np.linalg.inv(sensors.sem_ts(params.sem))
+        f = (1.0, 1.0, 1.0)
+        if noise and (params.unit_spread or params.sf_residual_ppm or params.misalign_residual_deg):
+            # this unit (drawn once for the triad): its noise figures and what its calibration left
+            u = sensors.rng_for(seed, "gyro-unit")
+            f = tuple(sensors.unit_factor(u, params.unit_spread) for _ in range(3))
+            M = M @ sensors.calibration_residual(u, params.sf_residual_ppm, params.misalign_residual_deg)
         self.row = M[axis]
         self.bias_raw = params.sem[1][axis]
         self.lsb = params.lsb_dps
         self.err = None
         if noise:
             self.err = sensors.ErrorProcess(
-                rng, self.period_s, N=params.arw_deg_sqrt_h / 60.0, B=params.bias_instability_deg_h / 3600.0,
-                K=params.rrw_deg_h_sqrt_h / 3600.0 / 60.0, bias=rng.normal(0.0, params.turn_on_bias_deg_h / 3600.0))
+                rng, self.period_s, N=params.arw_deg_sqrt_h / 60.0, B=f[1] * params.bias_instability_deg_h / 3600.0,
+                K=f[2] * params.rrw_deg_h_sqrt_h / 3600.0 / 60.0, bias=rng.normal(0.0, params.turn_on_bias_deg_h / 3600.0))
         self.fault_rng = sensors.rng_for(seed, f"gyro{axis}-faults")
         self.checksum_error_rate = checksum_error_rate
         self.k = 0          # next sample index

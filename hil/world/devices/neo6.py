@@ -20,8 +20,10 @@ from hil.world.clock import NS_PER_S
 
 
 class Neo6:
-    def __init__(self, clock, tx_line, fix_at, params, seed_rng):
+    def __init__(self, clock, tx_line, fix_at, params, seed_rng, quality_at=None, latency_rng=None):
         self.clock, self.tx, self.fix_at, self.p = clock, tx_line, fix_at, params
+        self.quality_at = quality_at        # t [s] -> (satellites, HDOP); None: the parameters' constants
+        self.latency_rng = latency_rng      # draws the latency jitter (None: a fixed latency)
         self.baud = params.remembered_baud
         tx_line.set_baud(self.baud)
         self.meas_ms = 1000
@@ -46,7 +48,10 @@ class Neo6:
             return False
         fix = self.fix_at(t_ns / NS_PER_S)
         text = b"".join(self.sentences(t_ns / NS_PER_S, fix))
-        self.clock.at(t_ns + int(self.p.latency_s * NS_PER_S), self._send_epoch, text)
+        lat = self.p.latency_s
+        if self.latency_rng is not None and self.p.latency_jitter_s > 0:
+            lat += self.latency_rng.uniform(0.0, self.p.latency_jitter_s)
+        self.clock.at(t_ns + int(lat * NS_PER_S), self._send_epoch, text)
         return True
 
     def _send_epoch(self, text):
@@ -72,7 +77,8 @@ class Neo6:
 
         course = "%.2f" % (math.degrees(math.atan2(ve, vn)) % 360.0) if spd > 0.5 else ""
         la, lo = _ddmm(lat, 2, "NS"), _ddmm(lon, 3, "EW")
-        return [nmea("GPGGA,%s,%s,%s,1,%02d,%.2f,%.1f,M,%.1f,M,," % (hms, la, lo, self.p.num_sats, self.p.hdop,
+        sats, hdop = self.quality_at(t_s) if self.quality_at else (self.p.num_sats, self.p.hdop)
+        return [nmea("GPGGA,%s,%s,%s,1,%02d,%.2f,%.1f,M,%.1f,M,," % (hms, la, lo, sats, hdop,
                                                                      alt_msl, self.p.geoid_sep_m)),
                 nmea("GPRMC,%s,A,%s,%s,%.3f,%s,%s,,,A" % (hms, la, lo, kn, course, date)),
                 nmea("GPVTG,%s,T,,M,%.3f,N,%.3f,K,A" % (course, kn, kmh))]

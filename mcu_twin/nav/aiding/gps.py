@@ -1,10 +1,12 @@
-"""GPS aiding: the receiver's position fix at its epoch, and its speed over ground (SPEC 6).
+"""GPS aiding: the receiver's position fix at its epoch, and its velocity over ground (SPEC 6).
 
 A fix (``link.jsd_data``: time, latitude, longitude and altitude of one epoch) is applied at its epoch -- receipt minus
-the receiver's ``latency_s`` (position computed, NMEA sent at 115200 baud, parsed, forwarded) --
-against the filter's position history; the speed over ground of the same epoch against the
-velocity history (above 2 m/s, ``Ekf.update_speed``).  During the initialisation the fixes are
-averaged for the starting position.
+the receiver's latency (position computed, NMEA sent at 115200 baud, parsed, forwarded; from the
+unit configuration) -- against the filter's position history; the speed and course over ground of
+the same epoch, as the horizontal velocity, against the velocity history once the speed is above
+``min_speed_mps`` (the course of a slow receiver is noise).  Both are of the antenna: the filter
+takes the lever arm from the configuration.  During the initialisation the fixes are averaged for
+the starting position.
 """
 import math
 
@@ -14,10 +16,11 @@ DEG = math.pi / 180.0
 
 
 class GpsAiding:
-    def __init__(self, latency_s=0.072, speed_sigma=0.05):
-        self.latency = latency_s          # [s]
-        self.speed_sigma = speed_sigma    # [m/s]
+    def __init__(self, cfg):
+        self.latency = cfg.get("gps", "latency_s")            # [s]
+        self.min_speed = cfg.get("gps", "min_speed_mps")      # [m/s]
         self.t_fix = None                 # epoch of the last fix applied [s]
+        self.t_speed = None               # epoch of the last speed [s] (standstill detection)
         self.sum = [0.0, 0.0, 0.0]        # initialisation: sums of lat, lon [deg], h [m]
         self.n = 0
 
@@ -30,24 +33,38 @@ class GpsAiding:
             self.sum[2] += d.gps_alt
             self.n += 1
 
-    def initial_position(self):
+    def initial_position(self, cep_m):
         """(lat, lon [rad], h [m], sigma N/E/D [m]): the mean fix, or an unknown position without one."""
         if self.n:
+            s = cep_m / 1.1774
             return (self.sum[0] / self.n * DEG, self.sum[1] / self.n * DEG, self.sum[2] / self.n,
-                    (2.0, 2.0, 5.0))
+                    (s, s, 2.0 * s))
         return 0.0, 0.0, 0.0, (1e4, 1e4, 1e3)
 
     def rebase(self, shift_s):
         if self.t_fix is not None:
             self.t_fix -= shift_s
+        if self.t_speed is not None:
+            self.t_speed -= shift_s
 
-    def fuse(self, nav, d, t):
-        """A new fix and a new speed of ``d`` into the filter ``nav``, whose state is at time ``t``."""
+    def fuse(self, nav, d, t, w_b):
+        """A new fix and a new velocity of ``d`` into the filter ``nav``, whose state is at time ``t``;
+        ``w_b``: the body rate less the bias [rad/s] (the antenna's lever-arm velocity)."""
         if d.gps_new:
             d.gps_new = False
             t_fix = t + IMU_DELAY_S - d.age_s(d.gps_rx_us) - self.latency
             self.t_fix = t_fix
             nav.update_gps(t_fix, d.gps_lat * DEG, d.gps_lon * DEG, d.gps_alt)
         if d.speed_new and self.t_fix is not None:
-            d.speed_new = False                # the speed belongs to the epoch of the last fix
-            nav.update_speed(self.t_fix, d.gps_speed, self.speed_sigma)
+            d.speed_new = False
+            self.t_speed = self.t_fix
+        if d.course_new and self.t_fix is not None:
+            d.course_new = False               # the speed and course belong to the epoch of the last fix
+            s = d.gps_speed
+            if s >= self.min_speed and d.gps_course == d.gps_course:
+                c = d.gps_course * DEG
+                nav.update_velocity(self.t_fix, s * math.cos(c), s * math.sin(c), w_b)
+
+    def slow(self, d, t, limit, fresh_s):
+        """The receiver's latest speed is below ``limit`` [m/s] and at most ``fresh_s`` old (filter time ``t``)."""
+        return self.t_speed is not None and t - self.t_speed < fresh_s and d.gps_speed < limit

@@ -1,12 +1,13 @@
 """Magnetometer heading aiding (SPEC 6): the field at 10 Hz, fused once the filter has reached its time.
 
-Every 10th sample is taken with its epoch -- receipt minus the HMR-2300's ``latency_s``, the
+Every 10th sample is taken with its epoch -- receipt minus the HMR-2300's latency, the
 sample being ~10 ms old on average -- and fused when the filter's time has passed that epoch.
-Its noise: ``sigma_deg`` (the HMR-2300's 0.1 mGauss noise over the 197 mGauss horizontal field is
-0.03 deg; 0.1 deg leaves a factor 3 for the calibration residuals of a real installation), and
-the 0-10 ms jitter of the sample's age (it waits for the next JSD cycle: sigma 2.9 ms) times the
-yaw rate.  ``heading_deg`` keeps the last tilt-compensated magnetic heading (+ declination) for
-the output message.
+Its noise: the configuration's ``mag.heading_sigma_deg``, correlated over ``heading_corr_s`` (so
+each 10 Hz sample counts as sigma sqrt(corr x 10 Hz)), and the 0-10 ms jitter of the
+sample's age (it waits for the next JSD cycle: sigma 2.9 ms) times the yaw rate; its correlated
+error (residual iron, mounting, the declination model) is a state of the filter.  The declination
+is the configuration's (a magnetic model at the site).  ``heading_deg`` keeps the last
+tilt-compensated magnetic heading (+ declination) for the output message.
 """
 import math
 
@@ -19,10 +20,12 @@ EVERY = 10                  # samples per heading update (100 Hz -> 10 Hz)
 
 
 class MagAiding:
-    def __init__(self, declination_deg=3.8, latency_s=0.010, sigma_deg=0.1):
-        self.declination = declination_deg * DEG    # [rad]
-        self.latency = latency_s                    # [s]
-        self.sigma = sigma_deg * DEG                # [rad]
+    def __init__(self, cfg):
+        self.declination = cfg.get("site", "declination_deg") * DEG    # [rad]
+        self.latency = cfg.get("mag", "latency_s")                       # [s]
+        # the heading error is correlated over ~heading_corr_s (it changes with the heading, in
+        # turns): taken at 10 Hz as if white, its weight is that of sigma sqrt(corr x 10 Hz)
+        self.sigma = cfg.get("mag", "heading_sigma_deg") * DEG * math.sqrt(cfg.get("mag", "heading_corr_s") * 10.0)
         self.pending = False
         self.t = 0.0                                # epoch of the pending sample [s]
         self.m = (0.0, 0.0, 0.0)                    # the pending sample [mGauss]

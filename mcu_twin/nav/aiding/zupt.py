@@ -1,0 +1,57 @@
+"""Zero-velocity updates: the car stands at a light (docs/ekf.md).
+
+The receiver says the car stands -- its latest speed, at most ``FRESH_S`` old, below
+``zupt_gps_speed_mps`` -- and the IMU agrees: the body rates, smoothed over ~0.1 s, are within
+``zupt_gyro_dps`` of the filter's bias, and the horizontal specific force, smoothed over ~0.1 s,
+is within ``zupt_acc_g`` of its own ~2 s mean (pulling away changes it by the acceleration at
+once; an engine's vibration, smoothed, does not).  After ``WINDOW`` such IMU samples (0.5 s at
+100 Hz) the filter takes v = 0 every ``EVERY`` samples.  Thresholds: the unit configuration.
+"""
+import math
+
+from mcu_twin.compat import const
+
+WINDOW = const(50)
+EVERY = const(10)
+FRESH_S = 0.5              # [s]
+K_FAST = 0.1               # smoothing per 100 Hz sample: ~0.1 s
+K_SLOW = 0.005             # ~2 s
+DEG = math.pi / 180.0
+
+
+class ZuptAiding:
+    def __init__(self, cfg):
+        self.on = cfg.get("filter", "zupt") > 0
+        self.sigma = cfg.get("filter", "zupt_sigma_mps")
+        self.w_max = cfg.get("filter", "zupt_gyro_dps") * DEG       # [rad/s]
+        self.f_max = cfg.get("filter", "zupt_acc_g")                # [g]
+        self.v_max = cfg.get("filter", "zupt_gps_speed_mps")
+        self.w = [0.0, 0.0, 0.0]           # smoothed |body rate - bias| [rad/s]
+        self.f_fast = [0.0, 0.0]           # smoothed body x, y specific force [g]
+        self.f_slow = [0.0, 0.0]
+        self.quiet = 0                     # consecutive quiet samples
+        self.k = 0
+        self.standing = False
+
+    def fuse(self, nav, gps, d, t, w_b):
+        """One IMU sample: ``w_b`` the body rate less the bias [rad/s], ``d.acc`` [g]."""
+        if not self.on:
+            return
+        w, ff, fs, a = self.w, self.f_fast, self.f_slow, d.acc
+        quiet = True
+        for i in range(3):
+            w[i] += K_FAST * (abs(w_b[i]) - w[i])
+            if w[i] > self.w_max:
+                quiet = False
+        for i in range(2):
+            ff[i] += K_FAST * (a[i] - ff[i])
+            fs[i] += K_SLOW * (a[i] - fs[i])
+            if abs(ff[i] - fs[i]) > self.f_max:
+                quiet = False
+        self.quiet = self.quiet + 1 if quiet else 0
+        self.standing = self.quiet >= WINDOW and gps.slow(d, t, self.v_max, FRESH_S)
+        if self.standing:
+            self.k += 1
+            if self.k >= EVERY:
+                self.k = 0
+                nav.update_zero_velocity(self.sigma)

@@ -1,0 +1,77 @@
+"""Measurement models of the EKF that need more than a line: the predicted value and H (docs/ekf.md).
+
+Each takes the nominal state (``mechanisation.Mechanisation``) and returns the innovation z and
+the sparse row of H (indices into the error state of ``nav.covariance``, values); the filter
+(``nav.ekf``) does the update.
+"""
+import math
+
+from mcu_twin.nav.attitude import heading_of, quat_to_dcm
+from mcu_twin.nav.covariance import IBM
+from mcu_twin.nav.mechanisation import IA, IV
+
+
+def mag_heading(nav, m_b, declination):
+    """The heading of the field ``m_b`` (body) through the *estimated* tilt, + ``declination``
+    [rad], less the estimated yaw: (z, H on the three attitude errors).
+
+    z = psi_m(m_b, C) - psi(C).  Tilt errors reach psi_m amplified by ~tan(inclination), so H is
+    the derivative of z with respect to all three attitude errors, by central differences with
+    the field in NED taken from the measurement (m_n = C m_b) and m_b(phi) = C^T (I - [phi x]) m_n."""
+    c = quat_to_dcm(nav.q)
+    r, p_, y = nav.euler()
+    mn = [c[i][0] * m_b[0] + c[i][1] * m_b[1] + c[i][2] * m_b[2] for i in range(3)]
+    z0 = heading_of(m_b, r, p_) + declination - y
+    z0 = math.atan2(math.sin(z0), math.cos(z0))
+    h = [0.0, 0.0, 0.0]
+    eps = 1e-5
+    psi0 = heading_of(m_b, r, p_)
+    for k in range(3):
+        zz = []
+        for sgn in (1.0, -1.0):
+            ph = [0.0, 0.0, 0.0]
+            ph[k] = sgn * eps
+            # (I - [phi x]) m_n, then back into the body with the estimated attitude
+            v = (mn[0] - (ph[1] * mn[2] - ph[2] * mn[1]),
+                 mn[1] - (ph[2] * mn[0] - ph[0] * mn[2]),
+                 mn[2] - (ph[0] * mn[1] - ph[1] * mn[0]))
+            mb = [c[0][i] * v[0] + c[1][i] * v[1] + c[2][i] * v[2] for i in range(3)]
+            d = heading_of(mb, r, p_) - psi0
+            zz.append(math.atan2(math.sin(d), math.cos(d)))
+        # z(phi) = psi_m(m_b(phi)) + D - psi(C): only the data move with the true attitude
+        h[k] = (zz[0] - zz[1]) / (2 * eps)
+    return z0, h
+
+
+def lever_velocity(c, l, w_b):
+    """The antenna's velocity relative to the IMU, C_nb (w x l), north and east [m/s]: ``c`` C_nb
+    (rows), ``l`` the lever arm (body) [m], ``w_b`` the body rate less the bias [rad/s]."""
+    wl = (w_b[1] * l[2] - w_b[2] * l[1], w_b[2] * l[0] - w_b[0] * l[2], w_b[0] * l[1] - w_b[1] * l[0])
+    return (c[0][0] * wl[0] + c[0][1] * wl[1] + c[0][2] * wl[2],
+            c[1][0] * wl[0] + c[1][1] * wl[1] + c[1][2] * wl[2])
+
+
+def nhc(nav, mount, k):
+    """The vehicle's velocity across (``k`` = 1) or up (``k`` = 2) in its own frame is zero:
+    (z, H indices, H values).
+
+    v_b = C_bn v_n; the vehicle frame is the body turned by the mounting mu = (0, pitch, yaw)
+    (``mount`` [rad], estimated): v_v = v_b - mu x v_b.  With C_true = (I + [phi x]) C and
+    mu_true = mu + d_mu: d(v_v) = M C_bn dv + M C_bn [v_n x] phi + [v_b x] d_mu (M = I - [mu x]),
+    so H = [(M C_bn) row k on dv, (M C_bn [v_n x]) row k on phi, ([v_b x]) row k on (pitch, yaw)]."""
+    c = quat_to_dcm(nav.q)                      # C_nb: C_bn row j is column j of C_nb
+    v = nav.v
+    vb = [c[0][i] * v[0] + c[1][i] * v[1] + c[2][i] * v[2] for i in range(3)]
+    mp, my = mount
+    # row k of M = I - [mu x], mu = (0, mp, my): row 1 (-my, 1, 0), row 2 (mp, 0, 1)
+    m = (-my, 1.0, 0.0) if k == 1 else (mp, 0.0, 1.0)
+    pred = m[0] * vb[0] + m[1] * vb[1] + m[2] * vb[2]
+    # H on dv: row k of M C_bn; on phi: row k of M C_bn [v x] = (that row) x v
+    cb = [m[0] * c[i][0] + m[1] * c[i][1] + m[2] * c[i][2] for i in range(3)]
+    hphi = (cb[1] * v[2] - cb[2] * v[1], cb[2] * v[0] - cb[0] * v[2], cb[0] * v[1] - cb[1] * v[0])
+    if k == 1:                                  # [v_b x] row 1 = (v_b3, 0, -v_b1): yaw mounting
+        hm = (0.0, -vb[0])
+    else:                                       # row 2 = (-v_b2, v_b1, 0): pitch mounting
+        hm = (vb[0], 0.0)
+    return (-pred, (IV, IV + 1, IV + 2, IA, IA + 1, IA + 2, IBM, IBM + 1),
+            (cb[0], cb[1], cb[2], hphi[0], hphi[1], hphi[2], hm[0], hm[1]))
