@@ -6,12 +6,13 @@ mounting) and the site's magnetic declination from a magnetic model.  Nothing el
 particular nothing of the simulated world -- reaches the firmware's parameters: the navigation
 unit takes a ``UnitConfig`` and derives its filter tuning from it (``nav.ekf.EkfParams``).
 
-The file is JSON (MicroPython has ``json``), sections of numbers; a key the file leaves out keeps
-its default below, an unknown key is an error (a typo must not silently fall back to a default).
+The file is JSON, sections of numbers; whoever starts the unit reads it and hands the sections
+over -- on a board ``UnitConfig(json.load(open("unit.json")))`` with MicroPython's ``json`` (the
+MicroPython replay, ``hil/replay/mpy/jn_main.py``, does exactly that), on a host
+``hil.rigs.system.load_unit_config``.  A key the file leaves out keeps its default below, an
+unknown key is an error (a typo must not silently fall back to a default).
 Where each default comes from: config/unit.json (the shipped file) and docs/ekf.md.
 """
-import json
-
 DEFAULTS = {
     "site": {"declination_deg": 3.58},                      # WMM2015, Prague, 2015-05-20
     "gyro": {"arw_deg_sqrt_h": 0.0667, "bias_instability_deg_h": 1.0, "rrw_deg_h_sqrt_h": 0.05,
@@ -30,7 +31,7 @@ DEFAULTS = {
 
 
 class UnitConfig:
-    """``cfg.get("gps", "cep_m")``; ``UnitConfig(d)`` from a dict of sections, ``load(path)`` from a file."""
+    """``cfg.get("gps", "cep_m")``; ``UnitConfig(d)`` from a dict of sections (the file's JSON)."""
 
     def __init__(self, d=None):
         self.values = {}
@@ -60,8 +61,3 @@ class UnitConfig:
     def __eq__(self, other):
         return isinstance(other, UnitConfig) and self.values == other.values
 
-
-def load(path):
-    """The configuration in the JSON file ``path``."""
-    with open(path) as f:
-        return UnitConfig(json.load(f))

@@ -40,7 +40,7 @@ def test_nothing_of_the_scenario_reaches_the_navigation_unit(monkeypatch):
     cfg_a, kw_a = _captured_unit_args(monkeypatch, a, 1)
     cfg_b, kw_b = _captured_unit_args(monkeypatch, b, 7)
     assert kw_a == kw_b == {"layout": "extended", "power_up_us": 0}
-    assert cfg_a == cfg_b == config.load(os.path.join(ROOT, "config", "unit.json"))
+    assert cfg_a == cfg_b == system.load_unit_config(os.path.join(ROOT, "config", "unit.json"))
     from mcu_twin.nav.ekf import EkfParams
     pa, pb = vars(EkfParams(cfg_a)), vars(EkfParams(cfg_b))
     assert pa == pb
@@ -50,7 +50,7 @@ def test_the_units_declination_is_a_magnetic_model_and_the_world_uses_another():
     """The configuration's declination is WMM2015 at the site (pygeomag); the world's field is
     IGRF-14 plus a drawn anomaly, so the two differ as in life."""
     from pygeomag import GeoMag
-    cfg = config.load(os.path.join(ROOT, "config", "unit.json"))
+    cfg = system.load_unit_config(os.path.join(ROOT, "config", "unit.json"))
     sc = scenarios.get("drive")
     wmm = GeoMag(coefficients_file="wmm/WMM_2015.COF").calculate(glat=sc.lat0_deg, glon=sc.lon0_deg,
                                                                   alt=sc.h0_m / 1000.0, time=2015.38)
@@ -96,7 +96,7 @@ def test_unit_config_command_writes_the_wmm_declination(tmp_path, capsys):
     out = tmp_path / "u.json"
     assert cli.main(["unit-config", "--lat", "50.087", "--lon", "14.421", "--alt", "300", "--date", "2015-05-20",
                      "--out", str(out)]) == 0
-    c = config.load(str(out))
+    c = system.load_unit_config(str(out))
     assert abs(c.get("site", "declination_deg") - 3.5782) < 1e-4
     assert c.get("install", "gps_antenna_m") == [0.5, -0.1, -1.0]          # the rest as the base file
     for args in (["--date", "2015-13-01"], ["--date", "2040-01-01"], ["--lat", "95"]):

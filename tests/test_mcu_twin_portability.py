@@ -6,7 +6,7 @@ import subprocess
 import pytest
 
 ROOT = os.path.join(os.path.dirname(__file__), "..", "mcu_twin")
-ALLOWED = {"array", "struct", "math", "micropython", "gc", "sys", "time", "json", "mcu_twin"}
+ALLOWED = {"array", "struct", "math", "micropython", "gc", "sys", "time", "mcu_twin"}
 
 
 def _files():

@@ -121,11 +121,10 @@ IDEAL_VEHICLE_SCENARIOS = ("ideal", "outage", "faults")
 def _unit_config(path, scenario=None):
     """The navigation unit's configuration file (default: the shipped config/unit.json, or
     config/unit_ideal.json for a scenario on the ideal world's vehicle)."""
-    from mcu_twin import config
-    from hil.rigs.system import DEFAULT_UNIT_CONFIG, IDEAL_UNIT_CONFIG
+    from hil.rigs.system import DEFAULT_UNIT_CONFIG, IDEAL_UNIT_CONFIG, load_unit_config
     path = path or (IDEAL_UNIT_CONFIG if scenario in IDEAL_VEHICLE_SCENARIOS else DEFAULT_UNIT_CONFIG)
     try:
-        return config.load(path)
+        return load_unit_config(path)
     except OSError as e:
         raise CliError(f"--unit-config: cannot read {path!r}: {e.strerror or e}")
     except ValueError as e:                     # bad JSON (json.JSONDecodeError is one) or a bad key

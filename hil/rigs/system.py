@@ -23,6 +23,7 @@ they are handed is this process's idle copy), and ``rig.jsd`` is not the live JS
 ``rig.jsd_stats`` has its counters after ``close``.
 """
 import collections
+import json
 import multiprocessing
 import os
 import multiprocessing.queues
@@ -242,6 +243,12 @@ class WideQueue(multiprocessing.queues.Queue):
             pass                              # not Linux, or not allowed: the default pipe works, slower
 
 
+def load_unit_config(path):
+    """The unit configuration in the JSON file ``path`` (``mcu_twin.config.UnitConfig``)."""
+    with open(path) as f:
+        return unit_config.UnitConfig(json.load(f))
+
+
 def unit_config_default(path=DEFAULT_UNIT_CONFIG):
     """A shipped unit configuration: config/unit.json (default), or ``IDEAL_UNIT_CONFIG``."""
-    return unit_config.load(path)
+    return load_unit_config(path)

@@ -3,6 +3,8 @@ writes what the firmware wrote to its VCP to ``out`` and returns (records, bytes
 configuration comes from the JSON file ``config_path``, as on a board."""
 from hil.replay.mpy import hal_format as hf
 from hil.replay.mpy.ports import Log, Out, Ports, Timer, run as run_log
+import json
+
 from mcu_twin import config
 from mcu_twin.units.jn import Jn
 
@@ -22,7 +24,9 @@ def run(events, out, unit_kw, config_path):
     p.uart = Out(log, 5)
     p.vcp = Out(log, 6)
     p.systick = Timer(log)
-    unit = Jn(p, config.load(config_path), **unit_kw)
+    with open(config_path) as f:
+        cfg = config.UnitConfig(json.load(f))           # as a board's main reads its unit.json
+    unit = Jn(p, cfg, **unit_kw)
     unit.start()
     d = log.d
 
