@@ -76,6 +76,22 @@ class Align:
         m = self.s[k] / n
         return math.sqrt(max(0.0, self.s2[k] / n - m * m))
 
+    def mag_share(self):
+        """The magnetometer's share of the yaw (its weight against gyrocompassing); 0 without one."""
+        if self.nm < 2 or self.sigma_yaw_mag <= 0.0:
+            return 0.0
+        vm, vg = self.sigma_yaw_mag ** 2, self.sigma_yaw_gc ** 2
+        return vg / (vm + vg)
+
+    def measured_bias_sigma(self, lat_rad, arw, drift, yaw_sigma, t_s):
+        """Per axis, how well the alignment measured the gyro bias [rad/s]: the rate noise ``arw``
+        [rad/sqrt(s)] averaged over ``t_s`` [s], the bias's own wander ``drift`` [rad/s], and on the
+        horizontal axes the Earth rate it subtracted through a yaw known to ``yaw_sigma`` [rad]."""
+        white = arw / math.sqrt(max(t_s, 1.0))
+        earth_h = earth.OMEGA_E * math.cos(lat_rad) * yaw_sigma
+        h = math.sqrt(white * white + drift * drift + earth_h * earth_h)
+        return (h, h, math.sqrt(white * white + drift * drift))
+
     def solve(self, lat_rad, declination_rad=0.0):
         """Attitude, yaw sources, gyro bias and their sigmas; False if there is no data."""
         n = self.n

@@ -152,27 +152,15 @@ class Jn:
         a.solve(lat, self.mag.declination)
         bg = [b * DEG for b in a.gyro_bias]
         # the alignment's own sigmas (noise); the filter adds the biases' share from the configuration
-        share = 1.0
-        if a.sigma_yaw_mag > 0.0:
-            vm, vg = a.sigma_yaw_mag ** 2, a.sigma_yaw_gc ** 2
-            share = vg / (vm + vg)
+        c = self.cfg
+        share = a.mag_share()
+        sig_bg = a.measured_bias_sigma(lat, c.get("gyro", "arw_deg_sqrt_h") * DEG / 60.0,
+                                   0.664 * c.get("gyro", "bias_instability_deg_h") * DEG / 3600.0,
+                                   share * c.get("mag", "bias_sigma_deg") * DEG, t - self.init_t0)
         self.filter.init(t, lat, lon, h, a.roll, a.pitch, a.yaw, bg, sig_pos, 0.05,
-                         (max(a.sigma_roll, 2e-5), max(a.sigma_pitch, 2e-5), a.sigma_yaw), share,
-                         self._gyro_bias_sigma(lat, share, t - self.init_t0))
+                         (max(a.sigma_roll, 2e-5), max(a.sigma_pitch, 2e-5), a.sigma_yaw), share, sig_bg)
         self.state = ST_RUN
         self.host.send_status(self.start_status)
-
-    def _gyro_bias_sigma(self, lat, mag_share, t_init):
-        """Per axis, how well the alignment measured the gyro bias [rad/s]: the rate noise averaged
-        over ``t_init`` [s], the Earth rate it subtracted through a yaw known only to the
-        magnetometer's error (horizontal axes), and the bias instability (configuration)."""
-        c = self.cfg
-        white = c.get("gyro", "arw_deg_sqrt_h") * DEG / 60.0 / math.sqrt(max(t_init, 1.0))
-        drift = 0.664 * c.get("gyro", "bias_instability_deg_h") * DEG / 3600.0
-        yaw = mag_share * c.get("mag", "bias_sigma_deg") * DEG
-        earth_h = 7.292115e-5 * math.cos(lat) * yaw
-        h = math.sqrt(white * white + drift * drift + earth_h * earth_h)
-        return (h, h, math.sqrt(white * white + drift * drift))
 
     def _move_epoch(self):
         """The filter's time origin ``EPOCH_STEP_S`` later: every time the filter keeps moves back."""
