@@ -141,13 +141,29 @@ class SystemRig:
         if self._child is None:
             self._start_child()
         pending = collections.deque()       # chunks handed to the JSD side, the JN not yet through them
-        for inputs in self.world.produce(until_s, self.chunk_s):
-            self._inbox.put(("chunk", inputs.for_events()))
-            pending.append(inputs.chunk)
-            if len(pending) > PIPELINE_CHUNKS:
+        try:
+            for inputs in self.world.produce(until_s, self.chunk_s):
+                self._inbox.put(("chunk", inputs.for_events()))
+                pending.append(inputs.chunk)
+                if len(pending) > PIPELINE_CHUNKS:
+                    self._take(pending.popleft())
+            while pending:
                 self._take(pending.popleft())
-        while pending:
-            self._take(pending.popleft())
+        except JsdSideError:
+            raise
+        except BaseException:               # this side failed (the JN, an observer, ^C): do not leave the other
+            self._abort()
+            raise
+
+    def _abort(self):
+        """The JSD side's process killed and its queues dropped, so that nothing waits for it at exit."""
+        if self._child is not None:
+            self._child.kill()
+            self._child.join(5)
+            for q in (self._inbox, self._outbox):
+                q.cancel_join_thread()
+                q.close()
+            self._child = None
 
     def _take(self, chunk):
         """The JSD side's frames of the oldest pending chunk onto the JN clock; the observers."""
