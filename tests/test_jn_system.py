@@ -252,31 +252,33 @@ def test_a_failing_jsd_side_process_is_reported_not_hung():
     assert rig._child is None                    # closed and joined
 
 
-def test_a_failure_on_the_jn_side_ends_the_run_and_the_interpreter():
-    """The JN raises while the JSD side runs in its process: the error comes through, the other
-    process is stopped and the interpreter exits (it used to hang at exit on the queue's feeder)."""
+def _two_process_run_in_a_fresh_interpreter(inject, catch, report):
+    """Run a two-process ideal-world rig for 30 s in a new interpreter with ``inject`` (code that
+    sabotages ``rig``); it must exit by itself (timeout 120 s) and print ``report`` after ``catch``."""
     code = ("from hil.world import scenarios\nfrom hil.rigs.system import SystemRig\n"
             "rig = SystemRig(scenarios.get('ideal'), seed=2, jn_kwargs={'init_s': 5.0}, parallel=True)\n"
-            "n = [0]\ninner = rig.jn._step\n"
-            "def boom(now_us):\n    n[0] += 1\n    if n[0] > 1000:\n        raise ZeroDivisionError('injected')\n"
-            "    inner(now_us)\n"
-            "rig.jn._step = boom\n"
-            "try:\n    rig.run(30.0)\nexcept ZeroDivisionError as e:\n    print('failed', rig._child is None)\n")
+            + inject +
+            "try:\n    rig.run(30.0)\nexcept %s as e:\n    print('failed', %s)\n" % (catch, report))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
                          cwd=os.path.join(os.path.dirname(__file__), ".."))
     assert out.returncode == 0 and out.stdout.split() == ["failed", "True"], out.stdout + out.stderr
+
+
+def test_a_failure_on_the_jn_side_ends_the_run_and_the_interpreter():
+    """The JN raises while the JSD side runs in its process: the error comes through, the other
+    process is stopped and the interpreter exits (it used to hang at exit on the queue's feeder)."""
+    _two_process_run_in_a_fresh_interpreter(
+        "n = [0]\ninner = rig.jn._step\n"
+        "def boom(now_us):\n    n[0] += 1\n    if n[0] > 1000:\n        raise ZeroDivisionError('injected')\n"
+        "    inner(now_us)\n"
+        "rig.jn._step = boom\n", "ZeroDivisionError", "rig._child is None")
 
 
 def test_an_interpreter_whose_jsd_side_failed_still_exits():
     """Chunks queued for a JSD side that died are dropped at exit, not waited for (it used to hang)."""
-    code = ("from hil.world import scenarios\nfrom hil.rigs.system import SystemRig\n"
-            "rig = SystemRig(scenarios.get('ideal'), seed=2, jn_kwargs={'init_s': 5.0}, parallel=True)\n"
-            "def boom(now_us):\n    raise ZeroDivisionError('injected')\n"
-            "rig.jsd.unit._on_tick = boom\n"
-            "try:\n    rig.run(30.0)\nexcept RuntimeError as e:\n    print('failed', 'injected' in str(e))\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
-                         cwd=os.path.join(os.path.dirname(__file__), ".."))
-    assert out.returncode == 0 and out.stdout.split() == ["failed", "True"], out.stdout + out.stderr
+    _two_process_run_in_a_fresh_interpreter(
+        "def boom(now_us):\n    raise ZeroDivisionError('injected')\n"
+        "rig.jsd.unit._on_tick = boom\n", "RuntimeError", "'injected' in str(e)")
 
 
 def test_the_realistic_default_drive_meets_the_issue_12_bars(tmp_path):
