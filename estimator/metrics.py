@@ -34,9 +34,9 @@ def nav_errors(log, truth):
     return {"t": t, "n": dn, "e": de, "d": dd, "v": dv, **att}
 
 
-def report(log, truth, t_from=90.0):
-    """The DESIGN.md 4 metrics."""
-    e = nav_errors(log, truth)
+def report(log, truth, t_from=90.0, errors=None):
+    """The DESIGN.md 4 metrics (``errors``: ``nav_errors(log, truth)`` if already computed)."""
+    e = errors if errors is not None else nav_errors(log, truth)
     s = e["t"] >= t_from
     rms = lambda x: float(np.sqrt(np.mean(np.square(x[s]))))     # noqa: E731
     h = np.hypot(e["n"], e["e"])
@@ -57,13 +57,13 @@ def raw_gps(fix_errors, t_from=90.0):
             "gps_raw_v_rmse_m": float(np.sqrt(np.mean(e[:, 3] ** 2))), "gps_raw_fixes": int(len(e))}
 
 
-def aiding_report(log, truth, windows, t_from=90.0):
+def aiding_report(log, truth, windows, t_from=90.0, errors=None):
     """Beside the navigation: the magnetometer-only heading error (its tilt-compensated heading +
     the unit's declination, MAG_HEADING, against the true yaw), and what a GPS-free window
     (``windows["tunnel"]`` = (t0, duration)) added: the largest horizontal drift over it from the
     error at its start, |e(t) - e(t0)|, up to 5 s after it."""
     out = {}
-    e = nav_errors(log, truth)
+    e = errors if errors is not None else nav_errors(log, truth)
     s = e["t"] >= t_from
     if "MAG_HEADING[deg]" in log:
         t = e["t"]

@@ -10,20 +10,25 @@ a message) -- and left the measurement unit's CAN output as it was.  Issue 12 ch
 purpose: the default drive is the realistic world (another route, the unit's errors drawn), the
 navigation unit takes the unit configuration and runs the 21-state filter with GPS velocity,
 standstill and the car's constraint; the ideal world's CAN output (``--scenario ideal``) is still
-exactly 1077538's."""
+exactly 1077538's.  Then, on purpose: the GPS latency became error state 21 (the configuration's
+0.10 s a prior the filter refines in motion) and the realistic receiver draws its latency per unit
+(the world's other draws unchanged), the accelerometers' thermal residual walks with their measured
+temperature, and the world's vibration lines wander in frequency (constant integer-Hz lines
+phase-locked with the JSD's 1 Hz temperature reading), the receiver's accuracy is drawn per unit, and
+the aiding fuses at the covariance steps: this run's horizontal RMSE 0.950 -> 1.052 m."""
 import hashlib
 import json
 
 from tools import cli
 
 # tgins demo --duration 100 --no-plots (seed 1, two processes)
-DEMO_CAPTURE = "9b88474ffd680ddad85a3caa730df5fefe4a058ebb17c88aa6a842e5a9ee2412"
-DEMO_UART = "0448112393b652bf9a91a10169597686394992e9a4d4d221ec4993f258bb6b82"
+DEMO_CAPTURE = "dfcc8e59151b4bd109a9e384ed2fbffb81f67901f5130e02dea7712820b0e5d0"
+DEMO_UART = "8fc689dac45eaf1da95dc98472d67d9c563c62785c7dd299a8649b0bf6ad0478"
 DEMO_REPORT = {
-    "pos_h_rmse_m": 0.9497236772314236, "pos_v_rmse_m": 1.753520931978959, "vel_rmse_mps": 0.025527895433529093,
-    "roll_rmse_deg": 0.016358437888114724, "pitch_rmse_deg": 0.016595211782878212,
-    "yaw_rmse_deg": 0.14389813803013324, "pos_h_max_m": 1.197179846508758, "nees_in_bounds_frac": 1.0,
-    "data_messages": 3946, "gps_updates": 198, "heading_updates": 395, "speed_updates": 188, "zupt_updates": 0,
+    "pos_h_rmse_m": 1.0522558265053852, "pos_v_rmse_m": 1.8527254263149497, "vel_rmse_mps": 0.024337388587370116,
+    "roll_rmse_deg": 0.052426894030964476, "pitch_rmse_deg": 0.024645856593649432,
+    "yaw_rmse_deg": 0.12621435725879407, "pos_h_max_m": 1.2574188718779864, "nees_in_bounds_frac": 1.0,
+    "data_messages": 3946, "gps_updates": 197, "heading_updates": 394, "speed_updates": 187, "zupt_updates": 0,
     "nhc_updates": 370, "rejected_updates": 0, "decoder_bad": 0, "capture_bytes": 576658,
     "status_messages": ["Waiting for data of sensors", "Start init 60 second", "EKF start"]}
 # tgins simulate --scenario ideal --no-noise --duration 30 --seed 5 --can-log can.log: as at 1077538

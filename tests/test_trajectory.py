@@ -124,3 +124,46 @@ def test_interval_means_match_a_100x_finer_truth_grid():
                 ref = (cum[key][k_end] - cum[key][k_start]) / length
                 got = integ.mean(ends, length)
                 assert np.abs(got - ref).max() < 0.05 * lsb, (which, np.abs(got - ref).max() / lsb)
+
+
+def test_body_motion_rates_are_the_derivatives_of_its_angles_and_velocities():
+    """The realistic car body (suspension, oscillation, vibration lines whose frequency wanders):
+    every rate it adds is the time derivative of the angle it adds, and its vibration acceleration
+    that of its velocity -- what keeps the truth obeying the strapdown equations."""
+    from hil.world.trajectory import BodyMotion
+    v = scenarios.get("drive").vehicle
+    assert v.vibration and v.vibration_fm[0] > 0
+    body = BodyMotion(v, (0.001, -0.002, 0.003))
+    t = np.arange(100.0, 100.5, 1e-5)
+    zeros = np.zeros_like(t)
+    kin = {k: zeros.copy() for k in ("phi", "th", "ps", "phi_dot", "th_dot", "ps_dot", "s_dot", "c_dot",
+                                      "s_ddot", "c_ddot")}
+    kin["s"] = np.full_like(t, 15.0)
+    body.add(t, kin)
+    for k in ("phi", "th", "ps"):
+        d = np.gradient(kin[k], t)
+        assert np.max(np.abs(d[1:-1] - kin[k + "_dot"][1:-1])) < 1e-6 * max(1e-9, np.max(np.abs(kin[k + "_dot"])))  + 1e-9
+    d = np.gradient(kin["v_vib"], t, axis=0)
+    assert np.max(np.abs(d[1:-1] - kin["a_vib"][1:-1])) < 1e-3 * np.max(np.abs(kin["a_vib"]))
+
+
+def test_vibration_lines_wander_so_that_nothing_phase_locks_with_whole_seconds():
+    """Sampled once a second (as the JSD's temperature reading interrupts the accelerometer
+    channel), the vibration must look random, its samples spread as widely as the lines' RMS:
+    integer-Hz lines at a constant frequency gave the same value every second, which rectified
+    into a steady bias (0.027 deg of tilt)."""
+    import dataclasses
+    from hil.world.trajectory import BodyMotion
+    v = scenarios.get("drive").vehicle
+    t = np.arange(0.0, 1800.0, 1.0) + 0.123
+    rms = math.sqrt(sum(a[2] ** 2 for _, _, a in v.vibration) / 2.0)     # [m/s^2] the lines' RMS, down
+
+    def sampled(params):
+        kin = {k: np.zeros_like(t) for k in ("phi", "th", "ps", "phi_dot", "th_dot", "ps_dot", "s_dot", "c_dot",
+                                              "s_ddot", "c_ddot")}
+        kin["s"] = np.full_like(t, 15.0)
+        BodyMotion(params).add(t, kin)
+        return kin["a_vib"][:, 2]
+    a = sampled(v)
+    assert np.std(a) > 0.7 * rms and abs(np.mean(a)) < 0.1 * rms
+    assert np.std(sampled(dataclasses.replace(v, vibration_fm=(0.0, 40.0)))) < 1e-6 * rms   # the locked lines: one value

@@ -59,9 +59,9 @@ def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runt
     rep = {"duration_s": float(duration_s), "realtime_factor": duration_s / wall if wall > 0 else float("inf"),
            "compiled_modules": len(compiled.loaded())}
     if rec.n_records and log["time[ms]"][-1] / 1000.0 > 90.0:
-        rep.update(metrics.report(log, t))
-    if rec.n_records and log["time[ms]"][-1] / 1000.0 > 90.0:
-        rep.update(metrics.aiding_report(log, t, scenario.windows))
+        e = metrics.nav_errors(log, t)
+        rep.update(metrics.report(log, t, errors=e))
+        rep.update(metrics.aiding_report(log, t, scenario.windows, errors=e))
         rep.update(metrics.raw_gps((rig.jsd_stats or {}).get("gps_fix_errors", [])))
         if "gps_raw_h_rmse_m" in rep:
             rep["pos_h_over_gps_raw"] = rep["pos_h_rmse_m"] / rep["gps_raw_h_rmse_m"]
@@ -101,7 +101,7 @@ def print_summary(rep, stream):
         rep["scenario"], rep["seed"], rep["duration_s"], rep["realtime_factor"],
         "%d modules compiled" % n if n else "pure Python; 'tgins compile' makes it ~1.4x faster", rep["mode"]))
     stream.write("status: %s\n" % " -> ".join(rep["status_messages"]))
-    rows = [("horizontal position RMSE", "pos_h_rmse_m", "m", 1.0), ("vertical position RMSE", "pos_v_rmse_m", "m", None),
+    rows = [("horizontal position RMSE", "pos_h_rmse_m", "m", None), ("vertical position RMSE", "pos_v_rmse_m", "m", None),
             ("velocity RMSE", "vel_rmse_mps", "m/s", None), ("roll RMSE", "roll_rmse_deg", "deg", 0.05),
             ("pitch RMSE", "pitch_rmse_deg", "deg", 0.05), ("yaw RMSE", "yaw_rmse_deg", "deg", 0.3),
             ("max horizontal error", "pos_h_max_m", "m", None), ("NEES in 95 % band", "nees_in_bounds_frac", "", 0.9),

@@ -40,7 +40,7 @@ LIMITS = {
     "gps.remembered_baud": (min(neo6.BAUD_RATES), max(neo6.BAUD_RATES), False),
     "gyro.unit_spread": (0.0, 0.9, False), "gyro.sf_residual_ppm": (0.0, 1e5, False),
     "gyro.misalign_residual_deg": (0.0, 5.0, False),
-    "accel.unit_spread": (0.0, 0.9, False), "accel.sf_residual_ppm": (0.0, 1e5, False),
+    "accel.unit_spread": (0.0, 0.9, False), "gps.unit_spread": (0.0, 0.9, False), "accel.sf_residual_ppm": (0.0, 1e5, False),
     "accel.misalign_residual_deg": (0.0, 5.0, False),
     "mag.anomaly_nT": (0.0, 5000.0, False), "mag.hard_iron_residual_mgauss": (0.0, 500.0, False),
     "mag.soft_iron_residual": (0.0, 0.2, False), "mag.misalign_deg": (0.0, 10.0, False),
@@ -65,7 +65,7 @@ SHAPES = {
                           "((f [Hz] > 0, (rate x, y, z) [deg/s], (acc N, E, D) [m/s^2]), ...)"),
 }
 # ranges (lo, hi), 0 <= lo <= hi <= the limit; an empty one where the default is empty
-RANGES = {"gps.sigma_h_slow_range_m": 1000.0, "gps.tc_slow_range_s": 1e6, "gps.multipath_m": 1000.0,
+RANGES = {"gps.sigma_h_slow_range_m": 1000.0, "gps.tc_slow_range_s": 1e6, "gps.latency_range_s": 0.15, "gps.multipath_m": 1000.0,
           "gps.multipath_s": 1e4, "mag.random_disturbance_mgauss": 2000.0, "mag.random_disturbance_s": 1e4}
 NOT_SETTABLE = ("name", "segments", "default_duration_s", "windows")
 
@@ -80,6 +80,7 @@ class VehicleParams:
     body_osc_hz: tuple = (1.6, 1.2)         # ... at these frequencies [Hz]
     body_osc_speed_mps: float = 8.0         # ... half of the amplitude at this speed
     vibration: tuple = ()                   # ((f [Hz], (rate x, y, z) [deg/s], (acc N, E, D) [m/s^2]), ...) amplitudes
+    vibration_fm: tuple = (0.0, 40.0)       # (depth, period [s]): each line's frequency f (1 + depth sin(...)), ~period
     imu_mount_sigma_deg: float = 0.0        # IMU-to-vehicle misalignment, drawn per unit, per axis (1 sigma)
 
 
@@ -184,6 +185,10 @@ def checked(key, old, value):
             if not (isinstance(value, (list, tuple)) and (len(value) == 0 or (
                     len(value) == 2 and all(_number(x) for x in value) and 0 <= value[0] <= value[1] <= RANGES[key]))):
                 raise ValueError(f"parameter {key!r} takes a range [lo, hi] with 0 <= lo <= hi <= {RANGES[key]:g}, "
+                                 f"not {value!r}")
+        elif key == "vehicle.vibration_fm":
+            if not (_like(old, value) and 0 <= value[0] < 1 and value[1] > 0):
+                raise ValueError(f"parameter {key!r} takes (depth, period [s]) with 0 <= depth < 1 and period > 0, "
                                  f"not {value!r}")
         elif key == "gps.start_utc":
             try:
@@ -298,7 +303,8 @@ def realistic(s):
     p.sigma_h_slow_m, p.sigma_v_slow_m = 1.5, 2.5
     p.sigma_h_slow_range_m, p.tc_slow_range_s = (1.0, 2.0), (60.0, 300.0)
     p.sigma_vel_mps = 0.1
-    p.latency_s, p.latency_jitter_s = 0.05, 0.04
+    p.latency_s, p.latency_jitter_s, p.latency_range_s = 0.05, 0.04, (0.03, 0.12)
+    p.unit_spread = 0.2
     p.antenna_lever_arm_m = (0.52, -0.08, -1.02)
     p.num_sats, p.sats_variation, p.hdop = 10, 3, 0.9
     p.urban_sats, p.urban_noise_factor, p.multipath_per_min = 6, 1.8, 2.0
@@ -311,6 +317,7 @@ def realistic(s):
     v.body_osc_deg = (0.05, 0.08)
     v.vibration = ((12.0, (0.05, 0.05, 0.03), (0.10, 0.10, 0.30)), (28.0, (0.08, 0.06, 0.04), (0.15, 0.15, 0.40)),
                    (45.0, (0.05, 0.05, 0.03), (0.10, 0.10, 0.30)), (70.0, (0.03, 0.03, 0.02), (0.10, 0.10, 0.20)))
+    v.vibration_fm = (0.15, 40.0)
     v.imu_mount_sigma_deg = 0.3
 
 
@@ -318,7 +325,7 @@ def realistic(s):
 ERROR_SOURCES = {
     "gps": ("gps.sigma_h_total_m", "gps.sigma_v_total_m", "gps.sigma_h_slow_m", "gps.sigma_v_slow_m",
             "gps.sigma_h_slow_range_m", "gps.tc_slow_range_s", "gps.sigma_vel_mps", "gps.latency_s",
-            "gps.latency_jitter_s", "gps.num_sats", "gps.sats_variation", "gps.urban", "gps.urban_sats",
+            "gps.latency_jitter_s", "gps.latency_range_s", "gps.unit_spread", "gps.num_sats", "gps.sats_variation", "gps.urban", "gps.urban_sats",
             "gps.urban_noise_factor", "gps.multipath_per_min", "gps.multipath_m", "gps.multipath_s"),
     "tunnel": ("gps.outages",),
     "mag": ("mag.igrf", "mag.anomaly_nT", "mag.hard_iron_residual_mgauss", "mag.soft_iron_residual", "mag.misalign_deg",
@@ -330,7 +337,7 @@ ERROR_SOURCES = {
               "accel.thermal_residual_g"),
     "vehicle": ("vehicle.roll_per_lat_acc_deg", "vehicle.pitch_per_lon_acc_deg", "vehicle.slip_per_lat_acc_deg",
                 "vehicle.body_osc_deg",
-                "vehicle.vibration", "vehicle.imu_mount_sigma_deg"),
+                "vehicle.vibration", "vehicle.vibration_fm", "vehicle.imu_mount_sigma_deg"),
 }
 
 

@@ -211,6 +211,8 @@ class GpsParams:
     sigma_h_total_m: float = 0.0
     sigma_v_total_m: float = 0.0
     latency_jitter_s: float = 0.0           # uniform 0 .. this added to latency_s, per epoch
+    latency_range_s: tuple = ()             # the unit drawn per seed: (lo, hi) of latency_s (empty: latency_s)
+    unit_spread: float = 0.0                # ... and its total error (sigma_*_total_m) and velocity noise x U(1 -+ this)
     antenna_lever_arm_m: tuple = (0.0, 0.0, 0.0)    # antenna in the IMU body frame (x fwd, y right, z down)
     sats_variation: int = 0                 # the satellite count wanders by up to this below num_sats
     urban: tuple = ()                       # ((t0 [s], duration [s]), ...): urban canyon
@@ -428,6 +430,7 @@ class GpsFixModel:
         self.p, self.rng, self.noise = params, rng, noise
         sh, sv = params.sigma_h_fast_m, params.sigma_v_fast_m
         ssh, ssv, tcs = params.sigma_h_slow_m, params.sigma_v_slow_m, params.tc_slow_s
+        latency, vel_sigma = params.latency_s, params.sigma_vel_mps
         self.multipath = []
         if noise and unit_rng is not None:
             u = unit_rng
@@ -436,15 +439,21 @@ class GpsFixModel:
                 ssv = ssh * params.sigma_v_slow_m / max(params.sigma_h_slow_m, 1e-9)
             if params.tc_slow_range_s:
                 tcs = float(u.uniform(*params.tc_slow_range_s))
-            if params.sigma_h_total_m > 0:
-                sh = math.sqrt(max(params.sigma_h_total_m ** 2 - ssh ** 2, 0.01))
-            if params.sigma_v_total_m > 0:
-                sv = math.sqrt(max(params.sigma_v_total_m ** 2 - ssv ** 2, 0.01))
             for t0, d, size in events(u, params.multipath_per_min, params.urban, duration_s,
                                       params.multipath_m, params.multipath_s):
                 az = u.uniform(0.0, 2 * math.pi)
                 self.multipath.append((t0, d, size * math.cos(az), size * math.sin(az)))
+            if params.latency_range_s:
+                latency = float(u.uniform(*params.latency_range_s))
+            total = unit_factor(u, params.unit_spread)          # this receiver's (and day's) accuracy
+            vel_sigma = params.sigma_vel_mps * unit_factor(u, params.unit_spread)
+            if params.sigma_h_total_m > 0:
+                sh = math.sqrt(max((params.sigma_h_total_m * total) ** 2 - ssh ** 2, 0.01))
+            if params.sigma_v_total_m > 0:
+                sv = math.sqrt(max((params.sigma_v_total_m * total) ** 2 - ssv ** 2, 0.01))
         self.sigma_slow_h, self.tc_slow = ssh, tcs          # this unit's (for the report)
+        self.latency_s = latency                            # this unit's fix epoch -> first NMEA byte [s]
+        self.vel_sigma = vel_sigma                          # this unit's velocity noise [m/s]
         self.sig = np.array([[sh, sh, sv], [ssh, ssh, ssv]])
         self.tc = np.array([params.tc_fast_s, tcs])
         self.x = rng.normal(0.0, 1.0, (2, 3)) * self.sig if noise else np.zeros((2, 3))
@@ -491,7 +500,7 @@ class GpsFixModel:
             lat, lon, h = lat + lv[0] / (rm + h), lon + lv[1] / ((rn + h) * math.cos(lat)), h - lv[2]
             v = v + c_nb @ np.cross(w_b, self.lever)
         if self.noise:
-            v = v + self.rng.normal(0.0, self.p.sigma_vel_mps, 3)
+            v = v + self.rng.normal(0.0, self.vel_sigma, 3)
         self.log.append((t, float(e[0]), float(e[1]), float(e[2])))
         return (math.degrees(lat + e[0] / (rm + h)), math.degrees(lon + e[1] / ((rn + h) * math.cos(lat))),
                 h - e[2] - self.p.geoid_sep_m, float(v[0]), float(v[1]), float(v[2]))

@@ -230,7 +230,9 @@ class BodyMotion:
     longitudinal accelerations, sideslip (the velocity at the IMU turned from the body's axis in a
     turn), the body's road-excited oscillation (growing with speed), engine
     and road vibration (sums of sinusoids, tens of Hz: rates and specific force the 51-tap FIR and
-    the decimation must handle), and a constant IMU-to-vehicle mounting misalignment.  All analytic
+    the decimation must handle; their frequencies wander as the engine speed and the road do --
+    exactly constant integer-Hz lines would phase-lock with the JSD's 1 Hz temperature reading and
+    rectify into a steady accelerometer bias no car gives), and a constant IMU-to-vehicle mounting misalignment.  All analytic
     in time (angles and their rates exactly), so the truth still obeys the strapdown equations.
 
     ``params``: ``scenarios.VehicleParams``; ``mount_rad``: (roll, pitch, yaw) offsets [rad]."""
@@ -267,16 +269,23 @@ class BodyMotion:
         v_vib = np.zeros((len(t), 3))
         a_vib = np.zeros((len(t), 3))
         ang, ang_d = [roll, pitch, yaw], [roll_d, pitch_d, yaw_d]
+        depth, period = p.vibration_fm
         for i, (f, rate_dps, acc) in enumerate(p.vibration):
             w = 2 * math.pi * f
+            # the line's frequency wanders: w (1 + depth sin(2 pi t / T_i + psi_i)), T_i around
+            # ``period``; the phase is its integral, so angles and velocities stay exact derivatives
+            tm, psi = period * (0.8 + 0.4 * ((0.38196601125 * (i + 1)) % 1.0)), 2.3 * i
+            wm = 2 * math.pi / tm
+            phase = w * (t - depth / wm * np.cos(wm * t + psi))
+            rate = 1.0 + depth * np.sin(wm * t + psi)                  # d(phase)/dt / w
             for ax in range(3):
                 ph = self.phases[i][ax]
                 a = rate_dps[ax] * DEG
-                ang[ax] = ang[ax] + a / w * np.sin(w * t + ph)
-                ang_d[ax] = ang_d[ax] + a * np.cos(w * t + ph)
+                ang[ax] = ang[ax] + a / w * np.sin(phase + ph)
+                ang_d[ax] = ang_d[ax] + a * rate * np.cos(phase + ph)
                 ph = self.phases[i][3 + ax]
-                v_vib[:, ax] += -acc[ax] / w * np.cos(w * t + ph)
-                a_vib[:, ax] += acc[ax] * np.sin(w * t + ph)
+                v_vib[:, ax] += -acc[ax] / w * np.cos(phase + ph)
+                a_vib[:, ax] += acc[ax] * rate * np.sin(phase + ph)
         for name, a, ad, m in zip(("phi", "th", "ps"), ang, ang_d, self.mount):
             kin[name] = kin[name] + a + m
             kin[name + "_dot"] = kin[name + "_dot"] + ad

@@ -63,7 +63,7 @@ class World:
         realistic = noise and (sc.gps.urban or sc.gps.sats_variation or sc.gps.latency_jitter_s)
         self.gps = Neo6(self.clock, self.gps_tx, self._gps_fix, sc.gps, sensors.rng_for(seed, "gps-faults"),
                         self.gps_model.quality if realistic else None,
-                        sensors.rng_for(seed, "gps-latency") if realistic else None)
+                        sensors.rng_for(seed, "gps-latency") if realistic else None, self.gps_model.latency_s)
         self.gps_rx.connect(self.gps.receive, baud_of=self.gps.rx_baud)
         self.chunk = None
         self._nodes = None         # (first node time [s], node spacing [s], last index) of self.chunk

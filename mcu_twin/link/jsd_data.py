@@ -62,6 +62,8 @@ class JsdData:
         self.speed_new = False
         self.gps_course = float("nan")  # [deg] the receiver's course over ground (TYPE 32), for display; NaN: none yet
         self.course_new = False         # a course (with the speed just before it) not yet served
+        self.temp_c = [0.0, 0.0, 0.0]   # [degC] the accelerometers' internal temperatures, slow TYPE 121-123, 1 Hz
+        self.temp_new = 0               # bit i: temp_c[i] not yet served
 
     def on_frame(self, can_id, data, n):
         """CAN receive callback: one frame's values into the store."""
@@ -106,6 +108,10 @@ class JsdData:
             elif t == cf.SLOW_COURSE:
                 self.gps_course = v[1]
                 self.course_new = True
+            elif cf.SLOW_TEMP_X <= t <= cf.SLOW_TEMP_Z:
+                i = int(t) - cf.SLOW_TEMP_X
+                self.temp_c[i] = v[1]
+                self.temp_new |= 1 << i
 
     def _fix_part(self, bit, k, value, lossless):
         if self.fix_parts & bit:                   # this fix already has it: a new fix began

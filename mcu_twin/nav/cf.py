@@ -17,8 +17,9 @@ from mcu_twin.nav.mechanisation import IA, IBG, IP, IV, N_NAV, Mechanisation
 
 
 class ComplementaryFilter:
-    def __init__(self, tau_pos=20.0, tau_yaw=10.0, dt_fix=0.2, dt_heading=0.1):
+    def __init__(self, tau_pos=20.0, tau_yaw=10.0, dt_fix=0.2, dt_heading=0.1, gps_latency=0.0):
         self.nav = Mechanisation()
+        self.gps_latency = gps_latency                # [s] the configuration's, not refined
         wn = 2.0 * math.pi / tau_pos
         self.k1 = 2.0 * 0.7 * wn * dt_fix
         self.k2 = wn * wn * dt_fix
@@ -40,6 +41,13 @@ class ComplementaryFilter:
 
     def predict(self, t, w_b, f_b):
         self.nav.step(t, w_b, f_b)
+
+    def at_step(self):
+        """Always: a fixed-gain filter has no covariance step to wait for."""
+        return True
+
+    def temperature(self, i, t_c):
+        """An accelerometer temperature (no use without a covariance)."""
 
     def _correct(self):
         x = self.x

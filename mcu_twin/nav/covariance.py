@@ -1,9 +1,9 @@
 """The EKF's covariance maths as functions of plain float32 arrays (docs/ekf.md).
 
 Matrices are flat ``array('f')`` of n*n, row-major; nothing here allocates a matrix, so the
-same functions run on a board.  The error state of the navigation unit is 21 long
+same functions run on a board.  The error state of the navigation unit is 22 long
 (``mcu_twin.nav.ekf``): 15 navigation errors, 3 of the GPS receiver, 1 of the magnetometer, 2
-of the mounting;
+of the mounting, 1 of the GPS latency;
 only ``error_dynamics`` and ``transition_pattern`` know its blocks.
 """
 from mcu_twin.compat import const
@@ -12,7 +12,8 @@ from mcu_twin.nav.mechanisation import IA, IBA, IBG, IP, IV
 IE = const(15)     # the GPS receiver's correlated position error (after the 15 navigation errors)
 IM = const(18)     # the magnetometer's heading error (residual iron, mounting, declination model)
 IBM = const(19)    # the IMU-to-vehicle mounting: pitch, yaw (constants; the car's constraint observes them)
-N = const(21)
+IL = const(21)     # the GPS receiver's latency, fix epoch to its first NMEA byte (a constant; motion observes it)
+N = const(22)
 
 
 def _skew_into(m, r0, c0, v, s):

@@ -1,7 +1,7 @@
 """Error-state EKF of the navigation unit: equations in docs/ekf.md.
 
 The nominal state is a ``Mechanisation`` (``nav``, double where SPEC 2 needs it); the error state
-x = [dp, dv, phi, db_g, db_a, e_gps, e_mag, d_mount] (21, NED, SI) and its covariance live in preallocated
+x = [dp, dv, phi, db_g, db_a, e_gps, e_mag, d_mount, d_latency] (22, NED, SI) and its covariance live in preallocated
 ``array('f')`` float32 buffers, worked by the functions of ``nav.covariance``.  Inputs are
 plain samples -- time, body rate [rad/s], specific force [m/s^2] -- so the filter is not welded
 to CAN frames (ROADMAP).  Every noise figure comes from the unit configuration
@@ -9,7 +9,8 @@ to CAN frames (ROADMAP).  Every noise figure comes from the unit configuration
 
 The navigation-filter interface (``Ekf`` and ``cf.ComplementaryFilter``; the unit and the aiding
 modules use only this): ``nav`` (the nominal state), ``init``, ``predict``, ``update_gps``,
-``update_velocity``, ``update_zero_velocity``, ``update_mag``, ``update_nhc``, ``covariance()`` (the N x N flat P,
+``update_velocity``, ``update_zero_velocity``, ``update_mag``, ``update_nhc``, ``at_step``, ``temperature``, ``gps_latency`` (the
+GPS fix's age at its first NMEA byte [s] the filter works with), ``covariance()`` (the N x N flat P,
 or None for a filter without one), ``sigma(i)``, the counters ``gps_updates``,
 ``speed_updates``, ``heading_updates``, ``zupt_updates``, ``nhc_updates``, ``rejected`` and
 ``rejected_by`` (per source: gps, velocity, mag, zupt, nhc).
@@ -18,12 +19,13 @@ import math
 from array import array
 
 from mcu_twin.compat import const
-from mcu_twin.nav import covariance as cov, earth, measurements as meas
+from mcu_twin.nav import covariance as cov, earth, measurements as meas, process_noise
 from mcu_twin.nav.attitude import quat_to_dcm
-from mcu_twin.nav.covariance import IBM, IE, IM, N
-from mcu_twin.nav.mechanisation import IA, IBA, IBG, IP, IV, Mechanisation
+from mcu_twin.nav.covariance import IBM, IE, IL, IM, N
+from mcu_twin.nav.mechanisation import IA, IP, IV, Mechanisation
 
 COV_STEPS = const(10)      # covariance propagation every 10 IMU samples
+ACC_SPAN_S = 0.2           # [s] the span of the velocity history the acceleration at a GPS epoch is taken over
 
 DEG = math.pi / 180.0
 G0 = 9.80665
@@ -49,11 +51,15 @@ class EkfParams:
         k_bi = 0.664 * g("bias_instability_deg_h") * math.sqrt(3.0 / 250.0)        # [deg/h/sqrt(s)]
         self.q_bg = ((k_bi * k_bi + (g("rrw_deg_h_sqrt_h") / 60.0) ** 2)) * (DEG / 3600.0) ** 2
         k_ba = 0.664 * a("bias_instability_ug") * 1e-6 * G0 * math.sqrt(3.0 / 250.0)
-        # the temperature model's residual: Tab. 7 gives its std over the calibration's range; taken
-        # as linear in temperature, it is sqrt(3) x that at the range's ends -- a cold start -- and
-        # falls from there to zero over the warm-up: a walk of that variance per warm-up time
+        # the temperature model's residual: Tab. 7 gives its std over the calibration's span; taken
+        # as linear in temperature, it is sqrt(3) x that at the span's ends -- a cold start -- and
+        # falls from there to zero as the unit warms: a walk of that variance per span of
+        # temperature change (the unit measures its temperatures: ``temperature``), or, from a JSD
+        # that sends none, per warm-up time
         th = [math.sqrt(3.0) * x * 1e-6 * G0 for x in a("thermal_residual_ug")]
-        self.q_ba = [k_ba * k_ba + th[i] ** 2 / a("warmup_s") for i in range(3)]
+        self.q_ba = [k_ba * k_ba + th[i] ** 2 / a("warmup_s") for i in range(3)]       # [(m/s^2)^2/s]
+        self.q_ba_bi = k_ba * k_ba                                                    # [(m/s^2)^2/s]
+        self.q_ba_temp = [th[i] ** 2 / a("thermal_span_c") for i in range(3)]       # [(m/s^2)^2/K]
         self.sig_ba0 = [math.sqrt((a("turn_on_bias_ug") * 1e-6 * G0) ** 2 + th[i] ** 2) for i in range(3)]
         self.sig_bg0 = g("turn_on_bias_deg_h") * DEG / 3600.0
         # scale-factor and axis-misalignment residuals: attitude error variance per radian turned
@@ -67,6 +73,11 @@ class EkfParams:
         self.gps_sig_fast = (fast, fast, fast * vf)      # [m]
         self.gps_tc_fast = p("fast_tc_s")                # [s]
         self.gps_lat_jitter = p("latency_jitter_s")      # [s] 1-sigma
+        # the latency's constant part: the configuration's figure is the prior, motion observes the
+        # rest (a fix late by d lies v d behind); a slow walk lets it follow a changed receiver load
+        self.gps_lat0 = p("latency_s")                   # [s]
+        self.sig_lat0 = p("latency_sigma_s")             # [s]
+        self.q_lat = self.sig_lat0 * self.sig_lat0 / 36000.0     # [s^2/s]: its sigma's worth in 10 h
         self.vel_sigma = p("vel_sigma_mps")
         self.lever = cfg.get("install", "gps_antenna_m")  # [m] body
         self.mag_sig_b = cfg.get("mag", "bias_sigma_deg") * DEG
@@ -103,6 +114,8 @@ class Ekf:
         self.mount = [0.0, 0.0]                 # IMU-to-vehicle mounting estimate: pitch, yaw [rad]
         self.rot = [0.0, 0.0, 0.0]              # |body rotation| per axis over the covariance interval [rad]
         self.lever_n = [0.0, 0.0, 0.0]          # the antenna lever arm in NED now [m]
+        self.gps_latency = params.gps_lat0      # the GPS latency estimate [s]
+        self.thermal = process_noise.ThermalWalk()
 
     # ------------------------------------------------------------------ start
     def init(self, t, lat, lon, h, roll, pitch, yaw, bg, sig_pos, sig_vel, sig_att, mag_share=1.0, sig_bg=None):
@@ -127,6 +140,8 @@ class Ekf:
         cov.alignment_correlations(P, quat_to_dcm(self.nav.q), p.sig_ba0, G0, mag_share, p.mag_sig_b)
         self.mount = [p.mount0[0], p.mount0[1]]
         P[IBM * N + IBM] = P[(IBM + 1) * N + IBM + 1] = p.sig_mount * p.sig_mount
+        self.gps_latency = p.gps_lat0
+        P[IL * N + IL] = p.sig_lat0 * p.sig_lat0
         self.acc_T = 0.0
         self.acc_n = 0
 
@@ -156,6 +171,10 @@ class Ekf:
         if self.acc_n >= COV_STEPS:
             self.propagate()
 
+    def temperature(self, i, t_c):
+        """Accelerometer ``i``'s internal temperature [degC] (1 Hz): its thermal residual walks with it."""
+        self.thermal.temperature(i, t_c)
+
     def propagate(self):
         """The covariance over the accumulated interval, with the interval's mean C_nb and f_n."""
         T = self.acc_T
@@ -183,25 +202,15 @@ class Ekf:
         P = self.P
         cov.propagate(P, F, self.A2, self.M, self.nzr, T)
         phi_e = math.exp(-T / p.gps_tc_slow)
-        # the scale-factor and misalignment residuals: an attitude error that grows with the angle
-        # turned, as a walk of variance per radian turned -- scale factor on the axis turned about,
-        # misalignment on the others (a car's yaw turn leaks into roll and pitch): for the level
-        # car, body x, y ~ the horizontal errors, body z ~ the down one
-        rot = self.rot
-        rh = rot[0] + rot[1]
-        q_h = p.sf2 * rh + p.mis2 * (rot[2] + rh)
-        q_v = p.sf2 * rot[2] + p.mis2 * rh
-        rot[0] = rot[1] = rot[2] = 0.0
+        process_noise.add(P, p, T, self.rot, self.thermal, phi_e, math.exp(-T / p.mag_tc))
         for i in range(3):
-            P[(IV + i) * N + IV + i] += p.q_a * T
-            P[(IA + i) * N + IA + i] += p.q_g * T + (q_v if i == 2 else q_h)
-            P[(IBG + i) * N + IBG + i] += p.q_bg * T
-            P[(IBA + i) * N + IBA + i] += p.q_ba[i] * T
-            s = p.gps_sig_slow[i]
-            P[(IE + i) * N + IE + i] += s * s * (1.0 - phi_e * phi_e)
             self.e_gps[i] *= phi_e
-        phi_m = math.exp(-T / p.mag_tc)
-        P[IM * N + IM] += p.mag_sig_b * p.mag_sig_b * (1.0 - phi_m * phi_m)
+
+    def at_step(self):
+        """The covariance was just propagated to now: the aiding fuses here (10 Hz), so no update
+        needs a propagation of its own (fused whenever they came, ~27 Hz of propagations made the
+        covariance most of the JN's time)."""
+        return self.acc_n == 0
 
     def flush(self):
         """Propagate the covariance to the present (before a measurement)."""
@@ -227,7 +236,8 @@ class Ekf:
 
     def update_gps(self, t_fix, lat, lon, h, dt_fix=0.2):
         """GPS position fix of time ``t_fix`` (lat/lon [rad], h ellipsoidal [m]) of the antenna
-        (the lever arm from the configuration); returns the number of axes accepted."""
+        (the lever arm from the configuration), ``t_fix`` with the latency estimate ``gps_latency``:
+        its error moves the fix along the velocity (H = -v); returns the number of axes accepted."""
         self.flush()
         la, lo, hh = self.nav.position_at(t_fix)
         rm, rn = earth.radii(la)
@@ -246,7 +256,7 @@ class Ekf:
             r = s * s * infl
             if i < 2:                          # the latency's jitter smears the fix along the track
                 r += (v[i] * p.gps_lat_jitter) ** 2
-            if self._scalar(z[i], (IP + i, IE + i), (1.0, 1.0), r, SRC_GPS):
+            if self._scalar(z[i], (IP + i, IE + i, IL), (1.0, 1.0, -v[i]), r, SRC_GPS):
                 ok += 1
         self._inject()
         if ok:
@@ -255,13 +265,15 @@ class Ekf:
 
     def update_velocity(self, t_fix, vn, ve, w_b):
         """GPS horizontal velocity [m/s] (speed and course over ground) of time ``t_fix``, of the
-        antenna: v + C_nb (w x l), ``w_b`` the body rate [rad/s] less the bias."""
+        antenna: v + C_nb (w x l), ``w_b`` the body rate [rad/s] less the bias; the latency's error
+        enters as -a (the acceleration at the epoch)."""
         self.flush()
         nvn, nve = self.nav.velocity_at(t_fix)
+        acn, ace = self.nav.acceleration_at(t_fix, ACC_SPAN_S)   # the latency's error: H = -a then
         an, ae = meas.lever_velocity(self._lever(), self.p.lever, w_b)
         s2 = self.p.vel_sigma ** 2
-        ok = self._scalar(vn - nvn - an, (IV,), (1.0,), s2, SRC_VEL)
-        ok = self._scalar(ve - nve - ae, (IV + 1,), (1.0,), s2, SRC_VEL) and ok
+        ok = self._scalar(vn - nvn - an, (IV, IL), (1.0, -acn), s2, SRC_VEL)
+        ok = self._scalar(ve - nve - ae, (IV + 1, IL), (1.0, -ace), s2, SRC_VEL) and ok
         self._inject()
         if ok:
             self.speed_updates += 1
@@ -313,6 +325,7 @@ class Ekf:
             self.e_gps[i] += x[IE + i]
         self.mount[0] += x[IBM]
         self.mount[1] += x[IBM + 1]
+        self.gps_latency += x[IL]
         for i in range(N):
             x[i] = 0.0
 

@@ -186,6 +186,12 @@ class Mechanisation:
         return (self.h_vn[j] + a * (self.h_vn[k] - self.h_vn[j]),
                 self.h_ve[j] + a * (self.h_ve[k] - self.h_ve[j]))
 
+    def acceleration_at(self, t, span):
+        """Nominal horizontal acceleration (a_N, a_E) [m/s^2] over the ``span`` [s] before ``t``."""
+        vn, ve = self.velocity_at(t)
+        pn, pe = self.velocity_at(t - span)
+        return (vn - pn) / span, (ve - pe) / span
+
     def euler(self):
         """(roll, pitch, yaw) [rad], yaw in (-pi, pi]."""
         return euler_from_quat(self.q)

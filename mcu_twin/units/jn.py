@@ -62,7 +62,7 @@ class Jn:
         if mode == "ekf":
             self.filter = Ekf(EkfParams(config))
         elif mode == "cf":
-            self.filter = ComplementaryFilter()
+            self.filter = ComplementaryFilter(gps_latency=config.get("gps", "latency_s"))
         else:
             raise ValueError("unknown navigation mode %r" % mode)
         self.start_status = sf.STATUS_CF if mode == "cf" else sf.STATUS_EKF
@@ -139,6 +139,11 @@ class Jn:
         f.predict(t, (g[0] * DEG, g[1] * DEG, g[2] * DEG), (a[0] * G0, a[1] * G0, a[2] * G0))
         bg = f.nav.bg
         w = (g[0] * DEG - bg[0], g[1] * DEG - bg[1], g[2] * DEG - bg[2])
+        if d.temp_new:
+            for i in range(3):
+                if d.temp_new & (1 << i):
+                    f.temperature(i, d.temp_c[i])
+            d.temp_new = 0
         self.gps.fuse(f, d, t, w)
         self.mag.fuse(f, d, t)
         self.zupt.fuse(f, self.gps, d, t, w)

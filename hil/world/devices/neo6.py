@@ -20,10 +20,11 @@ from hil.world.clock import NS_PER_S
 
 
 class Neo6:
-    def __init__(self, clock, tx_line, fix_at, params, seed_rng, quality_at=None, latency_rng=None):
+    def __init__(self, clock, tx_line, fix_at, params, seed_rng, quality_at=None, latency_rng=None, latency_s=None):
         self.clock, self.tx, self.fix_at, self.p = clock, tx_line, fix_at, params
         self.quality_at = quality_at        # t [s] -> (satellites, HDOP); None: the parameters' constants
         self.latency_rng = latency_rng      # draws the latency jitter (None: a fixed latency)
+        self.latency_s = params.latency_s if latency_s is None else latency_s     # [s] before the jitter
         self.baud = params.remembered_baud
         tx_line.set_baud(self.baud)
         self.meas_ms = 1000
@@ -48,7 +49,7 @@ class Neo6:
             return False
         fix = self.fix_at(t_ns / NS_PER_S)
         text = b"".join(self.sentences(t_ns / NS_PER_S, fix))
-        lat = self.p.latency_s
+        lat = self.latency_s
         if self.latency_rng is not None and self.p.latency_jitter_s > 0:
             lat += self.latency_rng.uniform(0.0, self.p.latency_jitter_s)
         self.clock.at(t_ns + int(lat * NS_PER_S), self._send_epoch, text)

@@ -1,8 +1,8 @@
 """GPS aiding: the receiver's position fix at its epoch, and its velocity over ground (SPEC 6).
 
 A fix (``link.jsd_data``: time, latitude, longitude and altitude of one epoch) is applied at its epoch -- receipt minus
-the receiver's latency (position computed, NMEA sent at 115200 baud, parsed, forwarded; from the
-unit configuration) -- against the filter's position history; the speed and course over ground of
+the receiver's latency (position computed, NMEA sent at 115200 baud, parsed, forwarded: the
+filter's ``gps_latency``, the unit configuration's figure refined in motion) -- against the filter's position history; the speed and course over ground of
 the same epoch, as the horizontal velocity, against the velocity history once the speed is above
 ``min_speed_mps`` (the course of a slow receiver is noise).  Both are of the antenna: the filter
 takes the lever arm from the configuration.  During the initialisation the fixes are averaged for
@@ -17,7 +17,6 @@ DEG = math.pi / 180.0
 
 class GpsAiding:
     def __init__(self, cfg):
-        self.latency = cfg.get("gps", "latency_s")            # [s]
         self.min_speed = cfg.get("gps", "min_speed_mps")      # [m/s]
         self.t_fix = None                 # epoch of the last fix applied [s]
         self.t_speed = None               # epoch of the last speed [s] (standstill detection)
@@ -49,10 +48,14 @@ class GpsAiding:
 
     def fuse(self, nav, d, t, w_b):
         """A new fix and a new velocity of ``d`` into the filter ``nav``, whose state is at time ``t``;
-        ``w_b``: the body rate less the bias [rad/s] (the antenna's lever-arm velocity)."""
+        ``w_b``: the body rate less the bias [rad/s] (the antenna's lever-arm velocity).  At the
+        filter's covariance steps only (``at_step``, 10 Hz): a fix waits up to 0.1 s, compared
+        with the filter's history at its epoch all the same."""
+        if not nav.at_step():
+            return
         if d.gps_new:
             d.gps_new = False
-            t_fix = t + IMU_DELAY_S - d.age_s(d.gps_rx_us) - self.latency
+            t_fix = t + IMU_DELAY_S - d.age_s(d.gps_rx_us) - nav.gps_latency
             self.t_fix = t_fix
             nav.update_gps(t_fix, d.gps_lat * DEG, d.gps_lon * DEG, d.gps_alt)
         if d.speed_new and self.t_fix is not None:

@@ -1,7 +1,8 @@
 """Magnetometer heading aiding (SPEC 6): the field at 10 Hz, fused once the filter has reached its time.
 
 Every 10th sample is taken with its epoch -- receipt minus the HMR-2300's latency, the
-sample being ~10 ms old on average -- and fused when the filter's time has passed that epoch.
+sample being ~10 ms old on average -- and fused at the filter's first covariance step
+(``at_step``, 10 Hz) past that epoch, the yaw turned since then added to its heading.
 Its noise: the configuration's ``mag.heading_sigma_deg``, correlated over ``heading_corr_s`` (so
 each 10 Hz sample counts as sigma sqrt(corr x 10 Hz)), and the 0-10 ms jitter of the
 sample's age (it waits for the next JSD cycle: sigma 2.9 ms) times the yaw rate; its correlated
@@ -27,6 +28,7 @@ class MagAiding:
         # turns): taken at 10 Hz as if white, its weight is that of sigma sqrt(corr x 10 Hz)
         self.sigma = cfg.get("mag", "heading_sigma_deg") * DEG * math.sqrt(cfg.get("mag", "heading_corr_s") * 10.0)
         self.pending = False
+        self.shown = False                          # the pending sample's heading is in heading_deg
         self.t = 0.0                                # epoch of the pending sample [s]
         self.m = (0.0, 0.0, 0.0)                    # the pending sample [mGauss]
         self.heading_deg = 0.0
@@ -42,13 +44,17 @@ class MagAiding:
             self.pending = True
             self.t = t + IMU_DELAY_S - d.age_s(d.mag_rx_us) - self.latency
             self.m = (d.mag[0], d.mag[1], d.mag[2])
-        if self.pending and nav.nav.t >= self.t:
-            self.pending = False
+        if self.pending and not self.shown and nav.nav.t >= self.t:
+            self.shown = True                       # the output's heading at the sample's epoch
             r, p_, _ = nav.nav.euler()
-            psi = heading_of(self.m, r, p_) + self.declination
-            self.heading_deg = psi / DEG % 360.0
+            self.heading_deg = (heading_of(self.m, r, p_) + self.declination) / DEG % 360.0
+        if self.shown and nav.at_step():
+            self.pending = self.shown = False
+            r, p_, _ = nav.nav.euler()
             # the sample's age jitters by one JSD cycle: at a yaw rate that is heading noise of its own
             sr, cr = math.sin(r), math.cos(r)
             rate = (d.gyr[1] * sr + d.gyr[2] * cr) / math.cos(p_) * DEG
             jit = rate * AGE_JITTER_S
-            nav.update_mag(self.m, self.declination, math.sqrt(self.sigma * self.sigma + jit * jit))
+            # the heading then, brought to now by the yaw turned since the epoch
+            nav.update_mag(self.m, self.declination + rate * (nav.nav.t - self.t),
+                           math.sqrt(self.sigma * self.sigma + jit * jit))

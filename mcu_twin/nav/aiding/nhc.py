@@ -1,6 +1,6 @@
 """The car's non-holonomic constraint: its wheels do not move it sideways or up (docs/ekf.md).
 
-At 10 Hz, while the car moves (filter speed above ``nhc_min_speed_mps``) and does not turn hard
+At the filter's covariance steps (``at_step``: 10 Hz), while the car moves (filter speed above ``nhc_min_speed_mps``) and does not turn hard
 (|yaw rate| below ``nhc_max_yaw_rate_dps``: in a hard turn the tyres slip and the IMU, ahead of
 the rear axle, moves sideways), the velocity across and up in the vehicle frame is zero with
 noise ``nhc_lateral_mps`` / ``nhc_vertical_mps`` (road, suspension, slip).  The IMU-to-vehicle
@@ -8,9 +8,6 @@ mounting is estimated by the filter (``Ekf.update_nhc``).  Thresholds: the unit 
 """
 import math
 
-from mcu_twin.compat import const
-
-EVERY = const(10)
 DEG = math.pi / 180.0
 
 
@@ -21,16 +18,11 @@ class NhcAiding:
         self.sig_lat, self.sig_vert = f("nhc_lateral_mps"), f("nhc_vertical_mps")
         self.v_min = f("nhc_min_speed_mps")
         self.w_max = f("nhc_max_yaw_rate_dps") * DEG
-        self.k = 0
 
     def fuse(self, nav, w_b):
         """One IMU sample; ``w_b`` the body rate less the bias [rad/s]."""
-        if not self.on:
+        if not self.on or not nav.at_step():
             return
-        self.k += 1
-        if self.k < EVERY:
-            return
-        self.k = 0
         v = nav.nav.v
         if v[0] * v[0] + v[1] * v[1] > self.v_min * self.v_min and abs(w_b[2]) < self.w_max:
             nav.update_nhc(self.sig_lat, self.sig_vert)

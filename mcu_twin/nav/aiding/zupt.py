@@ -5,14 +5,13 @@ The receiver says the car stands -- its latest speed, at most ``FRESH_S`` old, b
 ``zupt_gyro_dps`` of the filter's bias, and the horizontal specific force, smoothed over ~0.1 s,
 is within ``zupt_acc_g`` of its own ~2 s mean (pulling away changes it by the acceleration at
 once; an engine's vibration, smoothed, does not).  After ``WINDOW`` such IMU samples (0.5 s at
-100 Hz) the filter takes v = 0 every ``EVERY`` samples.  Thresholds: the unit configuration.
+100 Hz) the filter takes v = 0 at its covariance steps (``at_step``: 10 Hz).  Thresholds: the unit configuration.
 """
 import math
 
 from mcu_twin.compat import const
 
 WINDOW = const(50)
-EVERY = const(10)
 FRESH_S = 0.5              # [s]
 K_FAST = 0.1               # smoothing per 100 Hz sample: ~0.1 s
 K_SLOW = 0.005             # ~2 s
@@ -30,7 +29,6 @@ class ZuptAiding:
         self.f_fast = [0.0, 0.0]           # smoothed body x, y specific force [g]
         self.f_slow = [0.0, 0.0]
         self.quiet = 0                     # consecutive quiet samples
-        self.k = 0
         self.standing = False
 
     def fuse(self, nav, gps, d, t, w_b):
@@ -50,8 +48,5 @@ class ZuptAiding:
                 quiet = False
         self.quiet = self.quiet + 1 if quiet else 0
         self.standing = self.quiet >= WINDOW and gps.slow(d, t, self.v_max, FRESH_S)
-        if self.standing:
-            self.k += 1
-            if self.k >= EVERY:
-                self.k = 0
-                nav.update_zero_velocity(self.sigma)
+        if self.standing and nav.at_step():
+            nav.update_zero_velocity(self.sigma)
