@@ -142,7 +142,8 @@ def test_body_motion_rates_are_the_derivatives_of_its_angles_and_velocities():
     body.add(t, kin)
     for k in ("phi", "th", "ps"):
         d = np.gradient(kin[k], t)
-        assert np.max(np.abs(d[1:-1] - kin[k + "_dot"][1:-1])) < 1e-6 * max(1e-9, np.max(np.abs(kin[k + "_dot"])))  + 1e-9
+        scale = np.max(np.abs(kin[k + "_dot"]))
+        assert np.max(np.abs(d[1:-1] - kin[k + "_dot"][1:-1])) < 1e-6 * scale + 1e-9
     d = np.gradient(kin["v_vib"], t, axis=0)
     assert np.max(np.abs(d[1:-1] - kin["a_vib"][1:-1])) < 1e-3 * np.max(np.abs(kin["a_vib"]))
 

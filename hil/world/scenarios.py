@@ -40,7 +40,8 @@ LIMITS = {
     "gps.remembered_baud": (min(neo6.BAUD_RATES), max(neo6.BAUD_RATES), False),
     "gyro.unit_spread": (0.0, 0.9, False), "gyro.sf_residual_ppm": (0.0, 1e5, False),
     "gyro.misalign_residual_deg": (0.0, 5.0, False),
-    "accel.unit_spread": (0.0, 0.9, False), "gps.unit_spread": (0.0, 0.9, False), "accel.sf_residual_ppm": (0.0, 1e5, False),
+    "accel.unit_spread": (0.0, 0.9, False), "gps.unit_spread": (0.0, 0.9, False),
+    "accel.sf_residual_ppm": (0.0, 1e5, False),
     "accel.misalign_residual_deg": (0.0, 5.0, False),
     "mag.anomaly_nT": (0.0, 5000.0, False), "mag.hard_iron_residual_mgauss": (0.0, 500.0, False),
     "mag.soft_iron_residual": (0.0, 0.2, False), "mag.misalign_deg": (0.0, 10.0, False),
@@ -65,7 +66,8 @@ SHAPES = {
                           "((f [Hz] > 0, (rate x, y, z) [deg/s], (acc N, E, D) [m/s^2]), ...)"),
 }
 # ranges (lo, hi), 0 <= lo <= hi <= the limit; an empty one where the default is empty
-RANGES = {"gps.sigma_h_slow_range_m": 1000.0, "gps.tc_slow_range_s": 1e6, "gps.latency_range_s": 0.15, "gps.multipath_m": 1000.0,
+RANGES = {"gps.sigma_h_slow_range_m": 1000.0, "gps.tc_slow_range_s": 1e6, "gps.latency_range_s": 0.15,
+          "gps.multipath_m": 1000.0,
           "gps.multipath_s": 1e4, "mag.random_disturbance_mgauss": 2000.0, "mag.random_disturbance_s": 1e4}
 NOT_SETTABLE = ("name", "segments", "default_duration_s", "windows")
 
@@ -325,7 +327,8 @@ def realistic(s):
 ERROR_SOURCES = {
     "gps": ("gps.sigma_h_total_m", "gps.sigma_v_total_m", "gps.sigma_h_slow_m", "gps.sigma_v_slow_m",
             "gps.sigma_h_slow_range_m", "gps.tc_slow_range_s", "gps.sigma_vel_mps", "gps.latency_s",
-            "gps.latency_jitter_s", "gps.latency_range_s", "gps.unit_spread", "gps.num_sats", "gps.sats_variation", "gps.urban", "gps.urban_sats",
+            "gps.latency_jitter_s", "gps.latency_range_s", "gps.unit_spread", "gps.num_sats", "gps.sats_variation",
+            "gps.urban", "gps.urban_sats",
             "gps.urban_noise_factor", "gps.multipath_per_min", "gps.multipath_m", "gps.multipath_s"),
     "tunnel": ("gps.outages",),
     "mag": ("mag.igrf", "mag.anomaly_nT", "mag.hard_iron_residual_mgauss", "mag.soft_iron_residual", "mag.misalign_deg",

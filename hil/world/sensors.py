@@ -212,7 +212,7 @@ class GpsParams:
     sigma_v_total_m: float = 0.0
     latency_jitter_s: float = 0.0           # uniform 0 .. this added to latency_s, per epoch
     latency_range_s: tuple = ()             # the unit drawn per seed: (lo, hi) of latency_s (empty: latency_s)
-    unit_spread: float = 0.0                # ... and its total error (sigma_*_total_m) and velocity noise x U(1 -+ this)
+    unit_spread: float = 0.0                # ... its total error (sigma_*_total_m), velocity noise x U(1 -+ this)
     antenna_lever_arm_m: tuple = (0.0, 0.0, 0.0)    # antenna in the IMU body frame (x fwd, y right, z down)
     sats_variation: int = 0                 # the satellite count wanders by up to this below num_sats
     urban: tuple = ()                       # ((t0 [s], duration [s]), ...): urban canyon

@@ -232,7 +232,8 @@ class BodyMotion:
     and road vibration (sums of sinusoids, tens of Hz: rates and specific force the 51-tap FIR and
     the decimation must handle; their frequencies wander as the engine speed and the road do --
     exactly constant integer-Hz lines would phase-lock with the JSD's 1 Hz temperature reading and
-    rectify into a steady accelerometer bias no car gives), and a constant IMU-to-vehicle mounting misalignment.  All analytic
+    rectify into a steady accelerometer bias no car gives), and a constant IMU-to-vehicle mounting
+    misalignment.  All analytic
     in time (angles and their rates exactly), so the truth still obeys the strapdown equations.
 
     ``params``: ``scenarios.VehicleParams``; ``mount_rad``: (roll, pitch, yaw) offsets [rad]."""

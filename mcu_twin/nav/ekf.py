@@ -9,8 +9,9 @@ to CAN frames (ROADMAP).  Every noise figure comes from the unit configuration
 
 The navigation-filter interface (``Ekf`` and ``cf.ComplementaryFilter``; the unit and the aiding
 modules use only this): ``nav`` (the nominal state), ``init``, ``predict``, ``update_gps``,
-``update_velocity``, ``update_zero_velocity``, ``update_mag``, ``update_nhc``, ``at_step``, ``temperature``, ``gps_latency`` (the
-GPS fix's age at its first NMEA byte [s] the filter works with), ``covariance()`` (the N x N flat P,
+``update_velocity``, ``update_zero_velocity``, ``update_mag``, ``update_nhc``, ``at_step``,
+``temperature``, ``gps_latency`` (a GPS fix's age at the JN's receipt [s], the filter's estimate),
+``covariance()`` (the N x N flat P,
 or None for a filter without one), ``sigma(i)``, the counters ``gps_updates``,
 ``speed_updates``, ``heading_updates``, ``zupt_updates``, ``nhc_updates``, ``rejected`` and
 ``rejected_by`` (per source: gps, velocity, mag, zupt, nhc).

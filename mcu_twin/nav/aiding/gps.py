@@ -2,7 +2,8 @@
 
 A fix (``link.jsd_data``: time, latitude, longitude and altitude of one epoch) is applied at its epoch -- receipt minus
 the receiver's latency (position computed, NMEA sent at 115200 baud, parsed, forwarded: the
-filter's ``gps_latency``, the unit configuration's figure refined in motion) -- against the filter's position history; the speed and course over ground of
+filter's ``gps_latency``, the unit configuration's figure refined in motion) -- against the
+filter's position history; the speed and course over ground of
 the same epoch, as the horizontal velocity, against the velocity history once the speed is above
 ``min_speed_mps`` (the course of a slow receiver is noise).  Both are of the antenna: the filter
 takes the lever arm from the configuration.  During the initialisation the fixes are averaged for

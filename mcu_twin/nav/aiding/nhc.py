@@ -1,6 +1,7 @@
 """The car's non-holonomic constraint: its wheels do not move it sideways or up (docs/ekf.md).
 
-At the filter's covariance steps (``at_step``: 10 Hz), while the car moves (filter speed above ``nhc_min_speed_mps``) and does not turn hard
+At the filter's covariance steps (``at_step``: 10 Hz), while the car moves (filter speed above
+``nhc_min_speed_mps``) and does not turn hard
 (|yaw rate| below ``nhc_max_yaw_rate_dps``: in a hard turn the tyres slip and the IMU, ahead of
 the rear axle, moves sideways), the velocity across and up in the vehicle frame is zero with
 noise ``nhc_lateral_mps`` / ``nhc_vertical_mps`` (road, suspension, slip).  The IMU-to-vehicle
