@@ -12,6 +12,8 @@ from scipy.stats import chi2
 
 from mcu_twin.nav import earth
 
+T_FROM = 90.0           # [s] errors are scored from here (the filter starts at 60 s, 30 s to settle)
+
 
 def _interp(truth, key, t):
     return np.interp(t, truth["t"], truth[key])
@@ -34,7 +36,7 @@ def nav_errors(log, truth):
     return {"t": t, "n": dn, "e": de, "d": dd, "v": dv, **att}
 
 
-def report(log, truth, t_from=90.0, errors=None):
+def report(log, truth, t_from=T_FROM, errors=None):
     """The DESIGN.md 4 metrics (``errors``: ``nav_errors(log, truth)`` if already computed)."""
     e = errors if errors is not None else nav_errors(log, truth)
     s = e["t"] >= t_from
@@ -46,7 +48,7 @@ def report(log, truth, t_from=90.0, errors=None):
             "pos_h_max_m": float(h[s].max())}
 
 
-def raw_gps(fix_errors, t_from=90.0):
+def raw_gps(fix_errors, t_from=T_FROM):
     """The receiver's own accuracy: RMSE of its fixes against the antenna's true position, from the
     (t, dN, dE, dD) errors the world logged (outages excluded: no fix there)."""
     e = np.asarray(fix_errors, dtype=float).reshape(-1, 4)
@@ -57,7 +59,7 @@ def raw_gps(fix_errors, t_from=90.0):
             "gps_raw_v_rmse_m": float(np.sqrt(np.mean(e[:, 3] ** 2))), "gps_raw_fixes": int(len(e))}
 
 
-def aiding_report(log, truth, windows, t_from=90.0, errors=None):
+def aiding_report(log, truth, windows, t_from=T_FROM, errors=None):
     """Beside the navigation: the magnetometer-only heading error (its tilt-compensated heading +
     the unit's declination, MAG_HEADING, against the true yaw), and what a GPS-free window
     (``windows["tunnel"]`` = (t0, duration)) added: the largest horizontal drift over it from the
@@ -81,7 +83,7 @@ def aiding_report(log, truth, windows, t_from=90.0, errors=None):
     return out
 
 
-def nees(est, truth, t_from=90.0, prob=0.95):
+def nees(est, truth, t_from=T_FROM, prob=0.95):
     """NEES of (position, velocity, attitude) errors under the estimator's own 9x9 covariance.
 
     ``est``: arrays ``t`` [s], ``lat``, ``lon`` [rad], ``h`` [m], ``vel_ned`` (n x 3), ``q_nb``
@@ -111,3 +113,27 @@ def nees(est, truth, t_from=90.0, prob=0.95):
     lo, hi = chi2.ppf((1 - prob) / 2, 9), chi2.ppf(1 - (1 - prob) / 2, 9)
     frac = float(np.mean((vals >= lo) & (vals <= hi))) if len(vals) else float("nan")
     return vals, frac, (float(lo), float(hi))
+
+
+def load_truth(path):
+    """truth.mat (DESIGN.md 4) -> dict of arrays: ``t`` [s], ``lat_deg``, ``lon_deg``, ``alt_m``,
+    ``vel_ned_mps`` (n x 3), ``roll_deg``, ``pitch_deg``, ``yaw_deg``."""
+    import scipy.io
+    m = scipy.io.loadmat(path)
+    out = {}
+    for k in ("t", "lat_deg", "lon_deg", "alt_m", "roll_deg", "pitch_deg", "yaw_deg"):
+        if k not in m:
+            raise ValueError("%s: not a truth file (no %r)" % (path, k))
+        out[k] = np.asarray(m[k], dtype=float).ravel()
+    out["vel_ned_mps"] = np.asarray(m["vel_ned_mps"], dtype=float).reshape(-1, 3)
+    return out
+
+
+def as_truth(log):
+    """A log (its time, position, velocity, attitude fields) in truth.mat's keys: to score one
+    estimate against another (no truth: the EKF against the smoother)."""
+    return {"t": np.asarray(log["time[ms]"], dtype=float) / 1000.0, "lat_deg": np.asarray(log["LAT[deg]"]),
+            "lon_deg": np.asarray(log["LON[deg]"]), "alt_m": np.asarray(log["ALT[m]"]),
+            "vel_ned_mps": np.stack([np.asarray(log[k]) for k in ("SPEEDx[m/s]", "SPEEDy[m/s]", "SPEEDz[m/s]")], axis=1),
+            "roll_deg": np.asarray(log["ROLL[deg]"]), "pitch_deg": np.asarray(log["PITCH[deg]"]),
+            "yaw_deg": np.asarray(log["YAW[deg]"])}

@@ -146,6 +146,38 @@ def cmd_demo(a):
     return 0
 
 
+def _input_file(path, what):
+    if path is not None and not os.path.isfile(path):
+        raise CliError(f"{what}: no such file {path!r}")
+    return path
+
+
+def cmd_bench(a):
+    for path, what in ((a.can_log, "--can-log"), (a.log, "--log"), (a.truth, "--truth"), (a.imu, "--imu"),
+                       (a.gnss, "--gnss")):
+        _input_file(path, what)
+    if (a.imu is None) != (a.gnss is None):
+        raise CliError("--imu and --gnss go together")
+    if a.imu is None and a.can_log is None and a.log is None:
+        raise CliError("give --can-log CAN.log, --log LOG.mat (its can.log beside it) or --imu IMU.txt --gnss GNSS.txt")
+    cfg = _unit_config(a.unit_config)
+    out = _out_dir(a.out)
+    from tools import bench
+    from hil.rigs.can_replay import CanLogError
+    try:
+        if a.imu is not None:
+            from tools import imports
+            rep = imports.bench(a, cfg, out)
+        else:
+            rep = bench.run(out, cfg, can_log=a.can_log, log_path=a.log, truth_path=a.truth, isam2=a.isam2,
+                            plot=not a.no_plots)
+    except (bench.BenchError, CanLogError) as e:
+        raise CliError(str(e))
+    bench.print_summary(rep, sys.stdout)
+    print(f"wrote {out}/bench.json, {out}/capture.bin" + ("" if a.no_plots else ", bench_errors.png, bench_ratio.png"))
+    return 0
+
+
 def cmd_unit_config(a):
     from tools import unit_config
     from hil.rigs.system import DEFAULT_UNIT_CONFIG
@@ -233,6 +265,26 @@ def build_parser():
     d.add_argument("--quiet", action="store_true", help="no progress bar")
     d.add_argument("--pure-python", action="store_true", help=_PURE_HELP)
     d.set_defaults(func=cmd_demo)
+    b = sub.add_parser("bench", help="the JN twin's EKF against the GTSAM smoother on a CAN stream, a log or others' data")
+    b.add_argument("--can-log", default=None, metavar="CAN.log", help="a JSD CAN stream (python-can: .log, .asc, .blf, ...)")
+    b.add_argument("--log", default=None, metavar="LOG.mat", help="the unit's recorded output (its can.log beside it)")
+    b.add_argument("--truth", default=None, metavar="TRUTH.mat", help="the truth (tgins demo/simulate write truth.mat)")
+    b.add_argument("--imu", default=None, metavar="IMU.txt", help="IMU increments (KF-GINS text, or CSV: docs/smoother.md)")
+    b.add_argument("--gnss", default=None, metavar="GNSS.txt", help="GNSS positions (KF-GINS text, or CSV)")
+    b.add_argument("--imu-kind", default="increments", choices=["increments", "rates"],
+                   help="--imu columns: angle/velocity increments (KF-GINS, default) or rates")
+    b.add_argument("--axes", default="frd", choices=["frd", "flu", "rfu"], help="--imu axes (turned to forward-right-down)")
+    b.add_argument("--imu-rate", type=float, default=None, metavar="HZ", help="--imu nominal rate (checked)")
+    b.add_argument("--lever", default=None, metavar="X,Y,Z", help="--gnss antenna lever arm from the IMU, body FRD [m]")
+    b.add_argument("--init-att", default=None, metavar="R,P,Y",
+                   help="--imu data that starts moving: the attitude at the first fix [deg] (else a static alignment)")
+    b.add_argument("--init-vel", default=None, metavar="VN,VE,VD", help="with --init-att: the velocity then [m/s]")
+    b.add_argument("--align-s", type=float, default=60.0, help="--imu data: seconds of still data to align on (default 60)")
+    b.add_argument("--unit-config", default=None, metavar="UNIT.json", help="the unit's configuration (default: config/unit.json)")
+    b.add_argument("--isam2", action="store_true", help="also run the incremental smoother (iSAM2) and time it")
+    b.add_argument("--out", default="out/bench", help="output directory (default out/bench)")
+    b.add_argument("--no-plots", action="store_true")
+    b.set_defaults(func=cmd_bench)
     u = sub.add_parser("unit-config", help="write a unit configuration with the site's WMM declination")
     u.add_argument("--lat", type=float, required=True, help="site latitude [deg]")
     u.add_argument("--lon", type=float, required=True, help="site longitude [deg]")
@@ -252,7 +304,7 @@ def build_parser():
 
 def main(argv=None):
     args = sys.argv[1:] if argv is None else list(argv)
-    if args[:1] in (["demo"], ["simulate"]) and "--pure-python" not in args:
+    if args[:1] in (["demo"], ["simulate"], ["bench"]) and "--pure-python" not in args:
         compiled.activate()         # before the parser imports the hot modules (tools/compiled.py)
     parser = build_parser()
     try:

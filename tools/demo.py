@@ -6,6 +6,9 @@ deterministic clock.  Writes into DIR:
   extended layout; ``uart_capture.bin``: the RS-232 port, thesis layout);
 * ``log_YYYY-mm-dd_hhmmss.mat``: the decoded data, one array per announced field
   (tools/matlog.py), named by the recording's start (the scenario's UTC start);
+* ``can.csv``: the JSD's CAN stream as a bus logger on it records it (python-can's CSV, whose
+  float stamps keep the ns; ``tgins bench`` replays it into the JN twin, byte-exact, and feeds
+  it to the smoother);
 * ``truth.mat``, ``report.json`` (DESIGN.md 4 keys + counters), plots
   ``track.png``, ``errors.png`` (with the filter's 3-sigma), ``headings.png``.
 The world ends at the unit's ports; the host end is ``tools.recorder`` (the same code a
@@ -26,6 +29,10 @@ from tools import compiled, matlog, plots
 from tools.progress import Progress
 from tools.recorder import CaptureFile, Recorder
 
+# the JSD's CAN stream, in the output directory: python-can's CSV keeps the stamps' float seconds
+# (ns here; candump's .log and .asc round to the us, and the JN's receipt ticks then move by one)
+CAN_LOG = "can.csv"
+
 
 def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runtime="cpython", plot=True,
         processes=2, unit_config=None):
@@ -40,6 +47,8 @@ def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runt
     rig.connect("vcp", lambda t_ns, data: rec.feed(data, t_ns / 1e9))
     uart_cap = CaptureFile(os.path.join(out_dir, "uart_capture.bin"))
     rig.connect("uart", lambda t_ns, data: uart_cap.write(data))
+    import can
+    rig.can_log = can.Logger(os.path.join(out_dir, CAN_LOG))
     truth = TruthRecorder(100)
     bar = Progress(duration_s, "demo " + scenario.name)
     bar.enabled = progress
@@ -49,6 +58,7 @@ def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runt
     wall = time.perf_counter() - t0
     bar.close()
     rig.close()
+    rig.can_log.stop()
     rec.close()
     uart_cap.close()
     start = datetime.datetime(*[int(x) for x in scenario.gps.start_utc[:6]])

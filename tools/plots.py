@@ -73,3 +73,54 @@ def headings(log, truth, path):
     ax.set_title("Heading sources")
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
+
+
+def bench(ekf_log, sol, truth, path_errors, path_ratio):
+    """``tgins bench``: the EKF's and the smoother's errors with their 3-sigma envelopes (the EKF's
+    from its standard deviations, the smoother's from its marginals), and the EKF/smoother ratio
+    of the horizontal error over time (60 s RMS windows).  Without a truth: their difference."""
+    ref = truth if truth is not None else metrics.as_truth(sol.log())
+    ee = metrics.nav_errors(ekf_log, ref)
+    es = metrics.nav_errors(sol.log(), ref)
+    rows = [("north [m]", "n", "STD_N[m]", 0), ("east [m]", "e", "STD_E[m]", 1), ("down [m]", "d", "STD_D[m]", 2),
+            ("yaw [deg]", "yaw", "STD_YAW[deg]", 8)]
+    fig, axs = plt.subplots(len(rows), 1, figsize=(10, 10), sharex=True)
+    for ax, (label, k, std, i) in zip(axs, rows):
+        ax.plot(ee["t"], ee[k], "b-", lw=0.6, label="EKF")
+        if std in ekf_log:
+            ax.plot(ee["t"], 3 * ekf_log[std], "b:", lw=0.6, label="EKF 3 sigma")
+            ax.plot(ee["t"], -3 * ekf_log[std], "b:", lw=0.6)
+        if truth is not None:
+            ax.plot(es["t"], es[k], "r-", lw=0.6, label="smoother")
+            if sol.P is not None:
+                sg = 3 * np.sqrt(sol.P[:, i, i]) * (180.0 / math.pi if i >= 6 else 1.0)
+                ax.plot(sol.t_P, sg, "r:", lw=0.6, label="smoother 3 sigma")
+                ax.plot(sol.t_P, -sg, "r:", lw=0.6)
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+        scored = ee["t"] >= metrics.T_FROM                    # the scale of the scored span, not the start's
+        lim = [np.max(np.abs(ee[k][scored]))] if scored.any() else []
+        if std in ekf_log and scored.any():
+            lim.append(3 * np.max(np.asarray(ekf_log[std])[scored]))
+        if lim and max(lim) > 0:
+            ax.set_ylim(-1.2 * max(lim), 1.2 * max(lim))
+    axs[0].legend(loc="upper right", fontsize=7)
+    axs[-1].set_xlabel("time [s]")
+    fig.suptitle("Errors against truth" if truth is not None else "EKF - smoother")
+    fig.savefig(path_errors, dpi=100, bbox_inches="tight")
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(10, 4))
+    if truth is not None:
+        t = np.arange(max(ee["t"][0], es["t"][0]), min(ee["t"][-1], es["t"][-1]), 1.0)
+        he = np.interp(t, ee["t"], np.hypot(ee["n"], ee["e"]))
+        hs = np.interp(t, es["t"], np.hypot(es["n"], es["e"]))
+        w = np.ones(60) / 60.0
+        ratio = np.sqrt(np.convolve(he ** 2, w, "same") / np.maximum(np.convolve(hs ** 2, w, "same"), 1e-12))
+        ax.plot(t, ratio, "k-", lw=0.8)
+        ax.axhline(1.3, color="r", ls="--", lw=0.8, label="goal 1.3")
+        ax.set_ylabel("EKF / smoother, horizontal (60 s RMS)")
+        ax.legend()
+    ax.set_xlabel("time [s]")
+    ax.grid(True, alpha=0.3)
+    fig.savefig(path_ratio, dpi=100, bbox_inches="tight")
+    plt.close(fig)

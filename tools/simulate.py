@@ -28,10 +28,19 @@ from hil.world.world import World
 from mcu_twin.drivers import ads1282, dsp3100
 from tools.progress import Progress
 
+WORLD_CHUNK_S = 10.0       # [s] the world alone: its chunk
 
-def run(scenario, duration_s, seed, out_dir, noise=True, progress=True, chunk_s=10.0,
+
+def run(scenario, duration_s, seed, out_dir, noise=True, progress=True, chunk_s=None,
         mcu_runtime=None, can_log=None, can_bus=None, unit_kwargs=None):
+    """``chunk_s``: the world's chunk [s]; by default the demo's (``system.CHUNK_S``) with the JSD
+    twin -- the world's float sums run per chunk, so only the same chunks give the JSD the very
+    ADC codes of the demo and a CAN log that replays into the demo's output (``tgins bench``) --
+    and ``WORLD_CHUNK_S`` for the world alone."""
     rig = None
+    if chunk_s is None:
+        from hil.rigs.system import CHUNK_S
+        chunk_s = CHUNK_S if mcu_runtime else WORLD_CHUNK_S
     if mcu_runtime:
         from hil.rigs.jsd import JsdRig
         rig = JsdRig(scenario, seed, noise=noise, can_log=can_log, can_bus=can_bus, unit_kwargs=unit_kwargs,

@@ -10,14 +10,9 @@ processes (two CPU cores): this one produces the world's open-loop half of each 
 ``PIPELINE_CHUNKS`` chunks are in flight, the queues never make either side wait for the other
 to read, and the bytes are identical to one process.
 
-The world ends at the JN's two serial ports, lines of their own: the RS-232 UART at 115200
-baud (thesis layout) and the USB VCP (modelled at 12 Mbit/s, ``jn_kwargs["layout"]``).  What
-is after them -- capturing, decoding, scoring -- is host code (``tools.recorder``), attached
-with ``connect(port, callback)``; the host talks to the unit with ``send(port, data)``.  The JN
-powers up when the run starts, so everything connected before hears it from its first byte.
-``probe`` samples the JN filter's own state and covariance once a second (a view inside the
-twin only a simulation has, for NEES: ``probe.arrays()``); ``unit_counters()`` the units'
-counters.  World observers (``rig.world.observers``) are called with each chunk once the JN has
+The JN side -- its ports, ``connect``/``send``, ``probe``, ``unit_counters()`` -- is
+``jn_side.JnSide``.  The JN powers up when the run starts, so everything connected before hears
+it from its first byte.  World observers (``rig.world.observers``) are called with each chunk once the JN has
 caught up with it; in parallel mode they run in this process and get the chunk (the ``world``
 they are handed is this process's idle copy), and ``rig.jsd`` is not the live JSD side:
 ``rig.jsd_stats`` has its counters after ``close``.
@@ -29,22 +24,15 @@ import os
 import multiprocessing.queues
 import queue
 import traceback
-import types
 
 import hil
-from hil.rigs.jsd import JsdRig, unit_ticks
-from hil.rigs.ports import SimCan, SimTimer, SimUart
-from hil.rigs.probe import FilterProbe
-from hil.world.clock import SimClock
-from hil.world.wires import UartLine
+from hil.rigs.jn_side import JnSide
+from hil.rigs.jsd import JsdRig
 from mcu_twin import config as unit_config
-from mcu_twin.units.jn import Jn
 
-BAUD = 115200
 CHUNK_S = 2.0             # world chunk [s]: the JN catches up after each; short, so that with two processes
                           # the pipeline fills and drains quickly (the output does not depend on it)
 PIPELINE_CHUNKS = 3       # parallel: chunks the JSD side may be ahead of the JN side
-VCP_BAUD = 12_000_000
 # the unit configuration shipped with TG-INS (what the unit knows of itself: config/unit.json)
 # (found from the package, not this module: a compiled copy of this module lives in a cache)
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(hil.__file__)), "..", "config")
@@ -53,7 +41,7 @@ DEFAULT_UNIT_CONFIG = os.path.join(CONFIG_DIR, "unit.json")
 IDEAL_UNIT_CONFIG = os.path.join(CONFIG_DIR, "unit_ideal.json")
 
 
-class SystemRig:
+class SystemRig(JnSide):
     def __init__(self, scenario, seed=1, noise=True, jn_kwargs=None, jsd_kwargs=None, record_hal=False, parallel=False,
                  tick_offset_us=0, unit_config=None):
         """``unit_config``: the navigation unit's configuration (``mcu_twin.config.UnitConfig``;
@@ -63,32 +51,13 @@ class SystemRig:
                              "(parallel=False)")
         self.jsd = JsdRig(scenario, seed, noise=noise, tick_offset_us=tick_offset_us, **(jsd_kwargs or {}))
         self.world = w = self.jsd.world
-        self.clock = clock = SimClock()             # the JN side's clock
         self.parallel = parallel
         self.chunk_s = CHUNK_S
         self._child = None
         self.jsd_stats = None
-        p = types.SimpleNamespace()
-        p.can = SimCan(clock)
+        JnSide.__init__(self, unit_config or unit_config_default(), jn_kwargs, tick_offset_us)
         self.jsd.can.remote = self._can_frames = []
         w.observers.append(self._catch_up)
-        self.uart_line = UartLine(clock, BAUD, 10, "jn-uart")
-        self.vcp_line = UartLine(clock, VCP_BAUD, 10, "jn-vcp")
-        self.host_to_jn = UartLine(clock, BAUD, 10, "host->jn")
-        p.uart = SimUart(clock, self.uart_line, self.host_to_jn, BAUD)
-        self.host_to_vcp = UartLine(clock, VCP_BAUD, 10, "host->vcp")
-        p.vcp = SimUart(clock, self.vcp_line, self.host_to_vcp, VCP_BAUD)
-        p.systick = SimTimer(clock)
-        self.ticks = unit_ticks(clock, tick_offset_us)
-        self.power_up_us = self.ticks()
-        self.unit_config = unit_config or unit_config_default()
-        kw = dict(power_up_us=self.power_up_us)
-        kw.update(jn_kwargs or {})
-        self.jn = Jn(p, self.unit_config, **kw)
-        self.ports = p
-        for port in (p.can, p.uart, p.vcp, p.systick):
-            port.after = self._service
-        self.probe = FilterProbe(clock, self.jn)
         self.jn_hal = None
         if record_hal:                       # both units' port traffic, for the MicroPython replay
             from hil.replay.hal_log import HalRecorder
@@ -98,37 +67,11 @@ class SystemRig:
             self.jn_hal.attach_jn(self, self.jn)
         self.started = False
 
-    def _service(self):
-        self.jn.service(self.ticks())
-
-    def connect(self, port, callback):
-        """``callback(t_ns, data)`` gets the bursts the JN sends on ``port`` ("vcp" or "uart")."""
-        (self.vcp_line if port == "vcp" else self.uart_line).connect(callback)
-
-    def send(self, port, data):
-        """The host sends ``data`` to the JN on ``port`` ("vcp" or "uart") now."""
-        (self.host_to_vcp if port == "vcp" else self.host_to_jn).send(self.clock.now_ns, data)
-
-    def unit_counters(self):
-        """The JN's counters: its filter's updates, the messages it sent, the CAN frames it took."""
-        f, jn = self.jn.filter, self.jn
-        return {"gps_updates": f.gps_updates, "heading_updates": f.heading_updates,
-                "speed_updates": f.speed_updates, "zupt_updates": f.zupt_updates, "nhc_updates": f.nhc_updates,
-                "rejected_updates": f.rejected,
-                "rejected_by_source": dict(zip(("gps", "velocity", "mag", "zupt", "nhc"), f.rejected_by)),
-                "messages_sent": jn.host.messages_sent, "can_frames_rx": jn.data.frames_rx}
-
     # ------------------------------------------------------------------ running
     def _catch_up(self, world, chunk):
         """After a world chunk: the JSD's frames onto the JN clock, the JN side up to the world's time."""
         self._advance(world.clock.now_ns, self._can_frames)
         self._can_frames.clear()
-
-    def _advance(self, t_ns, frames):
-        at, deliver = self.clock.at, self.ports.can.deliver
-        for t, can_id, payload in frames:
-            at(t, deliver, can_id, payload)
-        self.clock.run_until(t_ns)
 
     def run(self, until_s):
         """Simulate up to ``until_s`` [s], continuing from where the last call stopped."""

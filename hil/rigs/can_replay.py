@@ -1,0 +1,92 @@
+"""A recorded JSD CAN stream into the navigation-unit twin: the regression replay (issue 13).
+
+``CanReplayRig(frames, unit_config)`` builds the JN exactly as the system rig does
+(``jn_side.JnSide``) and hands it the frames of a log -- python-can's formats (``.log`` candump,
+``.asc``, ``.blf``, ``.csv``, ...; ``read_log``) -- as the bus delivered them: each frame takes
+``SimCan.FRAME_NS`` on the 1 Mbit/s bus, back to back after the one before, from its logged time
+(a logger's stamp: the frame's start on the bus, or the JSD's send time).  The frames are queued
+world chunk by world chunk as ``system.SystemRig`` queues them, so the JN's events interleave
+with the frames' in the same order and a replay of ``tgins simulate --can-log`` (or of the
+``can.log`` ``tgins demo`` writes) gives the JN's bytes of the run itself.
+
+Time: a simulated log is on the JSD's run time (both units boot at 0); a log with absolute
+stamps (a real bus logger: more than ``ABSOLUTE_S``) is moved so that its first frame comes
+``REAL_LOG_START_S`` after the JN powers up.  ``taps``: callables ``tap(t_ns, can_id, data)``
+that see every frame at its delivery (the smoother's sensor record, ``estimator.sensor_record``).
+"""
+from hil.rigs.jn_side import JnSide
+from hil.rigs.ports import SimCan
+from hil.rigs.system import CHUNK_S
+from hil.world.world import LOOKAHEAD_NS
+
+ABSOLUTE_S = 1e6            # [s] a stamp above this is wall-clock time, not a run time
+REAL_LOG_START_S = 0.5      # [s] after power-up: where a wall-clock log's first frame is put
+
+
+class CanLogError(ValueError):
+    """A CAN log that cannot be read: one line for the user."""
+
+
+def read_log(path):
+    """Yield ``(t_ns, can_id, bytes)`` of every data frame of a python-can log, in file order."""
+    import can
+    try:
+        reader = can.LogReader(path)
+    except (ValueError, OSError) as e:
+        raise CanLogError("cannot read CAN log %r: %s" % (path, e))
+    shift, last = None, None
+    try:
+        for msg in reader:
+            if msg.is_error_frame or msg.is_remote_frame:
+                continue
+            ts = float(msg.timestamp)
+            if shift is None:
+                shift = (REAL_LOG_START_S - ts) if ts > ABSOLUTE_S else 0.0
+            t_ns = int(round((ts + shift) * 1e9))
+            if last is not None and t_ns < last:
+                raise CanLogError("CAN log %r: time goes back at %.6f s (frames must be in time order)" % (path, ts))
+            last = t_ns
+            yield t_ns, int(msg.arbitration_id), bytes(msg.data)
+    except (ValueError, IndexError, KeyError, UnicodeDecodeError) as e:
+        if isinstance(e, CanLogError):
+            raise
+        raise CanLogError("CAN log %r: unreadable line or record (%s)" % (path, e))
+    finally:
+        stop = getattr(reader, "stop", None)
+        if stop:
+            stop()
+
+
+class CanReplayRig(JnSide):
+    def __init__(self, frames, unit_config, jn_kwargs=None, taps=()):
+        JnSide.__init__(self, unit_config, jn_kwargs)
+        self.frames = frames
+        self.taps = list(taps)
+        self.frames_in = 0
+        self.last_ns = 0
+
+    def run(self, until_s=None):
+        """Replay every frame (and the JN up to ``until_s`` [s], or to the last frame's delivery)."""
+        self.jn.start()
+        bus_free = 0
+        chunk_ns = int(round(CHUNK_S * 1e9))
+        end = chunk_ns - LOOKAHEAD_NS
+        pending = []
+        taps = self.taps
+        for t, can_id, data in self.frames:
+            while t > end:
+                self._advance(end, pending)
+                pending = []
+                end += chunk_ns
+            bus_free = max(bus_free, t) + SimCan.FRAME_NS
+            pending.append((bus_free, can_id, data))
+            for tap in taps:
+                tap(bus_free, can_id, data)
+            self.frames_in += 1
+        self.last_ns = bus_free
+        stop = int(round(until_s * 1e9)) if until_s is not None else bus_free
+        self.frames_to_jn(pending)
+        while end < stop:
+            self.clock.run_until(end)
+            end += chunk_ns
+        self.clock.run_until(stop)
