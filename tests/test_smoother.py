@@ -95,11 +95,9 @@ def test_bench_log_without_its_can_stream(runs, tmp_path, capsys):
 def gps_drive(tmp_path_factory):
     """400 s of the drive with the realistic GPS (the rest ideal), seed 1, its CAN stream logged;
     the receiver's true latency measured from outside (world epochs against the JN's receipts)."""
-    import can
     d = tmp_path_factory.mktemp("gpsdrive")
     sc = scenarios.drive_with(["gps"])
-    rig = SystemRig(sc, 1, jn_kwargs={"layout": "extended"})
-    rig.can_log = can.Logger(str(d / "can.log"))
+    rig = SystemRig(sc, 1, jn_kwargs={"layout": "extended"}, can_log=str(d / "can.log"))
     from hil.world.truth import TruthRecorder
     from tools.recorder import Recorder
     truth = TruthRecorder(100)
@@ -108,7 +106,6 @@ def gps_drive(tmp_path_factory):
     rig.connect("vcp", lambda t, data: rec.feed(data))
     rig.run(400.0)
     rig.close()
-    rig.can_log.stop()
     t = truth.save(str(d / "truth.mat"), {})
     record = sensor_record.from_can(can_replay.read_log(str(d / "can.log")))
     epochs = np.array([e[0] for e in rig.world.gps_model.log])

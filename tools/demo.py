@@ -42,13 +42,12 @@ def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runt
     jn_kw = {"layout": "extended", "mode": mode}
     mpy = mcu_runtime == "micropython"
     rig = SystemRig(scenario, seed, jn_kwargs=jn_kw, jsd_kwargs={"keep_can": False}, record_hal=mpy,
-                    parallel=(processes > 1 and not mpy), unit_config=unit_config)
+                    parallel=(processes > 1 and not mpy), unit_config=unit_config,
+                    can_log=os.path.join(out_dir, CAN_LOG))
     rec = Recorder(cap)                                   # the host end: what `tgins record` does on a port
     rig.connect("vcp", lambda t_ns, data: rec.feed(data, t_ns / 1e9))
     uart_cap = CaptureFile(os.path.join(out_dir, "uart_capture.bin"))
     rig.connect("uart", lambda t_ns, data: uart_cap.write(data))
-    import can
-    rig.can_log = can.Logger(os.path.join(out_dir, CAN_LOG))
     truth = TruthRecorder(100)
     bar = Progress(duration_s, "demo " + scenario.name)
     bar.enabled = progress
@@ -58,7 +57,6 @@ def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runt
     wall = time.perf_counter() - t0
     bar.close()
     rig.close()
-    rig.can_log.stop()
     rec.close()
     uart_cap.close()
     start = datetime.datetime(*[int(x) for x in scenario.gps.start_utc[:6]])

@@ -10,9 +10,7 @@ them -- capturing, decoding, scoring -- is host code (``tools.recorder``), attac
 ``connect(port, callback)``; the host talks to the unit with ``send(port, data)``.  ``probe``
 samples the filter's own state and covariance once a second (a view inside the twin only a
 simulation has, for NEES: ``probe.arrays()``); ``unit_counters()`` the unit's counters.
-``frames_to_jn(frames)`` queues CAN frames ``(delivery time [ns], id, bytes)`` on the JN's clock;
-``can_log`` (a python-can writer) then gets each one as a bus logger would: stamped with its start
-on the bus (``SimCan.FRAME_NS`` before its delivery).
+``frames_to_jn(frames)`` queues CAN frames ``(delivery time [ns], id, bytes)`` on the JN's clock.
 """
 import types
 
@@ -51,7 +49,6 @@ class JnSide:
         for port in (p.can, p.uart, p.vcp, p.systick):
             port.after = self._service
         self.probe = FilterProbe(clock, self.jn)
-        self.can_log = None
 
     def _service(self):
         self.jn.service(self.ticks())
@@ -65,16 +62,10 @@ class JnSide:
         (self.host_to_vcp if port == "vcp" else self.host_to_jn).send(self.clock.now_ns, data)
 
     def frames_to_jn(self, frames):
-        """CAN frames ``(delivery time [ns], id, bytes)`` onto the JN's clock (and into ``can_log``)."""
+        """CAN frames ``(delivery time [ns], id, bytes)`` onto the JN's clock."""
         at, deliver = self.clock.at, self.ports.can.deliver
-        log = self.can_log
         for t, can_id, payload in frames:
             at(t, deliver, can_id, payload)
-        if log is not None:
-            import can
-            for t, can_id, payload in frames:
-                log.on_message_received(can.Message(arbitration_id=can_id, data=payload, is_extended_id=False,
-                                                    timestamp=(t - SimCan.FRAME_NS) / 1e9))
 
     def _advance(self, t_ns, frames):
         self.frames_to_jn(frames)

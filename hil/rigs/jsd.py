@@ -82,8 +82,13 @@ class JsdRig:
             self.hal.attach(self)
         self.logger = None
         if can_log:
-            self.logger = can.Logger(can_log)
-            self.can.listeners.append(self.logger)
+            self.open_can_log(can_log)
+
+    def open_can_log(self, path):
+        """Log every CAN frame the JSD sends (python-can's writer for the suffix; stamped with its
+        send time: a replay puts it on the bus, ``hil.rigs.can_replay``)."""
+        self.logger = can.Logger(path)
+        self.can.listeners.append(self.logger)
 
     def run(self, until_s):
         self.world.run(until_s)

@@ -43,9 +43,11 @@ IDEAL_UNIT_CONFIG = os.path.join(CONFIG_DIR, "unit_ideal.json")
 
 class SystemRig(JnSide):
     def __init__(self, scenario, seed=1, noise=True, jn_kwargs=None, jsd_kwargs=None, record_hal=False, parallel=False,
-                 tick_offset_us=0, unit_config=None):
+                 tick_offset_us=0, unit_config=None, can_log=None):
         """``unit_config``: the navigation unit's configuration (``mcu_twin.config.UnitConfig``;
-        default: config/unit.json) -- the JN gets that and its ports, nothing of ``scenario``."""
+        default: config/unit.json) -- the JN gets that and its ports, nothing of ``scenario``.
+        ``can_log``: a file for the JSD's CAN stream, written on the JSD side (in parallel mode its
+        process, opened there: the JN's side, the run's bound, does not pay for it)."""
         if parallel and (record_hal or (jsd_kwargs or {}).get("can_log") or (jsd_kwargs or {}).get("can_bus")):
             raise ValueError("the MicroPython replay and CAN logs/buses need the JSD side in this process "
                              "(parallel=False)")
@@ -56,6 +58,9 @@ class SystemRig(JnSide):
         self._child = None
         self.jsd_stats = None
         JnSide.__init__(self, unit_config or unit_config_default(), jn_kwargs, tick_offset_us)
+        self.can_log = can_log
+        if can_log and not parallel:
+            self.jsd.open_can_log(can_log)
         self.jsd.can.remote = self._can_frames = []
         w.observers.append(self._catch_up)
         self.jn_hal = None
@@ -138,6 +143,8 @@ class SystemRig(JnSide):
         """The forked process: each chunk's inputs through the world's events and the JSD, its CAN
         frames back to the JN side."""
         frames, outbox = self._can_frames, self._outbox
+        if self.can_log:
+            self.jsd.open_can_log(self.can_log)
 
         def send_frames(world, chunk):
             outbox.put(("frames", world.clock.now_ns, list(frames)))
