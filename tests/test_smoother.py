@@ -56,6 +56,15 @@ def test_bench_on_the_demos_log_writes_the_design_keys(runs):
     assert (out / "bench_errors.png").stat().st_size > 10_000 and (out / "bench_ratio.png").exists()
 
 
+def test_bench_isam2_beside_the_batch(runs):
+    out = runs / "b_isam2"
+    assert _cli("bench", "--can-log", runs / "demo" / "can.csv", "--truth", runs / "demo" / "truth.mat",
+                "--isam2", "--out", out, "--no-plots") == 0
+    rep = json.loads((out / "bench.json").read_text())
+    assert rep["isam2_realtime_factor"] > 1.0 and rep["isam2_states"] == rep["smoother_states"]
+    assert abs(rep["isam2_pos_h_rmse_m"] - rep["smoother_pos_h_rmse_m"]) < 0.1
+
+
 def test_bench_without_truth_compares_the_two(runs):
     out = runs / "b_notruth"
     assert _cli("bench", "--can-log", runs / "demo" / "can.csv", "--out", out, "--no-plots") == 0
@@ -171,11 +180,15 @@ def test_route_frame_keeps_metres_over_a_long_route():
 
 
 # ---------------------------------------------------------------------------------------------- imports
-def test_kfgins_example_through_the_twins_ekf_and_the_smoother(tmp_path):
+@pytest.mark.parametrize("start", [(), ("--init-att=-0.317,0.132,130.383",)],
+                         ids=["static alignment", "given attitude"])
+def test_kfgins_example_through_the_twins_ekf_and_the_smoother(tmp_path, start):
+    """The example (its first 60 s still): aligned on them, or started from the attitude at the
+    first fix (the truth's, as KF-GINS is given it)."""
     out = tmp_path / "k"
     assert _cli("bench", "--imu", os.path.join(EXAMPLE, "imu.txt.gz"), "--gnss", os.path.join(EXAMPLE, "gnss.txt"),
                 "--truth", os.path.join(EXAMPLE, "truth.nav"), "--lever", "0.5,-0.1,-1.0", "--out", out,
-                "--no-plots") == 0
+                "--no-plots", *start) == 0
     rep = json.loads((out / "bench.json").read_text())
     assert rep["gps_updates"] > 100 and rep["rejected"] == 0
     assert rep["pos_h_rmse_m"] < 0.1 and rep["smoother_pos_h_rmse_m"] < rep["pos_h_rmse_m"]
