@@ -44,7 +44,7 @@ import numpy as np
 from gtsam.symbol_shorthand import B, D, E, M, N, V, X
 
 from mcu_twin.nav import earth
-from mcu_twin.nav.attitude import heading_of
+from mcu_twin.nav.attitude import euler_from_dcm, heading_of
 from mcu_twin.nav.ekf import EkfParams
 from mcu_twin.nav.process_noise import ThermalWalk
 
@@ -184,9 +184,8 @@ def _nhc_factor(this, values, H):
 def _heading_factor(z):
     """z = yaw + m: keys X(k), M(j); d yaw / d (body rotation) = (0, sin r, cos r) / cos p."""
     def err(this, values, H):
-        r = values.atPose3(this.keys()[0]).rotation().matrix()
-        roll, pitch = math.atan2(r[2, 1], r[2, 2]), -math.asin(max(-1.0, min(1.0, r[2, 0])))
-        d = math.atan2(r[1, 0], r[0, 0]) + values.atDouble(this.keys()[1]) - z
+        roll, pitch, yaw = euler_from_dcm(values.atPose3(this.keys()[0]).rotation().matrix())
+        d = yaw + values.atDouble(this.keys()[1]) - z
         d = math.atan2(math.sin(d), math.cos(d))
         if H is not None:
             cp = max(math.cos(pitch), 1e-6)
@@ -451,8 +450,7 @@ class Smoother:
             if abs(tm[i] - tk[k]) > 0.1:
                 continue
             next_t = tk[k] + MAG_STEP_S - 1e-6
-            R = init["pose"][k].rotation().matrix()
-            roll, pitch = math.atan2(R[2, 1], R[2, 2]), -math.asin(max(-1.0, min(1.0, R[2, 0])))
+            roll, pitch, _ = euler_from_dcm(init["pose"][k].rotation().matrix())
             yaw_rate = init["w_b"][k][2]       # level car: body z ~ down
             z = heading_of(m["m"][i], roll, pitch) + self.declination + yaw_rate * (tk[k] - tm[i])
             v0.insert(M(j), guess["m"][j] if guess is not None and j < len(guess["m"]) else 0.0)
@@ -666,7 +664,6 @@ class Solution:
         self.t, self.lat, self.lon, self.h, self.vel_ned, self.q_nb = t, lat, lon, h, vel, q
         self.bg, self.ba = bg, ba
         self.P = self.t_P = None
-        self.graph_error = float("nan")
 
     def log(self):
         """As a log of the unit's output (``estimator.metrics.nav_errors`` reads it)."""
