@@ -255,6 +255,7 @@ class Smoother:
         # is the trapezoid of the two, as the EKF's mechanisation takes it
         gyr = np.concatenate([gyr[:1], 0.5 * (gyr[1:] + gyr[:-1])])
         acc = np.concatenate([acc[:1], 0.5 * (acc[1:] + acc[:-1])])
+        turn = np.abs(gyr) * np.diff(ti, prepend=ti[0])[:, None]    # |angle| each sample turns [rad]
         p = self.p
         thermal = ThermalWalk()
         tt = rec.temp
@@ -268,7 +269,7 @@ class Smoother:
         for k in range(1, len(tk)):
             t_end = tk[k]
             j = int(np.searchsorted(ti, t_end, side="left"))      # samples i..j-1 end before t_end
-            rot = np.abs(gyr[i:min(j + 1, len(ti))]).sum(axis=0) * 0.01
+            rot = turn[i:min(j + 1, len(ti))].sum(axis=0)
             while it < len(tt["t_rx"]) and tt["t_rx"][it] <= t_end:
                 thermal.temperature(int(tt["axis"][it]), float(tt["c"][it]))
                 it += 1
