@@ -79,16 +79,24 @@ def run(out_dir, cfg, can_log=None, log_path=None, truth_path=None, isam2=False,
         unit_log = matlog.load(log_path)
         rep["log_matches_replay"] = same_log(unit_log, ekf_log)
         ekf_log = unit_log
-    record.check()
-    sm = smoother.Smoother(cfg)
-    sol = sm.batch(record, smoother.guide_of(ekf_log))
+    return compare(out_dir, cfg, record.check(), ekf_log, probe, truth, rep, isam2=isam2, plot=plot)
+
+
+def compare(out_dir, cfg, record, ekf_log, probe, truth, rep, isam2=False, plot=True, init_s=60.0):
+    """The smoother on ``record`` (initial values: the EKF's output ``ekf_log``), both scored
+    (``probe``: the EKF's covariance samples), ``rep`` completed and written as ``bench.json``,
+    the plots.  ``init_s``: how long the record starts still (0: it starts moving)."""
+    guide = smoother.guide_of(ekf_log)
+    sm = smoother.Smoother(cfg, init_s=init_s)
+    sol = sm.batch(record, guide)
     rep.update(smoother_keys("smoother_", sm, sol))
+    sol_i = None
     if isam2:
-        si = smoother.Smoother(cfg)
-        sol_i = si.incremental(record, smoother.guide_of(ekf_log))
+        si = smoother.Smoother(cfg, init_s=init_s)
+        sol_i = si.incremental(record, guide)
         rep.update(smoother_keys("isam2_", si, sol_i))
         rep["isam2_realtime_factor"] = record.duration_s / si.timing["solve_s"]
-    rep.update(score(ekf_log, probe, sol, truth, sol_i if isam2 else None))
+    rep.update(score(ekf_log, probe, sol, truth, sol_i))
     with open(os.path.join(out_dir, "bench.json"), "w") as f:
         json.dump(rep, f, indent=1)
     if plot:

@@ -26,7 +26,7 @@ import re
 import numpy as np
 
 from estimator.sensor_record import SensorRecord
-from tools.bench import BenchError
+from tools.bench import BenchError, compare
 
 G0 = 9.80665
 SPLIT = re.compile(r"[,;\s]+")
@@ -167,19 +167,14 @@ def unit_config_for(cfg, rec, lever=None):
 
 def bench(a, cfg, out_dir):
     """``tgins bench --imu --gnss``: the twin's EKF and the smoother on imported data."""
-    import json
     import time
 
-    from estimator import ekf_run, smoother
-    from tools import bench as tb, plots
+    from estimator import ekf_run
     lever = _triple(a.lever, "--lever") if a.lever else None
     init_att = _triple(a.init_att, "--init-att") if a.init_att else None
     init_vel = _triple(a.init_vel, "--init-vel") if a.init_vel else (0.0, 0.0, 0.0)
-    try:
-        rec, t0 = record(a.imu, a.gnss, a.imu_kind, a.axes, a.imu_rate)
-        truth = read_nav(a.truth, t0) if a.truth else None
-    except DataError as e:
-        raise BenchError(str(e))
+    rec, t0 = record(a.imu, a.gnss, a.imu_kind, a.axes, a.imu_rate)      # a DataError is a BenchError
+    truth = read_nav(a.truth, t0) if a.truth else None
     ucfg = unit_config_for(cfg, rec, lever)
     t1 = time.perf_counter()
     try:
@@ -190,15 +185,8 @@ def bench(a, cfg, out_dir):
     rep = {"input": os.path.abspath(a.imu), "duration_s": rec.duration_s, "t0_s": t0,
            "ekf_realtime_factor": rec.duration_s / wall if wall > 0 else float("inf")}
     rep.update(counts)
-    sm = smoother.Smoother(ucfg, init_s=0.0 if init_att is not None else a.align_s)
-    sol = sm.batch(rec, smoother.guide_of(log))
-    rep.update(tb.smoother_keys("smoother_", sm, sol))
-    rep.update(tb.score(log, probe, sol, truth))
-    with open(os.path.join(out_dir, "bench.json"), "w") as f:
-        json.dump(rep, f, indent=1)
-    if not a.no_plots:
-        plots.bench(log, sol, truth, os.path.join(out_dir, "bench_errors.png"), os.path.join(out_dir, "bench_ratio.png"))
-    return rep
+    return compare(out_dir, ucfg, rec, log, probe, truth, rep, plot=not a.no_plots,
+                   init_s=0.0 if init_att is not None else a.align_s)
 
 
 def _triple(text, what):
