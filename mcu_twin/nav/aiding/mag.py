@@ -44,13 +44,14 @@ class MagAiding:
             self.pending = True
             self.t = t + IMU_DELAY_S - d.age_s(d.mag_rx_us) - self.latency
             self.m = (d.mag[0], d.mag[1], d.mag[2])
+        e = None
         if self.pending and not self.shown and nav.nav.t >= self.t:
             self.shown = True                       # the output's heading at the sample's epoch
-            r, p_, _ = nav.nav.euler()
-            self.heading_deg = (heading_of(self.m, r, p_) + self.declination) / DEG % 360.0
+            e = nav.nav.euler()
+            self.heading_deg = (heading_of(self.m, e[0], e[1]) + self.declination) / DEG % 360.0
         if self.shown and nav.at_step():
             self.pending = self.shown = False
-            r, p_, _ = nav.nav.euler()
+            r, p_, _ = e if e is not None else nav.nav.euler()     # once, when both fall in one step
             # the sample's age jitters by one JSD cycle: at a yaw rate that is heading noise of its own
             sr, cr = math.sin(r), math.cos(r)
             rate = (d.gyr[1] * sr + d.gyr[2] * cr) / math.cos(p_) * DEG
