@@ -219,6 +219,116 @@ def cmd_compile(a):
     return 0
 
 
+def cmd_ports(a):
+    from tools.serial_port import list_ports
+    ports = list_ports()
+    if not ports:
+        print("no serial ports found (a unit on USB shows as /dev/ttyACM* or /dev/ttyUSB*; "
+              "'tgins record --port' also takes a pty or a pyserial URL)")
+    for dev, desc, hwid in ports:
+        print(f"{dev:24s} {desc:36s} {hwid}")
+    return 0
+
+
+def _web_args(a):
+    if not (0 <= a.web_port <= 65535):
+        raise CliError(f"--web-port {a.web_port}: need 0..65535")
+
+
+def _views(a, state):
+    from tools.live import make_views
+    try:
+        views, web = make_views(state, a.view, a.web, a.web_host, a.web_port)
+    except OSError as e:
+        raise CliError(f"--web: cannot serve on {a.web_host}:{a.web_port}: {e.strerror or e}")
+    if web is not None:
+        print(f"live view in the browser: {web.url}", flush=True)
+    return views, web
+
+
+def cmd_record(a):
+    if a.mavlink:
+        raise CliError("--mavlink: the MAVLink publisher is not built yet (ROADMAP: mavlink_out)")
+    if a.baud <= 0 or a.tries < 1 or a.answer_s <= 0 or (a.duration is not None and a.duration <= 0):
+        raise CliError("--baud, --tries, --answer-s and --duration must be positive")
+    _web_args(a)
+    out = _out_dir(a.out)
+    from tools import record
+    from tools.live.state import LiveState
+    from tools.serial_port import PortError
+    try:
+        port = record.open_port(a.port, a.baud)
+    except PortError as e:
+        raise CliError(str(e))
+    state = LiveState(a.port, "record")
+    views, web = _views(a, state)
+    s = record.Session(a.port, out, a.baud, a.tries, a.answer_s, a.duration, views, state, port=port)
+    try:
+        s.run()
+    except record.NoAnswer as e:
+        print(f"tgins: error: {e}; the bytes received are in {s.capture_path}", file=sys.stderr)
+        return 1
+    finally:
+        if web is not None:
+            web.close()
+    c = s.rec.counters()
+    print(f"recording ended: {s.ended}")
+    print(f"{c['data_messages']} data messages, {c['text_messages']} text messages, {c['bad_frames']} bad frames, "
+          f"{c['crc_errors']} CRC errors, {c['skipped']} skipped, {c['bytes']} bytes")
+    print(f"wrote {s.capture_path}, {s.log_path}")
+    return 0
+
+
+def cmd_parse(a):
+    _input_file(a.capture, "CAPTURE")
+    _out_dir(os.path.dirname(os.path.abspath(a.output)))
+    from tools import capture_parser, matlog
+    try:
+        rec = capture_parser.parse_file(a.capture)
+    except OSError as e:
+        raise CliError(f"cannot read {a.capture!r}: {e.strerror or e}")
+    if rec.decoder.text == 0 and rec.decoder.data == 0:
+        raise CliError(f"{a.capture}: no TG-INS serial message in it ({rec.bytes_fed} bytes): not a capture")
+    matlog.save_recording(a.output, rec)
+    c = rec.counters()
+    print(f"{c['data_messages']} data messages, {c['text_messages']} text messages, {c['bad_frames']} bad frames, "
+          f"{c['crc_errors']} CRC errors, {c['skipped']} skipped (before any info message), {c['bytes']} bytes")
+    if rec.layout is None:
+        print("no info message in the capture: its data messages cannot be decoded (a host decodes by the info message)")
+    print(f"wrote {a.output}")
+    return 0
+
+
+def cmd_replay(a):
+    if a.mavlink:
+        raise CliError("--mavlink: the MAVLink publisher is not built yet (ROADMAP: mavlink_out)")
+    _input_file(a.log, "LOG.mat")
+    if not a.speed > 0 or a.start < 0:
+        raise CliError("--speed must be > 0 and --start >= 0")
+    _web_args(a)
+    from tools import matlog, replay
+    from tools.live.state import LiveState
+    from tools.live.terminal import Keys
+    state = LiveState(a.log, "replay")
+    try:
+        player = replay.Player(a.log, a.speed, a.start, state=state)
+    except matlog.LogError as e:
+        raise CliError(str(e))
+    views, web = _views(a, state)
+    player.views = views
+    keys = Keys() if a.view in ("auto", "terminal") else None
+    player.keys = keys
+    try:
+        n = player.run()
+    finally:
+        if keys is not None:
+            keys.close()
+        if web is not None:
+            web.close()
+    print(f"replayed {a.log}: up to record {n} of {len(player.t)}, unit time {player.state.t_unit:.2f} s")
+    return 0
+
+
 _PURE_HELP = "run the pure-Python modules even where 'tgins compile' has compiled them"
 
 
@@ -297,7 +407,38 @@ def build_parser():
     c.add_argument("--status", action="store_true", help="list which modules have a compiled copy of their current source")
     c.add_argument("--jobs", type=int, default=None, help="parallel compiler jobs (default: CPUs)")
     c.set_defaults(func=cmd_compile)
+    pp = sub.add_parser("ports", help="list serial ports")
+    pp.set_defaults(func=cmd_ports)
+    r = sub.add_parser("record", help="live session with a unit: GET info, decode, live view, capture, .mat on stop")
+    r.add_argument("--port", required=True, help="serial port (/dev/ttyACM0, COM3, a pty) or pyserial URL")
+    r.add_argument("--baud", type=int, default=115200)
+    r.add_argument("--out", default="out/record", help="output directory (default out/record)")
+    r.add_argument("--duration", type=float, default=None, help="stop after S seconds (default: Ctrl-C or end of stream)")
+    r.add_argument("--tries", type=int, default=5, help="GET info requests before giving up (default 5)")
+    r.add_argument("--answer-s", type=float, default=1.0, help="seconds to wait for each answer (default 1)")
+    r.add_argument("--mavlink", default=None, metavar="URL", help="(not built yet) publish MAVLink")
+    _view_args(r)
+    r.set_defaults(func=cmd_record)
+    pa = sub.add_parser("parse", help="raw serial capture -> .mat")
+    pa.add_argument("capture", metavar="CAPTURE")
+    pa.add_argument("-o", "--output", required=True, metavar="LOG.mat")
+    pa.set_defaults(func=cmd_parse)
+    rp = sub.add_parser("replay", help="play a .mat log as if live, with seeking")
+    rp.add_argument("log", metavar="LOG.mat")
+    rp.add_argument("--speed", type=float, default=1.0, help="times real time (default 1)")
+    rp.add_argument("--start", type=float, default=0.0, help="start S seconds after the log's first record")
+    rp.add_argument("--mavlink", default=None, metavar="URL", help="(not built yet) publish MAVLink")
+    _view_args(rp)
+    rp.set_defaults(func=cmd_replay)
     return p
+
+
+def _view_args(p):
+    p.add_argument("--view", default="auto", choices=["auto", "terminal", "plain", "none"],
+                   help="terminal dashboard, plain lines, or none (auto: the dashboard on a terminal)")
+    p.add_argument("--web", action="store_true", help="also serve the live view to a browser")
+    p.add_argument("--web-host", default="127.0.0.1", help="address to serve on (default 127.0.0.1: this machine only)")
+    p.add_argument("--web-port", type=int, default=8765, help="port to serve on (default 8765; 0: any free)")
 
 
 

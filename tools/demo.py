@@ -61,8 +61,7 @@ def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runt
     uart_cap.close()
     start = datetime.datetime(*[int(x) for x in scenario.gps.start_utc[:6]])
     log_path = os.path.join(out_dir, start.strftime("log_%Y-%m-%d_%H%M%S.mat"))
-    names = rec.layout.names if rec.layout else ()
-    log = matlog.save(log_path, names, rec.arrays(free=True) if names else {})
+    log = matlog.save_recording(log_path, rec, start, rx_origin=0.0)     # as `tgins record` writes it
     t = truth.save(os.path.join(out_dir, "truth.mat"), {"scenario": scenario.metadata_json(), "seed": seed})
     rep = {"duration_s": float(duration_s), "realtime_factor": duration_s / wall if wall > 0 else float("inf"),
            "compiled_modules": len(compiled.loaded())}

@@ -44,6 +44,13 @@ class CaptureFile:
             self.f.flush()
             self.flushed = now
 
+    def tick(self):
+        """Flush if ``flush_s`` has passed since the last flush (call it when no bytes come)."""
+        now = time.monotonic()
+        if now - self.flushed >= self.flush_s:
+            self.f.flush()
+            self.flushed = now
+
     def close(self):
         if not self.f.closed:
             self.f.close()
@@ -56,22 +63,28 @@ class Recorder:
         self.segments = []          # [layout, bytearray of the contents of its data messages], in order
         self.n_records = 0
         self.texts = []             # (receipt time, [fields as str]) of text messages
+        self.text_records = []      # the number of data records before each text message (its place in the log)
         self.crc_seed = 0xFFFF      # the CRC-16 of the layout's data header "##;X;" (the same for every message)
         self.skipped = 0            # data messages before an info message, or not of its layout
         self.crc_errors = 0
         self.bad_info = 0
         self.t = None
-        self.decoder = sf.Decoder(on_text=self._on_text, on_data=self._on_data)
+        self.bytes_fed = 0
+        self.first_data_t = None    # the receipt time of the first data message kept
+        self.decoder = sf.Decoder(on_text=self.take_text, on_data=self.take_data)
 
     def feed(self, data, t=None):
         """Bytes as they arrive on the port; ``t``: their receipt time (any unit; kept with texts)."""
         self.t = t
+        self.bytes_fed += len(data)
         if self.capture is not None:
             self.capture.write(data)
         self.decoder.feed(data)
 
-    def _on_text(self, fields):
+    def take_text(self, fields):
+        """A text message's fields (the decoder's ``on_text``); an info message sets the layout."""
         self.texts.append((self.t, [f.decode(errors="replace") for f in fields]))
+        self.text_records.append(self.n_records)
         if fields and fields[0] == b"002":
             try:
                 lay = sf.Layout.from_info(fields)
@@ -84,7 +97,8 @@ class Recorder:
             self.decoder.data_x = lay.size + 1          # a data header of another length is no message
             self.crc_seed = binascii.crc_hqx(b"##;%d;" % (lay.size + 1), 0xFFFF)
 
-    def _on_data(self, buf, x):
+    def take_data(self, buf, x):
+        """A data message's content ``buf[:x]`` (the decoder's ``on_data``): kept if it fits the layout."""
         lay = self.layout
         if lay is None or x != lay.size + 1:
             self.skipped += 1
@@ -96,6 +110,8 @@ class Recorder:
                 self.crc_errors += 1
                 return
         self.segments[-1][1] += content              # compact: decoded in bulk by ``arrays``
+        if not self.n_records:
+            self.first_data_t = self.t
         self.n_records += 1
 
     def arrays(self, free=False):
@@ -121,6 +137,20 @@ class Recorder:
         """The decoded data messages as tuples (for a short stream: a long one is ``arrays()``)."""
         return [lay.unpack(bytes(buf[k:k + lay.size + 1])) for lay, buf in self.segments
                 for k in range(0, len(buf), lay.size + 1)]
+
+    def last_record(self):
+        """The newest data message's values (a tuple in the current layout's order), or None."""
+        if not self.segments or not self.segments[-1][1]:
+            return None
+        lay, buf = self.segments[-1]
+        return lay.unpack(bytes(buf[-(lay.size + 1):]))
+
+    def counters(self):
+        """What the recorder took and dropped: messages, bytes, and each kind of damage."""
+        d = self.decoder
+        return {"data_messages": self.n_records, "text_messages": d.text, "bad_frames": d.bad,
+                "crc_errors": self.crc_errors, "skipped": self.skipped, "bad_info": self.bad_info,
+                "bytes": self.bytes_fed}
 
     def status_messages(self):
         """The texts of the unit's status messages (id 004), in order."""
