@@ -514,3 +514,22 @@ def test_an_sd_card_style_capture_of_the_rs232_bytes_parses(demo_log, tmp_path):
     assert np.array_equal(uart["LAT[deg]"], vcp["LAT[deg]"].astype(np.float32).astype(float))
     assert np.array_equal(uart["YAW[deg]"], vcp["YAW[deg]"])
     assert [s for _, s in meta["status"]] == [sf.STATUS_WAITING, sf.STATUS_INIT, sf.STATUS_EKF]
+
+
+def test_ctrl_c_ends_a_recording_with_its_log(tmp_path):
+    unit = Unit(tmp_path, duration=60, speed=5)
+    out = tmp_path / "rec"
+    p = subprocess.Popen([PY, "-m", "tools.cli", "record", "--port", unit.port, "--out", str(out), "--view", "plain"],
+                         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    cap = out / "capture.bin"
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 60 and (not cap.exists() or cap.stat().st_size < 100_000):
+        time.sleep(0.1)
+    p.send_signal(signal.SIGINT)
+    stdout, stderr = p.communicate(timeout=30)
+    unit.p.kill()
+    unit.p.communicate()
+    assert p.returncode == 0, stderr
+    assert "recording ended: stopped (Ctrl-C)" in stdout
+    arrays, _ = matlog.load_recording(_log(out))
+    assert len(arrays["time[ms]"]) > 500 and np.all(np.diff(arrays["time[ms]"]) == 10)
