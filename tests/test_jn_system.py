@@ -192,7 +192,7 @@ def test_demo_cli_outputs(tmp_path, capsys):
 
 def test_demo_bad_input(tmp_path, capsys):
     assert cli.main(["demo", "--duration", "0", "--out", str(tmp_path)]) == 2
-    assert cli.main(["demo", "--mavlink", "udp:127.0.0.1:14550", "--out", str(tmp_path)]) == 2
+    assert cli.main(["demo", "--mavlink", "nonsense:xx", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(line.startswith("tgins: error:") for line in err)
 

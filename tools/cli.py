@@ -131,16 +131,41 @@ def _unit_config(path, scenario=None):
         raise CliError(f"--unit-config {path}: {str(e).splitlines()[0]}")
 
 
+def _publisher(a):
+    """The MAVLink publisher ``--mavlink URL`` asks for (None without), its rates from ``--mavlink-rate``."""
+    if not a.mavlink:
+        if a.mavlink_rate:
+            raise CliError("--mavlink-rate needs --mavlink URL")
+        return None
+    from mavlink_out.publisher import MavlinkError, Publisher, parse_rates
+    try:
+        return Publisher(a.mavlink, parse_rates(a.mavlink_rate))
+    except (MavlinkError, ValueError) as e:
+        raise CliError(str(e))
+
+
+def _mavlink_summary(pub):
+    if pub is not None:
+        print(f"MAVLink to {pub.url}: " + ", ".join(f"{k} {v}" for k, v in sorted(pub.sent.items()))
+              + f"; inbound {sum(pub.inbound.values())} packets ({', '.join(sorted(pub.inbound)) or 'none'}), "
+              f"{pub.inbound_bad} malformed dropped")
+
+
 def cmd_demo(a):
     sc, duration = _scenario_args(a)           # bad input is told before the heavy imports
-    if a.mavlink:
-        raise CliError("--mavlink: the MAVLink publisher is not built yet (ROADMAP: mavlink_out)")
     cfg = _unit_config(a.unit_config, a.scenario)
     out = _out_dir(a.out)
+    pub = _publisher(a)
     from tools import demo
-    rep = demo.run(sc, duration, a.seed, out, progress=not a.quiet, mode=a.mode,
-                   mcu_runtime=a.mcu_runtime, plot=not a.no_plots, processes=a.processes, unit_config=cfg)
+    try:
+        rep = demo.run(sc, duration, a.seed, out, progress=not a.quiet, mode=a.mode,
+                       mcu_runtime=a.mcu_runtime, plot=not a.no_plots, processes=a.processes, unit_config=cfg,
+                       publisher=pub)
+    finally:
+        if pub is not None:
+            pub.close()
     demo.print_summary(rep, sys.stdout)
+    _mavlink_summary(pub)
     print(f"wrote {out}/capture.bin, {out}/{rep['log']}, {out}/truth.mat, {out}/report.json"
           + ("" if a.no_plots else ", track.png, errors.png, headings.png"))
     return 0
@@ -247,8 +272,6 @@ def _views(a, state):
 
 
 def cmd_record(a):
-    if a.mavlink:
-        raise CliError("--mavlink: the MAVLink publisher is not built yet (ROADMAP: mavlink_out)")
     if a.baud <= 0 or a.tries < 1 or a.answer_s <= 0 or (a.duration is not None and a.duration <= 0):
         raise CliError("--baud, --tries, --answer-s and --duration must be positive")
     _web_args(a)
@@ -261,8 +284,10 @@ def cmd_record(a):
     except PortError as e:
         raise CliError(str(e))
     state = LiveState(a.port, "record")
+    pub = _publisher(a)
     views, web = _views(a, state)
-    s = record.Session(a.port, out, a.baud, a.tries, a.answer_s, a.duration, views, state, port=port)
+    s = record.Session(a.port, out, a.baud, a.tries, a.answer_s, a.duration, views, state, port=port,
+                       listeners=[pub] if pub else [])
     try:
         s.run()
     except record.NoAnswer as e:
@@ -271,6 +296,9 @@ def cmd_record(a):
     finally:
         if web is not None:
             web.close()
+        if pub is not None:
+            pub.close()
+    _mavlink_summary(pub)
     c = s.rec.counters()
     print(f"recording ended: {s.ended}")
     print(f"{c['data_messages']} data messages, {c['text_messages']} text messages, {c['bad_frames']} bad frames, "
@@ -300,20 +328,26 @@ def cmd_parse(a):
 
 
 def cmd_replay(a):
-    if a.mavlink:
-        raise CliError("--mavlink: the MAVLink publisher is not built yet (ROADMAP: mavlink_out)")
     _input_file(a.log, "LOG.mat")
-    if not a.speed > 0 or a.start < 0:
-        raise CliError("--speed must be > 0 and --start >= 0")
+    try:
+        speed = float("inf") if a.speed == "max" else float(a.speed)
+    except ValueError:
+        speed = -1.0
+    if not speed > 0 or a.start < 0:
+        raise CliError("--speed must be > 0 (or max) and --start >= 0")
     _web_args(a)
     from tools import matlog, replay
     from tools.live.state import LiveState
     from tools.live.terminal import Keys
     state = LiveState(a.log, "replay")
     try:
-        player = replay.Player(a.log, a.speed, a.start, state=state)
+        player = replay.Player(a.log, speed, a.start, state=state)
     except matlog.LogError as e:
         raise CliError(str(e))
+    pub = _publisher(a)
+    if pub is not None:
+        pub.set_layout(player.names)
+        player.listeners.append(pub)
     views, web = _views(a, state)
     player.views = views
     keys = Keys() if a.view in ("auto", "terminal") else None
@@ -325,6 +359,9 @@ def cmd_replay(a):
             keys.close()
         if web is not None:
             web.close()
+        if pub is not None:
+            pub.close()
+    _mavlink_summary(pub)
     print(f"replayed {a.log}: up to record {n} of {len(player.t)}, unit time {player.state.t_unit:.2f} s")
     return 0
 
@@ -364,7 +401,7 @@ def build_parser():
     d.add_argument("--mcu-runtime", default="cpython", choices=["cpython", "micropython"],
                    help="micropython: also run both units in a real MicroPython and compare")
     d.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario parameter (JSON value)")
-    d.add_argument("--mavlink", default=None, metavar="URL", help="(not built yet) publish MAVLink")
+    _mavlink_args(d)
     d.add_argument("--processes", type=int, default=2, choices=[1, 2],
                    help="2 (default): the world's events and the JSD in a second process, identical output "
                         "(1 with --mcu-runtime micropython)")
@@ -416,7 +453,7 @@ def build_parser():
     r.add_argument("--duration", type=float, default=None, help="stop after S seconds (default: Ctrl-C or end of stream)")
     r.add_argument("--tries", type=int, default=5, help="GET info requests before giving up (default 5)")
     r.add_argument("--answer-s", type=float, default=1.0, help="seconds to wait for each answer (default 1)")
-    r.add_argument("--mavlink", default=None, metavar="URL", help="(not built yet) publish MAVLink")
+    _mavlink_args(r)
     _view_args(r)
     r.set_defaults(func=cmd_record)
     pa = sub.add_parser("parse", help="raw serial capture -> .mat")
@@ -425,12 +462,19 @@ def build_parser():
     pa.set_defaults(func=cmd_parse)
     rp = sub.add_parser("replay", help="play a .mat log as if live, with seeking")
     rp.add_argument("log", metavar="LOG.mat")
-    rp.add_argument("--speed", type=float, default=1.0, help="times real time (default 1)")
+    rp.add_argument("--speed", default="1", help="times real time (default 1), or max: as fast as it goes")
     rp.add_argument("--start", type=float, default=0.0, help="start S seconds after the log's first record")
-    rp.add_argument("--mavlink", default=None, metavar="URL", help="(not built yet) publish MAVLink")
+    _mavlink_args(rp)
     _view_args(rp)
     rp.set_defaults(func=cmd_replay)
     return p
+
+
+def _mavlink_args(p):
+    p.add_argument("--mavlink", default=None, metavar="URL",
+                   help="publish MAVLink 2 to a ground station (pymavlink URL, e.g. udpout:127.0.0.1:14550)")
+    p.add_argument("--mavlink-rate", action="append", metavar="NAME=HZ",
+                   help="a message's rate (e.g. ATTITUDE=25; 0: off); defaults in docs/mavlink.md")
 
 
 def _view_args(p):

@@ -35,9 +35,10 @@ CAN_LOG = "can.csv"
 
 
 def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runtime="cpython", plot=True,
-        processes=2, unit_config=None):
+        processes=2, unit_config=None, publisher=None):
     """``processes=2``: the world's events and the JSD in a second process (the same bytes, ~1.2-1.35x
-    faster on two cores); the MicroPython check needs one."""
+    faster on two cores); the MicroPython check needs one.  ``publisher``: a
+    ``mavlink_out.publisher.Publisher`` fed with the decoded stream (its clock: simulated time)."""
     cap = os.path.join(out_dir, "capture.bin")
     jn_kw = {"layout": "extended", "mode": mode}
     mpy = mcu_runtime == "micropython"
@@ -52,6 +53,9 @@ def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runt
     bar = Progress(duration_s, "demo " + scenario.name)
     bar.enabled = progress
     rig.world.observers += [truth, lambda w, c: bar.update(c.t[-1])]
+    if publisher is not None:
+        rec.listeners.append(publisher)
+        rig.world.observers.append(lambda w, c: publisher.tick(c.t[-1], rec.counters()))
     t0 = time.perf_counter()
     rig.run(duration_s)
     wall = time.perf_counter() - t0

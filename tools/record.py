@@ -40,7 +40,9 @@ class Session:
     """One recording: the port, the recorder, the views; ``run()`` until it ends."""
 
     def __init__(self, port_url, out_dir, baud=115200, tries=5, answer_s=1.0, duration_s=None, views=(),
-                 state=None, port=None):
+                 state=None, port=None, listeners=()):
+        """``listeners``: who takes the decoded stream besides the views (a MAVLink publisher:
+        ``Recorder.listeners``, and ``tick(t, counters)`` on every pass of the loop)."""
         self.url, self.out_dir, self.baud = port_url, out_dir, baud
         self.tries, self.answer_s, self.duration_s = tries, answer_s, duration_s
         self.port = port or open_port(port_url, baud)
@@ -48,6 +50,8 @@ class Session:
         self.t0 = time.monotonic()
         self.capture_path = os.path.join(out_dir, "capture.bin")
         self.rec = Recorder(self.capture_path)
+        self.rec.listeners.extend(listeners)
+        self.listeners = list(listeners)
         self.state = state or LiveState(port_url, "record")
         self.views = list(views)
         self.requests = 0
@@ -76,6 +80,8 @@ class Session:
 
     def _tick_views(self, force=False):
         self.state.from_recorder(self.rec)
+        for li in self.listeners:
+            li.tick(time.monotonic() - self.t0, self.rec.counters())
         for v in self.views:
             v.tick(force)
         if self.rec.capture is not None:

@@ -71,6 +71,9 @@ class Recorder:
         self.t = None
         self.bytes_fed = 0
         self.first_data_t = None    # the receipt time of the first data message kept
+        # who else takes the stream as it is decoded (a MAVLink publisher): ``set_layout(names)``,
+        # ``record(values, t)``, ``status(text, t)`` with the receipt time ``t``
+        self.listeners = []
         self.decoder = sf.Decoder(on_text=self.take_text, on_data=self.take_data)
 
     def feed(self, data, t=None):
@@ -96,6 +99,11 @@ class Recorder:
             self.layout = lay
             self.decoder.data_x = lay.size + 1          # a data header of another length is no message
             self.crc_seed = binascii.crc_hqx(b"##;%d;" % (lay.size + 1), 0xFFFF)
+            for li in self.listeners:
+                li.set_layout(lay.names)
+        elif len(fields) > 1 and fields[0] == b"004":
+            for li in self.listeners:
+                li.status(fields[1].decode(errors="replace"), self.t)
 
     def take_data(self, buf, x):
         """A data message's content ``buf[:x]`` (the decoder's ``on_data``): kept if it fits the layout."""
@@ -113,6 +121,10 @@ class Recorder:
         if not self.n_records:
             self.first_data_t = self.t
         self.n_records += 1
+        if self.listeners:
+            values = lay.unpack(content)
+            for li in self.listeners:
+                li.record(values, self.t)
 
     def arrays(self, free=False):
         """The decoded log: field name -> float64 array (a ``time`` field int64), every field

@@ -5,7 +5,11 @@ The playback position is the unit's time of the log (``time_s``); ``start_s`` is
 its first record.  Each view tick shows the newest record at or before the position, the status
 messages up to it and the track so far (rebuilt on a seek).  Keys on a terminal: space pause,
 left/right 10 s, up/down 60 s, +/- speed, q quit.  ``Player.seek``/``pause`` are the same
-actions for the browser or a script.
+actions for the browser or a script.  ``speed=float("inf")`` (``--speed max``) plays as fast as it
+can, every record in order.  ``listeners`` (a MAVLink publisher) get every record played
+(``record(values, t)``), every status message (``status(text, t)``) and a ``tick(t, counters)``
+per step, ``t`` being the playback position; records jumped over by a seek are not played, and
+at ``--speed max`` a step's newest record stands for it (the listeners' rates are wall-clock).
 """
 import time
 
@@ -15,11 +19,12 @@ from tools import matlog
 from tools.live.state import TRACK_STEP_S, LiveState
 from tools.live.terminal import SEEK_BIG_S, SEEK_SMALL_S
 
-TICK_S = 0.05               # [s] wall time between views' ticks
+TICK_S = 0.01               # [s] wall time between steps (a listener's 50 Hz messages need < 20 ms)
+MAX_BATCH = 2000            # records a step at --speed max (the views tick between steps)
 
 
 class Player:
-    def __init__(self, path, speed=1.0, start_s=0.0, views=(), state=None, keys=None):
+    def __init__(self, path, speed=1.0, start_s=0.0, views=(), state=None, keys=None, listeners=()):
         self.arrays, self.meta = matlog.load_recording(path)
         self.names = tuple(self.arrays)
         tname = next((n for n in self.names if n.startswith("time")), None)
@@ -27,6 +32,9 @@ class Player:
             raise matlog.LogError(f"{path}: a log with no data messages (nothing to replay)")
         self.t = np.asarray(self.arrays[tname], dtype=float) / 1000.0
         self.cols = [np.asarray(self.arrays[n], dtype=float) for n in self.names]
+        self.rows = np.column_stack(self.cols)          # a record's values, for the listeners
+        self.listeners = list(listeners)
+        self.fed = -1               # the last record given to the listeners
         self.state = state or LiveState(path, "replay")
         self.state.set_layout(self.names)
         self.state.info = self.meta["info"]
@@ -67,6 +75,7 @@ class Player:
         self.status_shown = len(st.status)
         self.shown = -1
         self._show(k - 1)
+        self.fed = k - 1
 
     def _col(self, prefix):
         for n, c in zip(self.names, self.cols):
@@ -83,16 +92,37 @@ class Player:
     # ------------------------------------------------------------------ playing
     def step(self, dt_wall):
         """Advance the position by ``dt_wall`` [s] of wall time; False at the log's end."""
-        if not self.state.paused:
-            self.pos += dt_wall * self.state.speed
+        st = self.state
+        n = len(self.t)
+        if not st.paused:
+            if st.speed == float("inf"):
+                self.pos = float(self.t[min(self.shown + MAX_BATCH, n - 1)])
+            else:
+                self.pos += dt_wall * st.speed
         k = int(np.searchsorted(self.t, self.pos, side="right"))
-        self._show(k - 1)
         new = [(t, s) for t, s in self.status[self.status_shown:] if t is None or t <= self.pos]
+        if self.listeners:
+            for t, s in new:
+                for li in self.listeners:
+                    li.status(s, self.pos if t is None else t)
+            rows, t = self.rows, self.t
+            # at --speed max a step is < 1 ms of wall time: its newest record stands for it (the
+            # listeners send at wall-clock rates, with the newest record when due)
+            first = max(self.fed + 1, k - 1) if st.speed == float("inf") else self.fed + 1
+            for i in range(first, k):
+                for li in self.listeners:
+                    li.record(rows[i], t[i])
+            for li in self.listeners:
+                li.tick(self.pos, st.counters)
+        self.fed = max(self.fed, k - 1)
+        self._show(k - 1)
         for t, s in new:
-            self.state.add_status(t, s)
+            st.add_status(t, s)
         self.status_shown += len(new)
-        self.state.rate_hz = 0.0 if self.state.paused else self.state.speed / max(np.median(np.diff(self.t[:1000])), 1e-6) \
-            if len(self.t) > 1 else 0.0
+        dt = float(np.median(np.diff(self.t[:1000]))) if n > 1 else 0.0
+        st.rate_hz = 0.0 if st.paused or dt <= 0 or st.speed == float("inf") else st.speed / dt
+        if st.speed == float("inf"):
+            return self.shown < n - 1
         return self.pos <= self.t[-1]
 
     def handle(self, key):
@@ -103,10 +133,10 @@ class Player:
             self.pause()
         elif key in ("left", "right", "up", "down"):
             self.seek({"left": -SEEK_SMALL_S, "right": SEEK_SMALL_S, "up": SEEK_BIG_S, "down": -SEEK_BIG_S}[key])
-        elif key == "+":
+        elif key == "+" and self.state.speed != float("inf"):
             self.state.speed = min(self.state.speed * 2, 1024.0)
         elif key == "-":
-            self.state.speed = max(self.state.speed / 2, 1.0 / 64)
+            self.state.speed = 1024.0 if self.state.speed == float("inf") else max(self.state.speed / 2, 1.0 / 64)
         return True
 
     def run(self):
@@ -123,7 +153,8 @@ class Player:
                     break
                 if not more:
                     break
-                time.sleep(TICK_S)
+                if self.state.speed != float("inf"):
+                    time.sleep(TICK_S)
         finally:
             self.state.done = True
             for v in self.views:

@@ -122,7 +122,7 @@ class LiveState:
             return {"source": self.source, "mode": self.mode, "info": self.info, "fields": fields,
                     "t_unit": self.t_unit, "rate_hz": self.rate_hz, "counters": dict(self.counters),
                     "status": [{"t": t, "text": s} for t, s in self.status], "paused": self.paused,
-                    "speed": self.speed, "span": self.span, "note": self.note, "done": self.done,
+                    "speed": self.speed if math.isfinite(self.speed) else "max", "span": self.span, "note": self.note, "done": self.done,
                     "track": [list(p) for p in self.track[track_from:]], "track_total": len(self.track),
                     "track_epoch": self.track_epoch}
 

@@ -52,8 +52,8 @@ class TerminalView:
                      c.get("text_messages", 0), c.get("bad_frames", 0), c.get("crc_errors", 0), c.get("skipped", 0),
                      _bytes(c.get("bytes", 0)))]
         if s["mode"] == "replay" and s["span"]:
-            lines.append("replay %s x%g   %.1f / %.1f s   [space] pause  [<-/->] 10 s  [up/down] 60 s  [+/-] speed  [q] quit"
-                         % ("PAUSED" if s["paused"] else "playing", s["speed"], (s["t_unit"] or s["span"][0]) - s["span"][0],
+            lines.append("replay %s x%s   %.1f / %.1f s   [space] pause  [<-/->] 10 s  [up/down] 60 s  [+/-] speed  [q] quit"
+                         % ("PAUSED" if s["paused"] else "playing", "%g" % s["speed"] if s["speed"] != "max" else "max", (s["t_unit"] or s["span"][0]) - s["span"][0],
                             s["span"][1] - s["span"][0]))
         if s["note"]:
             lines.append(s["note"])
