@@ -533,3 +533,39 @@ def test_ctrl_c_ends_a_recording_with_its_log(tmp_path):
     assert "recording ended: stopped (Ctrl-C)" in stdout
     arrays, _ = matlog.load_recording(_log(out))
     assert len(arrays["time[ms]"]) > 500 and np.all(np.diff(arrays["time[ms]"]) == 10)
+
+
+def test_q_on_the_dashboard_stops_a_recording(tmp_path):
+    import pty
+    import select
+    unit = Unit(tmp_path, duration=60, speed=5)
+    out = tmp_path / "rec"
+    pid, fd = pty.fork()
+    if pid == 0:
+        os.chdir(ROOT)
+        os.execv(PY, [PY, "-m", "tools.cli", "record", "--port", unit.port, "--out", str(out)])
+    buf = bytearray()
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 30 and b"YAW" not in buf:
+        if select.select([fd], [], [], 0.1)[0]:
+            buf.extend(os.read(fd, 65536))
+    assert b"[q] stop the recording" in buf and b"YAW" in buf
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 2.0:                       # 2 s of data (10 s of the unit's)
+        if select.select([fd], [], [], 0.1)[0]:
+            buf.extend(os.read(fd, 65536))
+    os.write(fd, b"q")
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 20:
+        try:
+            if select.select([fd], [], [], 0.1)[0]:
+                buf.extend(os.read(fd, 65536))
+        except OSError:
+            break
+    _, status = os.waitpid(pid, 0)
+    os.close(fd)
+    unit.p.kill()
+    unit.p.communicate()
+    assert os.waitstatus_to_exitcode(status) == 0
+    assert b"recording ended: stopped (q)" in buf
+    assert len(matlog.load_recording(_log(out))[0]["time[ms]"]) > 100

@@ -286,14 +286,18 @@ def cmd_record(a):
     state = LiveState(a.port, "record")
     pub = _publisher(a)
     views, web = _views(a, state)
+    from tools.live.terminal import Keys
+    keys = Keys() if a.view in ("auto", "terminal") else None
     s = record.Session(a.port, out, a.baud, a.tries, a.answer_s, a.duration, views, state, port=port,
-                       listeners=[pub] if pub else [])
+                       listeners=[pub] if pub else [], keys=keys)
     try:
         s.run()
     except record.NoAnswer as e:
         print(f"tgins: error: {e}; the bytes received are in {s.capture_path}", file=sys.stderr)
         return 1
     finally:
+        if keys is not None:
+            keys.close()
         if web is not None:
             web.close()
         if pub is not None:

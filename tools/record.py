@@ -40,9 +40,10 @@ class Session:
     """One recording: the port, the recorder, the views; ``run()`` until it ends."""
 
     def __init__(self, port_url, out_dir, baud=115200, tries=5, answer_s=1.0, duration_s=None, views=(),
-                 state=None, port=None, listeners=()):
+                 state=None, port=None, listeners=(), keys=None):
         """``listeners``: who takes the decoded stream besides the views (a MAVLink publisher:
-        ``Recorder.listeners``, and ``tick(t, counters)`` on every pass of the loop)."""
+        ``Recorder.listeners``, and ``tick(t, counters)`` on every pass of the loop); ``keys``: a
+        terminal's key presses (``live.terminal.Keys``): q stops."""
         self.url, self.out_dir, self.baud = port_url, out_dir, baud
         self.tries, self.answer_s, self.duration_s = tries, answer_s, duration_s
         self.port = port or open_port(port_url, baud)
@@ -54,6 +55,7 @@ class Session:
         self.listeners = list(listeners)
         self.state = state or LiveState(port_url, "record")
         self.views = list(views)
+        self.keys = keys
         self.requests = 0
         self.ended = ""                  # why the session ended
         self.log_path = None
@@ -113,8 +115,8 @@ class Session:
                         break
                     self._read()
                     self._tick_views()
-                    if any(getattr(v, "quit", False) for v in self.views):
-                        self.ended = "stopped"
+                    if self.keys is not None and "q" in self.keys.read():
+                        self.ended = "stopped (q)"
                         break
             except PortError as e:
                 self.ended = str(e)

@@ -55,6 +55,8 @@ class TerminalView:
             lines.append("replay %s x%s   %.1f / %.1f s   [space] pause  [<-/->] 10 s  [up/down] 60 s  [+/-] speed  [q] quit"
                          % ("PAUSED" if s["paused"] else "playing", "%g" % s["speed"] if s["speed"] != "max" else "max", (s["t_unit"] or s["span"][0]) - s["span"][0],
                             s["span"][1] - s["span"][0]))
+        if s["mode"] == "record":
+            lines.append("[q] stop the recording and write the log (or Ctrl-C)")
         if s["note"]:
             lines.append(s["note"])
         lines.append("")
