@@ -328,3 +328,58 @@ def test_frames_go_onto_a_python_can_bus(tmp_path):
         rx.shutdown()
     assert len(got) > 500 and {m.arbitration_id for m in got} >= {0x14B, 0x14C, 0x14D, 0x14F}
     assert all(not m.is_extended_id and m.dlc == 8 for m in got)
+
+
+# ---------------------------------------------------------------- the temperature correction at every temperature
+def _drift_run(name, t_start_c, seconds=40.0):
+    sc = scenarios.get(name)
+    if t_start_c is not None:
+        sc.thermal.t_start_c = t_start_c
+    rig = JsdRig(sc, seed=3, noise=False)
+    ins = _Instrumented(rig)
+    ins.adc_phase = rig.world.adcs[0].phase_ns
+    held = []                                   # the firmware's dA(tau) [V] at each pushed sample
+    dec, push = rig.unit.dec, rig.unit.dec.push
+
+    def record_push(x):
+        held.append(list(rig.unit.d_acc))
+        return push(x)
+    dec.push = record_push
+    rig.run(seconds)
+    return sc, rig, ins, np.array(held)
+
+
+@pytest.mark.parametrize("name,t_start_c", [("ideal", 25.0), ("ideal", 55.0), ("thermal", None)])
+def test_the_temperature_correction_leaves_only_the_1_hz_readings_lag(name, t_start_c):
+    """Issue 16's defect: with the errors off, the CAN accelerations left the truth by 22-25 ug
+    during the warm-up.  It is no model mismatch: the world drifts with the true temperature at
+    each conversion, the firmware removes the drift of its newest temperature reading, taken once
+    a second -- a sawtooth of up to 1 s of warming (the real unit has it too; docs/jsd.md sizes it).
+    Here: a cold start (25 degC), a hot one (55 degC) and the +-15 degC sweep.  Predicting that lag
+    from the true temperature and the firmware's held correction leaves <= 1 ug; and the error stays
+    within the bound the lag's physics gives: |dA'(T)| * max|dT/dt| * (1 s + the reading's age)."""
+    sc, rig, ins, held = _drift_run(name, t_start_c)
+    periods = [g.period_s for g in rig.world.gyros]
+    pushed, x_ref = _reference(sc, ins, periods, 40.0)
+    reads = [(t, n) for t, n, ph in ins.adc if ph == adsp.P_ACC]
+    rt, rn = np.array([t for t, _ in reads]), np.array([n for _, n in reads])
+    t_conv = (rn[np.searchsorted(rt, pushed, side="left") - 1] * 125_000 + ins.adc_phase) / NS_PER_S
+    tau = (sc.thermal.temperature_c(t_conv) + adsp.KELVIN_OFFSET) * sensors.TEMP_V_PER_K
+    world = np.column_stack([sensors.temp_drift_v(p, sc.accel.tau_ref_v, tau) for p in sc.accel.temp_poly])
+    ts = sensors.sem_ts(sem.THESIS_ACC)
+    lag = (world - held) / sensors.ACC_V_PER_G @ ts.T                     # [g] through the firmware's SEM
+    h = np.array(fir.design(), dtype=float)
+    through = lambda x: signal.lfilter(h, 1.0, x, axis=0)[fir.DECIMATION - 1::fir.DECIMATION]   # noqa: E731
+    got = _can_samples(rig)[:, :3]
+    settled = slice(10, None)
+    raw = np.abs(got - through(x_ref[:, :3]))[settled]
+    model = np.abs(got - through(x_ref[:, :3] + lag))[settled]
+    assert model.max() <= 1e-6, model.max(axis=0)
+    # the bound from the physics: the drift's slope, the warming rate, 1 s between readings + 60 ms
+    T = sc.thermal.temperature_c(np.arange(0.0, 40.0, 0.01))
+    tau_t = (T + adsp.KELVIN_OFFSET) * sensors.TEMP_V_PER_K
+    slope = np.column_stack([np.gradient(sensors.temp_drift_v(p, sc.accel.tau_ref_v, tau_t), T) for p in sc.accel.temp_poly])
+    rate = np.abs(np.gradient(T, 0.01)).max()
+    bound = (np.abs(slope).max(axis=0) / sensors.ACC_V_PER_G) @ np.abs(ts).T * rate * 1.06
+    assert np.all(raw.max(axis=0) <= bound), (raw.max(axis=0), bound)
+    assert raw.max() > 5e-6                 # the lag is there (the check can fail): 30-120 ug on y
