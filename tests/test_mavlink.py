@@ -215,12 +215,17 @@ def test_gcs_commands_and_fuzz_change_nothing_in_the_unit(demo_with_gcs):
     assert (tmp / "with" / "capture.bin").read_bytes() == (tmp / "without" / "capture.bin").read_bytes()
 
 
-@pytest.mark.skipif(shutil.which("mavproxy.py") is None, reason="MAVProxy not installed (pip install MAVProxy)")
+# MAVProxy's script sits beside this Python (the test extras install it in the venv, not on PATH)
+MAVPROXY = (os.path.join(os.path.dirname(sys.executable), "mavproxy.py")
+            if os.path.exists(os.path.join(os.path.dirname(sys.executable), "mavproxy.py")) else shutil.which("mavproxy.py"))
+
+
+@pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy not installed (pip install MAVProxy; .ci/run does)")
 def test_mavproxy_detects_the_vehicle_and_logs_the_stream(tmp_path):
     from pymavlink import mavutil
     port = _free_port()
     tlog = tmp_path / "mav.tlog"
-    mp = subprocess.Popen(["mavproxy.py", "--master=udpin:127.0.0.1:%d" % port, "--daemon", "--non-interactive",
+    mp = subprocess.Popen([PY, MAVPROXY, "--master=udpin:127.0.0.1:%d" % port, "--daemon", "--non-interactive",
                            "--logfile=%s" % tlog], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                           text=True)
     try:

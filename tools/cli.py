@@ -370,6 +370,23 @@ def cmd_replay(a):
     return 0
 
 
+def cmd_allan(a):
+    if a.rate is not None and not a.rate > 0:
+        raise CliError("--rate must be > 0 Hz")
+    if (a.min_tau is not None and a.min_tau < 0) or (a.skip is not None and a.skip < 0):
+        raise CliError("--min-tau and --skip must be >= 0 s")
+    _input_file(a.data, "DATA")
+    out = _out_dir(a.out)
+    from tools import allan_report
+    try:
+        res = allan_report.run(a.data, out, a.rate, a.column, a.min_tau, plot=not a.no_plots, skip_s=a.skip)
+    except allan_report.AllanInputError as e:
+        raise CliError(str(e))
+    allan_report.print_summary(res, sys.stdout)
+    print(f"wrote {out}/allan.json" + ("" if a.no_plots else f", {out}/allan.png"))
+    return 0
+
+
 _PURE_HELP = "run the pure-Python modules even where 'tgins compile' has compiled them"
 
 
@@ -448,6 +465,17 @@ def build_parser():
     c.add_argument("--status", action="store_true", help="list which modules have a compiled copy of their current source")
     c.add_argument("--jobs", type=int, default=None, help="parallel compiler jobs (default: CPUs)")
     c.set_defaults(func=cmd_compile)
+    al = sub.add_parser("allan", help="Allan deviation and noise parameters (N, B, K, Q, R) of sensor records")
+    al.add_argument("data", metavar="DATA", help="a JSD CAN log, a .mat log, or a CSV with a header (docs/allan.md)")
+    al.add_argument("--rate", type=float, default=None, metavar="HZ", help="sample rate (default: from the time column)")
+    al.add_argument("--column", action="append", metavar="NAME", help="a signal to analyse (repeatable)")
+    al.add_argument("--min-tau", type=float, default=None, metavar="S",
+                    help="leave out clusters shorter than S seconds (default 0.1 for the unit's filtered output, 0 for CSV)")
+    al.add_argument("--skip", type=float, default=None, metavar="S",
+                    help="leave out the first S seconds (default 1 for the unit's output: its FIR's start, 0 for CSV)")
+    al.add_argument("--out", default="out/allan", help="output directory (default out/allan)")
+    al.add_argument("--no-plots", action="store_true")
+    al.set_defaults(func=cmd_allan)
     pp = sub.add_parser("ports", help="list serial ports")
     pp.set_defaults(func=cmd_ports)
     r = sub.add_parser("record", help="live session with a unit: GET info, decode, live view, capture, .mat on stop")

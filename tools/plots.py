@@ -124,3 +124,31 @@ def bench(ekf_log, sol, truth, path_errors, path_ratio):
     ax.grid(True, alpha=0.3)
     fig.savefig(path_ratio, dpi=100, bbox_inches="tight")
     plt.close(fig)
+
+
+def allan(results, path):
+    """Allan deviation of each analysed signal (log-log, the points' 1-sigma bands), the fitted
+    model and its terms (SPEC 4.3); one panel per unit."""
+    from estimator import allan as av
+    units = sorted({r["unit"] for r in results.values()})
+    fig, axes = plt.subplots(1, len(units), figsize=(6.5 * len(units), 5), squeeze=False)
+    for ax, unit in zip(axes[0], units):
+        for name, r in results.items():
+            if r["unit"] != unit:
+                continue
+            tau, s, e = (np.array(r[k]) for k in ("tau_s", "adev", "adev_rel_err"))
+            line = ax.errorbar(tau, s, yerr=s * e, fmt="o", ms=3, capsize=2, label=name)[0]
+            fit, parts = av.model(tau, r)
+            ax.plot(tau, fit, "-", color=line.get_color(), lw=1)
+            for t, y in parts.items():
+                if r[t] > 0:
+                    ax.plot(tau, y, ":", color=line.get_color(), lw=0.8)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.set_xlabel("tau [s]")
+        ax.set_ylabel("Allan deviation [%s]" % (unit or "input units"))
+        ax.legend(fontsize=8)
+        ax.set_title("Allan deviation (points, 1-sigma), fit (line) and its terms (dotted)")
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
