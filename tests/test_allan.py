@@ -66,23 +66,27 @@ def static_can_log(tmp_path_factory):
 
 
 def test_allan_of_the_units_can_output(static_can_log, tmp_path):
-    """The JSD's 100 Hz output of the simulated thesis sensors: the gyros' ARW within 10 % of the
-    raw sensors' through the unit's SEM (the world's errors are the raw sensor's, SPEC 4.2: the
-    firmware's scale factors shrink them).  The accelerometers' VRW comes out 12-16 % above the
-    raw VRW through the SEM (an open finding, docs/allan.md: the unit's 1 kHz samples are white at
-    the right level at 1-4 ms and carry more variance from ~30 ms on); bounded here at 20 %, so
-    that the gap is watched, not hidden.  JSON and plot written."""
+    """The JSD's 100 Hz output of the simulated thesis sensors: the white terms (ARW, VRW) of all
+    six channels within 10 % of the raw sensors' through the unit's SEM (the world's errors are
+    the raw sensor's, SPEC 4.2: the firmware's scale factors shrink them) -- the accelerometers'
+    with the firmware's temperature reading: once a second the ADCs switch to the temperature
+    channel (8 ms settling each way, ``ads1282.SETTLE_US``) and the last acceleration sample is
+    held for those h = 18 ticks, one noise sample counted h times: the variance of a second grows
+    by h (h - 1) samples' worth, the VRW by sqrt(1 + h (h - 1) / 1000) = 1.14.  JSON, plot."""
+    from mcu_twin.drivers import ads1282
     assert cli.main(["allan", str(static_can_log / "can.csv"), "--out", str(tmp_path)]) == 0
     res = json.load(open(tmp_path / "allan.json"))
     assert os.path.getsize(tmp_path / "allan.png") > 10_000
     sc = scenarios.get("static")
-    n_raw = {"GYR": sc.gyro.arw_deg_sqrt_h / 60.0, "ACC": sc.accel.vrw_mps_sqrt_h / 60.0 / sensors.G0}
+    h = 2 * ads1282.SETTLE_US // 1000 + 2                      # ticks without a new acceleration
+    hold = math.sqrt(1.0 + h * (h - 1) / (ads1282.TEMP_PERIOD_MS * 1.0))
+    n_raw = {"GYR": sc.gyro.arw_deg_sqrt_h / 60.0, "ACC": sc.accel.vrw_mps_sqrt_h / 60.0 / sensors.G0 * hold}
     for kind, params in (("GYR", sem.THESIS_GYRO), ("ACC", sem.THESIS_ACC)):
         ts = sensors.sem_ts(params)
         for i, ax in enumerate("xyz"):
             r = res[f"{kind}{ax}[{'deg/s' if kind == 'GYR' else 'g'}]"]
             want = n_raw[kind] * float(np.linalg.norm(ts[i]))
-            assert abs(r["N"] / want - 1) < (0.10 if kind == "GYR" else 0.20), (kind, ax, r["N"], want)
+            assert abs(r["N"] / want - 1) < 0.10, (kind, ax, r["N"], want)
             assert r["tau_min_s"] == 0.1 and r["rate_hz"] == pytest.approx(100.0)
     for k in ("N", "B", "K", "Q", "R", "arw_deg_sqrt_h", "bias_instability_deg_h"):
         assert k in res["GYRx[deg/s]"]
