@@ -90,7 +90,7 @@ def cmd_simulate(a):
     if a.params:
         from tools import twin_params
         try:
-            unit_kwargs = twin_params.load(a.params)
+            unit_kwargs = twin_params.load_all(a.params)
         except ValueError as e:
             raise CliError(str(e))
         runtime = runtime or "cpython"
@@ -387,6 +387,32 @@ def cmd_allan(a):
     return 0
 
 
+def cmd_calibrate(a):
+    from tools import calibrate
+    try:
+        if a.what == "export":
+            _input_file(a.data, "CAN_LOG")
+            out = _out_dir(a.out or "out/calibration")
+            if not (a.threshold > 0 and a.min_static > 0 and a.trim >= 0):
+                raise CliError("--threshold and --min-static must be > 0, --trim >= 0")
+            n, paths = calibrate.export(a.data, out, a.threshold, a.min_static, a.trim)
+            print(f"{n} static positions; wrote {', '.join(paths)}")
+            return 0
+        if a.output is None:
+            raise CliError(f"calibrate {a.what}: -o PARAMS.json is required")
+        if a.lat is not None and not -90.0 <= a.lat <= 90.0:
+            raise CliError("--lat must be within -90..90 deg")
+        _input_file(a.data, "DATA")
+        _out_dir(os.path.dirname(os.path.abspath(a.output)))
+        r = calibrate.fit(a.what, a.data, a.lat, a.alt)
+    except calibrate.CalibrationError as e:
+        raise CliError(str(e))
+    calibrate.write(r, a.output)
+    calibrate.print_report(r, sys.stdout)
+    print(f"wrote {a.output} (tgins simulate --params {a.output} loads it into the JSD twin)")
+    return 0
+
+
 _PURE_HELP = "run the pure-Python modules even where 'tgins compile' has compiled them"
 
 
@@ -405,7 +431,7 @@ def build_parser():
     s.add_argument("--can-interface", default=None, metavar="NAME",
                    help="also send the JSD's CAN frames on this python-can interface (virtual, socketcan, ...)")
     s.add_argument("--can-channel", default="tgins", metavar="CH", help="channel for --can-interface")
-    s.add_argument("--params", default=None, metavar="PARAMS.json",
+    s.add_argument("--params", action="append", metavar="PARAMS.json",
                    help="firmware parameters (SEM, temperature polynomials, FIR) replacing the thesis defaults")
     s.add_argument("--mcu-runtime", default="none", choices=["none", "cpython", "micropython"],
                    help="run the JSD firmware twin on the world (micropython: also replayed in a real MicroPython)")
@@ -465,6 +491,18 @@ def build_parser():
     c.add_argument("--status", action="store_true", help="list which modules have a compiled copy of their current source")
     c.add_argument("--jobs", type=int, default=None, help="parallel compiler jobs (default: CPUs)")
     c.set_defaults(func=cmd_compile)
+    ca = sub.add_parser("calibrate", help="the sensor error model from static positions; the positions from a run")
+    ca.add_argument("what", choices=["accel", "gyro", "export"],
+                    help="accel/gyro: fit the SEM to a positions CSV (x,y,z,n); export: positions CSVs from a CAN log")
+    ca.add_argument("data", metavar="DATA", help="positions CSV (accel, gyro) or a JSD CAN log (export)")
+    ca.add_argument("-o", "--output", default=None, metavar="PARAMS.json", help="accel/gyro: the fitted parameters")
+    ca.add_argument("--lat", type=float, default=None, help="accel: site latitude [deg] for the local gravity (default: G = 1 g)")
+    ca.add_argument("--alt", type=float, default=0.0, help="accel: site height [m]")
+    ca.add_argument("--out", default=None, help="export: output directory (default out/calibration)")
+    ca.add_argument("--threshold", type=float, default=0.5, metavar="DEG_S", help="export: static below this rate")
+    ca.add_argument("--min-static", type=float, default=10.0, metavar="S", help="export: shortest static window [s]")
+    ca.add_argument("--trim", type=float, default=2.0, metavar="S", help="export: left out at each end of a window [s]")
+    ca.set_defaults(func=cmd_calibrate)
     al = sub.add_parser("allan", help="Allan deviation and noise parameters (N, B, K, Q, R) of sensor records")
     al.add_argument("data", metavar="DATA", help="a JSD CAN log, a .mat log, or a CSV with a header (docs/allan.md)")
     al.add_argument("--rate", type=float, default=None, metavar="HZ", help="sample rate (default: from the time column)")

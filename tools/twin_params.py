@@ -7,9 +7,11 @@ JSON, all keys optional (missing ones keep the thesis values):
      "temperature": {"poly": [[5] x 3], "tau_ref_v": 0.313}, # SPEC 4.1: F(tau) highest power first
      "fir": "thesis" | "kaiser_b3"}                          # SPEC 4.4
 
-``accel``/``gyro`` use the format `tgins calibrate accel|gyro` writes (DESIGN 4).
-``load(path)`` returns keyword arguments for ``mcu_twin.units.jsd.Jsd``; a bad
-file raises ``ValueError`` with one line saying what is wrong.
+``accel``/``gyro`` use the format `tgins calibrate accel|gyro` writes (DESIGN 4), and the file it
+writes loads as it is (its ``sensor`` key says which: ``{"sensor": "accel", "S": .., "b": .., "T": ..,
+"rmse_before": ..}``).  ``load(path)`` returns keyword arguments for ``mcu_twin.units.jsd.Jsd``;
+``load_all(paths)`` merges several files (a later one wins); a bad file raises ``ValueError`` with
+one line saying what is wrong.
 """
 import json
 
@@ -40,6 +42,10 @@ def load(path):
         raise ValueError(f"parameters file {path!r} is not JSON: {e.msg} at line {e.lineno}")
     if not isinstance(d, dict):
         raise ValueError("parameters file: the top level must be an object")
+    if "sensor" in d:                               # a `tgins calibrate accel|gyro` result
+        if d["sensor"] not in ("accel", "gyro"):
+            raise ValueError(f"parameters file {path!r}: sensor must be accel or gyro")
+        return {"sem_acc" if d["sensor"] == "accel" else "sem_gyro": _sem(d, d["sensor"])}
     kw = {}
     if "accel" in d:
         kw["sem_acc"] = _sem(d["accel"], "accel")
@@ -61,4 +67,12 @@ def load(path):
     unknown = set(d) - {"accel", "gyro", "temperature", "fir"}
     if unknown:
         raise ValueError(f"parameters file: unknown keys {sorted(unknown)}")
+    return kw
+
+
+def load_all(paths):
+    """Several parameters files merged into one set of keyword arguments (a later file wins)."""
+    kw = {}
+    for p in paths:
+        kw.update(load(p))
     return kw

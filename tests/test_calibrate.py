@@ -1,0 +1,112 @@
+"""``tgins calibrate accel|gyro|export`` (issue 16, part): the SEM fit recovers what the world
+distorts with, within its reported uncertainty; loaded into the JSD twin the corrected output's
+magnitude error falls by >= 1000x (thesis); bad data told in one line."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from estimator import sem_fit
+from hil.world import scenarios, sensors
+from hil.world.world import World
+from mcu_twin.dsp import sem
+from tools import calibrate, cli
+
+IDENTITY = {"accel": {"S": [1, 1, 1], "b": [0, 0, 0]}, "gyro": {"S": [1, 1, 1], "b": [0, 0, 0]}}
+WARM = "thermal.t_start_c=39.85"              # calibrated at the steady temperature, as the thesis did
+SITE = ["--lat", "50.087", "--alt", "300"]    # the scenarios' site (hil/world/scenarios.py)
+
+
+def _tumble(out, params, duration, seed=2):
+    rc = cli.main(["simulate", "--scenario", "tumble", "--duration", str(duration), "--seed", str(seed), "--set", WARM,
+                   "--params", str(params), "--can-log", str(out / "can.csv"), "--out", str(out), "--quiet"])
+    assert rc == 0
+    assert cli.main(["calibrate", "export", str(out / "can.csv"), "--out", str(out)]) == 0
+
+
+@pytest.fixture(scope="module")
+def raw_tumble(tmp_path_factory):
+    """The tumble (32 static positions) with the JSD sending its raw readings (an identity SEM)."""
+    out = tmp_path_factory.mktemp("tumble")
+    (out / "identity.json").write_text(json.dumps(IDENTITY))
+    _tumble(out, out / "identity.json", 1100)
+    return out
+
+
+def _truth(kind, seed=2):
+    """The world's distortion of this unit: the thesis SEM (the raw output is its inverse) and the
+    turn-on bias drawn for it; the flicker's slow states add a bias of their stationary spread."""
+    w = World(scenarios.get("tumble"), seed)
+    params = sem.THESIS_ACC if kind == "accel" else sem.THESIS_GYRO
+    devs = w.adcs if kind == "accel" else w.gyros
+    p = scenarios.get("tumble").accel if kind == "accel" else scenarios.get("tumble").gyro
+    B = p.bias_instability_g if kind == "accel" else p.bias_instability_deg_h / 3600.0
+    slow = math.sqrt(sum(s * s for _, s in sensors.flicker_bank(B)))
+    b = np.array(params[1]) + np.array([d.err.bias for d in devs])
+    return np.concatenate([params[0], b, params[2]]), slow
+
+
+@pytest.mark.parametrize("kind", ["accel", "gyro"])
+def test_the_fit_recovers_the_worlds_distortion_within_its_uncertainty(raw_tumble, kind, capsys):
+    out = raw_tumble
+    args = ["calibrate", kind, str(out / f"{kind}_positions.csv"), "-o", str(out / f"{kind}.json")]
+    assert cli.main(args + (SITE if kind == "accel" else [])) == 0
+    assert "RMSE of |u| - G" in capsys.readouterr().out
+    r = json.load(open(out / f"{kind}.json"))
+    assert set(r) >= {"S", "b", "T", "rmse_before", "rmse_after", "sigma"} and r["positions"] == 32
+    T = np.array(r["T"])
+    assert np.allclose(np.triu(T, 1), 0) and np.allclose(np.diag(T), 1)
+    p = np.array(r["S"] + r["b"] + [T[1][0], T[2][0], T[2][1]])
+    sig = np.array([r["sigma"][k] for k in sem_fit.NAMES])
+    truth, slow = _truth(kind)
+    # the reported sigmas are the white scatter's (independent positions); the flicker's slow
+    # states wander over the run too: they add their spread to the biases and, as a bias change
+    # between positions, slow / G to the scale factors and non-orthogonalities (docs/calibration.md)
+    tol = 3.0 * np.sqrt(sig ** 2 + (slow / r["G"]) ** 2)
+    tol[3:6] = 3.0 * np.sqrt(sig[3:6] ** 2 + slow ** 2)
+    z = (p - truth) / tol
+    assert np.all(np.abs(z) <= 1.0), dict(zip(sem_fit.NAMES, np.round(z * 3, 2)))
+    if kind == "accel":
+        assert sig[:3].max() < 1e-5 and r["rmse_after"] < 1e-5        # well determined by gravity
+    else:
+        assert 0.005 < sig[:3].max() < 0.1                              # Earth rate alone: weakly (SPEC 4.2)
+
+
+def test_loaded_into_the_unit_the_magnitude_error_falls_1000x(raw_tumble, tmp_path):
+    """The fitted accelerometer SEM as the JSD's parameters: the corrected output's |u| - G, over
+    the positions of a new tumble, falls by >= 1000x against the raw readings' (thesis 3.4)."""
+    assert cli.main(["calibrate", "accel", str(raw_tumble / "accel_positions.csv"), "-o", str(tmp_path / "acc.json")]
+                    + SITE) == 0
+    _tumble(tmp_path, tmp_path / "acc.json", 600, seed=2)
+    G = calibrate.magnitude("accel", 50.087, 300.0)
+    y0, _ = calibrate.read_positions(raw_tumble / "accel_positions.csv")
+    y1, _ = calibrate.read_positions(tmp_path / "accel_positions.csv")
+    before = np.sqrt(np.mean((np.linalg.norm(y0, axis=1) - G) ** 2))
+    after = np.sqrt(np.mean((np.linalg.norm(y1, axis=1) - G) ** 2))
+    assert len(y1) >= 15 and before / after >= 1000, (before, after)
+
+
+def test_bad_positions_are_told_in_one_line(tmp_path, capsys):
+    def one_line(path, what):
+        assert cli.main(["calibrate", "accel", str(path), "-o", str(tmp_path / "p.json")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and what in err[0], err
+    rng = np.random.default_rng(0)
+    d = rng.normal(size=(30, 3))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+
+    def write(name, rows, header="x,y,z,n"):
+        p = tmp_path / name
+        p.write_text(header + "\n" + "".join(",".join(str(v) for v in r) + "\n" for r in rows))
+        return p
+    one_line(write("few.csv", [list(r) + [100] for r in d[:8]]), "at least 12")
+    flat = d.copy()
+    flat[:, 2] = 0.0
+    flat /= np.linalg.norm(flat, axis=1)[:, None]
+    one_line(write("flat.csv", [list(r) + [100] for r in flat]), "degenerate geometry")
+    nan = [list(r) + [100] for r in d]
+    nan[3][1] = float("nan")
+    one_line(write("nan.csv", nan), "not finite")
+    one_line(write("cols.csv", [list(r) for r in d], header="x,y,z"), "header x,y,z,n")
+    one_line(write("text.csv", [["a", "b", "c", "d"]]), "not a number")
