@@ -110,3 +110,64 @@ def test_bad_positions_are_told_in_one_line(tmp_path, capsys):
     one_line(write("nan.csv", nan), "not finite")
     one_line(write("cols.csv", [list(r) for r in d], header="x,y,z"), "header x,y,z,n")
     one_line(write("text.csv", [["a", "b", "c", "d"]]), "not a number")
+
+
+# ---------------------------------------------------------------- the temperature model (SPEC 4.1, Tab. 7)
+NO_TEMPERATURE_MODEL = {"temperature": {"poly": [[0, 0, 0, 0, 0]] * 3}}
+
+
+@pytest.fixture(scope="module")
+def warm_up(tmp_path_factory):
+    """A static cold start (25 degC, warming to 39.85 with 600 s) with the JSD not correcting the
+    drift, 600 s; exported and fitted."""
+    out = tmp_path_factory.mktemp("warmup")
+    (out / "notemp.json").write_text(json.dumps(NO_TEMPERATURE_MODEL))
+    assert cli.main(["simulate", "--scenario", "static", "--duration", "600", "--params", str(out / "notemp.json"),
+                     "--can-log", str(out / "can.csv"), "--out", str(out), "--quiet"]) == 0
+    assert cli.main(["calibrate", "export", str(out / "can.csv"), "--out", str(out)]) == 0
+    assert cli.main(["calibrate", "temperature", str(out / "temperature.csv"), "-o", str(out / "temp.json")]) == 0
+    return out
+
+
+def test_the_temperature_fit_recovers_the_worlds_drift_within_its_uncertainty(warm_up):
+    """The fitted correction F(tau) - F(tau_ref) against the world's drift (the thesis' Tab. 7
+    polynomials) over the temperatures the record went through: within 3 sigma of the fit's own
+    uncertainty and of the bias the accelerometers' flicker adds meanwhile (its slow states' spread,
+    which no static record can tell from a temperature drift)."""
+    from estimator import temp_fit
+    from mcu_twin.drivers import ads1282
+    from mcu_twin.dsp import tempcomp
+    r = json.load(open(warm_up / "temp.json"))
+    d = calibrate.read_temperature(warm_up / "temperature.csv")
+    B = scenarios.get("static").accel.bias_instability_g
+    slow_v = math.sqrt(sum(s * s for _, s in sensors.flicker_bank(B))) * ads1282.V_PER_G
+    for i, a in enumerate(r["axes"]):
+        tau = np.linspace(d[:, 4 + i].min(), d[:, 4 + i].max(), 60)
+        ref = np.array([a["tau_ref"]])
+        truth = (sensors.temp_drift_v(tempcomp.THESIS_POLY[i], tempcomp.TAU_REF_DEFAULT, tau)
+                 - sensors.temp_drift_v(tempcomp.THESIS_POLY[i], tempcomp.TAU_REF_DEFAULT, ref))
+        err = np.abs(temp_fit.correction(a, tau) - truth)
+        tol = 3.0 * np.sqrt(temp_fit.curve_sigma(a, tau) ** 2 + slow_v ** 2)
+        assert np.all(err <= tol), ("xyz"[i], err.max(), tol.min())
+        assert a["std_after"] < 0.3 * a["std_before"] and 2 <= a["degree"] <= 4
+    # the parameters file as the firmware takes it: F in powers of tau, re-expanded it is the fit
+    t0 = r["temperature"]["tau_ref_v"]                   # one tau_ref for the three axes (their mean)
+    for i, a in enumerate(r["axes"]):
+        dfw = tempcomp.reexpand(r["temperature"]["poly"][i], t0)
+        want = temp_fit.correction(a, [t0 + 0.004, t0])
+        assert abs(tempcomp.delta_a(dfw, 0.004) - (want[0] - want[1])) < 1e-12
+
+
+def test_loaded_into_the_unit_the_warm_up_drift_goes(warm_up, tmp_path):
+    """The fitted model as the JSD's temperature parameters on the same warm-up: the output's
+    std over it (the thesis' Tab. 7 "after") falls to the noise, y by ~100x."""
+    assert cli.main(["simulate", "--scenario", "static", "--duration", "600", "--params", str(warm_up / "temp.json"),
+                     "--can-log", str(tmp_path / "can.csv"), "--out", str(tmp_path), "--quiet"]) == 0
+    assert cli.main(["calibrate", "export", str(tmp_path / "can.csv"), "--out", str(tmp_path)]) == 0
+    before = calibrate.read_temperature(warm_up / "temperature.csv")
+    after = calibrate.read_temperature(tmp_path / "temperature.csv")
+    for i in range(3):
+        s0, s1 = np.std(before[:, 1 + i]), np.std(after[:, 1 + i])
+        assert s1 < 2.5e-5, ("xyz"[i], s1)                       # ~1.8e-5 V: the 10 Hz noise, 80 ug
+        if i > 0:
+            assert s0 / s1 > 40, ("xyz"[i], s0, s1)              # y, z: the large drifts of Tab. 7

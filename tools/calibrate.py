@@ -1,5 +1,6 @@
-"""``tgins calibrate accel|gyro|export``: the sensor error model from a multi-position static
-dataset, and the dataset from a run (SPEC 4.2, thesis Tab. 8/9; DESIGN 4).
+"""``tgins calibrate accel|gyro|temperature|export``: the sensor error model from a multi-position
+static dataset, the accelerometers' temperature model from a static record through a warm-up or a
+sweep, and those datasets from a run (SPEC 4.1, 4.2, thesis Tab. 7-9; DESIGN 4).
 
 * ``export CAN_LOG --out DIR``: the static windows of a JSD CAN log (a ``tumble`` run, or a
   unit turned by hand) -> ``DIR/accel_positions.csv`` [g] and ``DIR/gyro_positions.csv`` [deg/s]
@@ -14,6 +15,15 @@ dataset, and the dataset from a run (SPEC 4.2, thesis Tab. 8/9; DESIGN 4).
   ``sensor``, ``S`` [3], ``b`` [3], ``T`` [3x3] (unit lower triangle), ``rmse_before``,
   ``rmse_after``, ``sigma`` (each parameter's 1-sigma), ``G``, ``positions`` -- the file
   ``tgins simulate --params`` loads into the JSD twin (``tools.twin_params``).
+* ``export`` also writes ``DIR/temperature.csv`` (``t_s,acc_x_V,acc_y_V,acc_z_V,temp_x_V,temp_y_V,
+  temp_z_V``, 10 Hz block means): the acceleration channels' volts (the unit's output through the
+  inverse of the SEM it ran with, ``--params``, default the thesis') and the temperature
+  channels' volts, the 1 Hz readings interpolated to each sample's time (a held reading is up to
+  1 s old: docs/jsd.md); the first 2 s (the FIR's start from zero) left out.  For a temperature calibration the unit runs without its temperature
+  correction (``{"temperature": {"poly": [[0,0,0,0,0], ...]}}``).
+* ``temperature DATA -o PARAMS.json``: per axis F(tau) (``estimator.temp_fit``: degree by the std
+  reduction, max 4), the reference A_s, the std before and after -- the thesis' Tab. 7 -- and
+  ``temperature: {poly, tau_ref_v}`` for ``tgins simulate --params``.
 """
 import csv
 import json
@@ -107,8 +117,11 @@ def static_windows(t, gyr_dps, threshold_dps=0.5, min_static_s=10.0, trim_s=2.0)
     return out
 
 
-def export(can_log, out_dir, threshold_dps=0.5, min_static_s=10.0, trim_s=2.0):
-    """The positions CSVs of a JSD CAN log; returns (number of positions, their paths)."""
+def export(can_log, out_dir, threshold_dps=0.5, min_static_s=10.0, trim_s=2.0, sem_params=None):
+    """The positions CSVs (and the temperature CSV) of a JSD CAN log; returns (number of
+    positions, the paths).  ``sem_params``: the accelerometer SEM the unit ran with (thesis)."""
+    from mcu_twin.dsp import sem
+    sem_params = sem_params or sem.THESIS_ACC
     from estimator.sensor_record import from_can
     from hil.rigs.can_replay import CanLogError, read_log
     try:
@@ -123,7 +136,7 @@ def export(can_log, out_dir, threshold_dps=0.5, min_static_s=10.0, trim_s=2.0):
     win = static_windows(t, g, threshold_dps, min_static_s, trim_s)
     if not win:
         raise CalibrationError(f"{can_log}: no static window of {min_static_s:g} s with |rate| < {threshold_dps:g} deg/s")
-    paths = []
+    paths = [export_temperature(rec, out_dir, sem_params)] if len(rec.temp["t_rx"]) >= 6 else []
     for name, x in (("accel_positions.csv", a), ("gyro_positions.csv", g)):
         p = os.path.join(out_dir, name)
         with open(p, "w", newline="") as f:
@@ -134,3 +147,77 @@ def export(can_log, out_dir, threshold_dps=0.5, min_static_s=10.0, trim_s=2.0):
                 w.writerow([repr(float(m[0])), repr(float(m[1])), repr(float(m[2])), i1 - i0])
         paths.append(p)
     return len(win), paths
+
+
+UNIT_START_S = 2.0          # [s] of the unit's output left out: its FIR starts from zero
+TEMP_COLUMNS = ["t_s", "acc_x_V", "acc_y_V", "acc_z_V", "temp_x_V", "temp_y_V", "temp_z_V"]
+
+
+def read_temperature(path):
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.reader(f))
+    except OSError as e:
+        raise CalibrationError(f"cannot read {path!r}: {e.strerror or e}")
+    if not rows or [h.strip() for h in rows[0]] != TEMP_COLUMNS:
+        raise CalibrationError(f"{path}: needs the header {','.join(TEMP_COLUMNS)}")
+    try:
+        d = np.array([[float(v) for v in r] for r in rows[1:] if r], dtype=float)
+    except ValueError as e:
+        raise CalibrationError(f"{path}: a value is not a number ({e})")
+    if d.ndim != 2 or d.shape[1] != 7:
+        raise CalibrationError(f"{path}: every row needs seven values")
+    return d
+
+
+def fit_temperature(path):
+    from estimator import temp_fit
+    d = read_temperature(path)
+    axes = []
+    for i in range(3):
+        try:
+            axes.append(temp_fit.fit_axis(d[:, 1 + i], d[:, 4 + i]))
+        except temp_fit.TempFitError as e:
+            raise CalibrationError(f"{path}, axis {'xyz'[i]}: {e}")
+    tau_ref = float(np.mean([a["tau_ref"] for a in axes]))
+    # one tau_ref for the firmware: each axis' F re-referenced to it (F(tau) - F(tau_ref) is what it removes)
+    return {"sensor": "temperature", "axes": axes, "samples": int(len(d)),
+            "temperature": {"poly": [temp_fit.poly_abs(a) for a in axes], "tau_ref_v": tau_ref}}
+
+
+def print_temperature_report(r, stream):
+    from mcu_twin.drivers import ads1282
+    stream.write(f"temperature model from {r['samples']} samples (thesis Tab. 7)\n")
+    for ax, a in zip("xyz", r["axes"]):
+        stream.write(f"  {ax}: degree {a['degree']}, A_s = {a['A_s']:.7f} V, tau_ref = {a['tau_ref']:.6f} V, "
+                     f"std {a['std_before']:.3g} -> {a['std_after']:.3g} V "
+                     f"({100 * a['std_after'] / a['std_before']:.1f} %; {a['std_after'] / ads1282.V_PER_G * 1e6:.1f} ug)\n")
+
+
+def export_temperature(rec, out_dir, sem_params, rate_hz=10.0):
+    """``temperature.csv`` of a ``SensorRecord``: see the module docstring."""
+    from mcu_twin.drivers import ads1282
+    from hil.world import sensors
+    keep = rec.imu["t"] >= rec.imu["t"][0] + UNIT_START_S       # the FIR's ramp up from zero left out
+    t = rec.imu["t"][keep]
+    u = rec.imu["acc"][keep] / G0
+    y = sensors.sem_inverse(sem_params, u)                       # the raw reading [g]
+    volts = y * ads1282.V_PER_G
+    taus = []
+    for i in range(3):
+        sel = rec.temp["axis"] == i
+        tt, c = rec.temp["t_rx"][sel], rec.temp["c"][sel]
+        if len(tt) < 2:
+            raise CalibrationError("fewer than two temperature readings in the CAN log")
+        taus.append(np.interp(t, tt, (c + ads1282.KELVIN_OFFSET) * ads1282.V_PER_K))
+    k = max(1, int(round(1.0 / (rate_hz * float(np.median(np.diff(t)))))))
+    m = (len(t) // k) * k
+    block = lambda x: x[:m].reshape(-1, k).mean(axis=1)          # noqa: E731
+    cols = [block(t)] + [block(volts[:, i]) for i in range(3)] + [block(x) for x in taus]
+    p = os.path.join(out_dir, "temperature.csv")
+    with open(p, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(TEMP_COLUMNS)
+        for row in zip(*cols):
+            w.writerow([repr(float(v)) for v in row])
+    return p

@@ -395,11 +395,26 @@ def cmd_calibrate(a):
             out = _out_dir(a.out or "out/calibration")
             if not (a.threshold > 0 and a.min_static > 0 and a.trim >= 0):
                 raise CliError("--threshold and --min-static must be > 0, --trim >= 0")
-            n, paths = calibrate.export(a.data, out, a.threshold, a.min_static, a.trim)
+            sem_acc = None
+            if a.params:
+                from tools import twin_params
+                try:
+                    sem_acc = twin_params.load_all(a.params).get("sem_acc")
+                except ValueError as e:
+                    raise CliError(str(e))
+            n, paths = calibrate.export(a.data, out, a.threshold, a.min_static, a.trim, sem_acc)
             print(f"{n} static positions; wrote {', '.join(paths)}")
             return 0
         if a.output is None:
             raise CliError(f"calibrate {a.what}: -o PARAMS.json is required")
+        if a.what == "temperature":
+            _input_file(a.data, "DATA")
+            _out_dir(os.path.dirname(os.path.abspath(a.output)))
+            r = calibrate.fit_temperature(a.data)
+            calibrate.write(r, a.output)
+            calibrate.print_temperature_report(r, sys.stdout)
+            print(f"wrote {a.output} (tgins simulate --params {a.output} loads its temperature model into the JSD)")
+            return 0
         if a.lat is not None and not -90.0 <= a.lat <= 90.0:
             raise CliError("--lat must be within -90..90 deg")
         _input_file(a.data, "DATA")
@@ -492,8 +507,9 @@ def build_parser():
     c.add_argument("--jobs", type=int, default=None, help="parallel compiler jobs (default: CPUs)")
     c.set_defaults(func=cmd_compile)
     ca = sub.add_parser("calibrate", help="the sensor error model from static positions; the positions from a run")
-    ca.add_argument("what", choices=["accel", "gyro", "export"],
-                    help="accel/gyro: fit the SEM to a positions CSV (x,y,z,n); export: positions CSVs from a CAN log")
+    ca.add_argument("what", choices=["accel", "gyro", "temperature", "export"],
+                    help="accel/gyro: the SEM from a positions CSV (x,y,z,n); temperature: F(tau) from a static "
+                         "record CSV; export: those CSVs from a JSD CAN log")
     ca.add_argument("data", metavar="DATA", help="positions CSV (accel, gyro) or a JSD CAN log (export)")
     ca.add_argument("-o", "--output", default=None, metavar="PARAMS.json", help="accel/gyro: the fitted parameters")
     ca.add_argument("--lat", type=float, default=None, help="accel: site latitude [deg] for the local gravity (default: G = 1 g)")
@@ -502,6 +518,8 @@ def build_parser():
     ca.add_argument("--threshold", type=float, default=0.5, metavar="DEG_S", help="export: static below this rate")
     ca.add_argument("--min-static", type=float, default=10.0, metavar="S", help="export: shortest static window [s]")
     ca.add_argument("--trim", type=float, default=2.0, metavar="S", help="export: left out at each end of a window [s]")
+    ca.add_argument("--params", action="append", metavar="PARAMS.json",
+                    help="export: the parameters the unit ran with (its accelerometer SEM; default the thesis')")
     ca.set_defaults(func=cmd_calibrate)
     al = sub.add_parser("allan", help="Allan deviation and noise parameters (N, B, K, Q, R) of sensor records")
     al.add_argument("data", metavar="DATA", help="a JSD CAN log, a .mat log, or a CSV with a header (docs/allan.md)")

@@ -42,10 +42,12 @@ def load(path):
         raise ValueError(f"parameters file {path!r} is not JSON: {e.msg} at line {e.lineno}")
     if not isinstance(d, dict):
         raise ValueError("parameters file: the top level must be an object")
-    if "sensor" in d:                               # a `tgins calibrate accel|gyro` result
-        if d["sensor"] not in ("accel", "gyro"):
-            raise ValueError(f"parameters file {path!r}: sensor must be accel or gyro")
+    if d.get("sensor") in ("accel", "gyro"):         # a `tgins calibrate accel|gyro` result
         return {"sem_acc" if d["sensor"] == "accel" else "sem_gyro": _sem(d, d["sensor"])}
+    if d.get("sensor") == "temperature":             # a `tgins calibrate temperature` result: its model
+        d = {"temperature": d.get("temperature", {})}
+    elif "sensor" in d:
+        raise ValueError(f"parameters file {path!r}: sensor must be accel, gyro or temperature")
     kw = {}
     if "accel" in d:
         kw["sem_acc"] = _sem(d["accel"], "accel")
