@@ -18,7 +18,6 @@ from zero, so its first output samples ramp from 0 to the signal -- on the axis 
 a step that shows as a large 1/tau term (default 1 s for CAN and ``.mat`` data, 0 for CSV).
 Writes ``DIR/allan.json`` ({signal: parameters, curve}) and ``DIR/allan.png``.
 """
-import csv
 import json
 import math
 import os
@@ -78,17 +77,8 @@ def _is_can_csv(path):
 
 
 def _read_csv(path, rate):
-    with open(path, newline="") as f:
-        rows = list(csv.reader(f))
-    if len(rows) < 2:
-        raise AllanInputError(f"{path}: a CSV needs a header row and data rows")
-    names = [h.strip() for h in rows[0]]
-    try:
-        data = np.array([[float(x) for x in r] for r in rows[1:] if r], dtype=float)
-    except ValueError as e:
-        raise AllanInputError(f"{path}: not a numeric CSV under its header ({e})")
-    if data.ndim != 2 or data.shape[1] != len(names):
-        raise AllanInputError(f"{path}: rows of {data.shape[1] if data.ndim == 2 else '?'} values under a header of {len(names)}")
+    from tools import csv_table
+    names, data = csv_table.read(path, AllanInputError)
     cols = {n: data[:, i] for i, n in enumerate(names)}
     tname = next((n for n in names if n in TIME_COLUMNS), None)
     if rate is None:
@@ -99,15 +89,9 @@ def _read_csv(path, rate):
 
 
 def _read_can(path, rate):
-    from estimator.sensor_record import from_can
-    from hil.rigs.can_replay import CanLogError, read_log
-    try:
-        rec = from_can(read_log(path))
-    except CanLogError as e:
-        raise AllanInputError(str(e))
+    from tools.can_log import sensor_record
+    rec = sensor_record(path, 18, AllanInputError)
     t = rec.imu["t"]
-    if len(t) < 18:
-        raise AllanInputError(f"{path}: {len(t)} inertial samples in the CAN log (not a JSD log?)")
     r = rate or _rate_from_time(t, 1.0, path)
     g, a = rec.imu["gyr"] * 180.0 / math.pi, rec.imu["acc"] / av.G0
     cols = dict(zip(INERTIAL, [g[:, 0], g[:, 1], g[:, 2], a[:, 0], a[:, 1], a[:, 2]]))

@@ -42,22 +42,15 @@ class CalibrationError(ValueError):
     """Data a calibration cannot use; one line."""
 
 
+def _read_table(path, header, what):
+    """The numbers under ``header`` (a list of column names) of a CSV, as an (n x columns) array."""
+    from tools import csv_table
+    return csv_table.read(path, CalibrationError, header, what)[1]
+
+
 def read_positions(path):
     """(y [n x 3], n [n]) of a positions CSV with the header ``x,y,z,n``."""
-    try:
-        with open(path, newline="") as f:
-            rows = list(csv.reader(f))
-    except OSError as e:
-        raise CalibrationError(f"cannot read {path!r}: {e.strerror or e}")
-    if not rows or [h.strip() for h in rows[0]] != ["x", "y", "z", "n"]:
-        raise CalibrationError(f"{path}: needs the header x,y,z,n (one row per position: the axes' means and "
-                               f"the sample count), found {','.join(rows[0]) if rows else 'nothing'}")
-    try:
-        d = np.array([[float(v) for v in r] for r in rows[1:] if r], dtype=float)
-    except ValueError as e:
-        raise CalibrationError(f"{path}: a value is not a number ({e})")
-    if d.ndim != 2 or d.shape[1] != 4:
-        raise CalibrationError(f"{path}: every row needs four values x,y,z,n")
+    d = _read_table(path, ["x", "y", "z", "n"], "one row per position: the axes' means and the sample count")
     return d[:, :3], d[:, 3]
 
 
@@ -122,15 +115,9 @@ def export(can_log, out_dir, threshold_dps=0.5, min_static_s=10.0, trim_s=2.0, s
     positions, the paths).  ``sem_params``: the accelerometer SEM the unit ran with (thesis)."""
     from mcu_twin.dsp import sem
     sem_params = sem_params or sem.THESIS_ACC
-    from estimator.sensor_record import from_can
-    from hil.rigs.can_replay import CanLogError, read_log
-    try:
-        rec = from_can(read_log(can_log))
-    except CanLogError as e:
-        raise CalibrationError(str(e))
+    from tools.can_log import sensor_record
+    rec = sensor_record(can_log, 100, CalibrationError)
     t = rec.imu["t"]
-    if len(t) < 100:
-        raise CalibrationError(f"{can_log}: {len(t)} inertial samples (not a JSD CAN log?)")
     g = np.degrees(rec.imu["gyr"])
     a = rec.imu["acc"] / G0
     win = static_windows(t, g, threshold_dps, min_static_s, trim_s)
@@ -154,20 +141,7 @@ TEMP_COLUMNS = ["t_s", "acc_x_V", "acc_y_V", "acc_z_V", "temp_x_V", "temp_y_V", 
 
 
 def read_temperature(path):
-    try:
-        with open(path, newline="") as f:
-            rows = list(csv.reader(f))
-    except OSError as e:
-        raise CalibrationError(f"cannot read {path!r}: {e.strerror or e}")
-    if not rows or [h.strip() for h in rows[0]] != TEMP_COLUMNS:
-        raise CalibrationError(f"{path}: needs the header {','.join(TEMP_COLUMNS)}")
-    try:
-        d = np.array([[float(v) for v in r] for r in rows[1:] if r], dtype=float)
-    except ValueError as e:
-        raise CalibrationError(f"{path}: a value is not a number ({e})")
-    if d.ndim != 2 or d.shape[1] != 7:
-        raise CalibrationError(f"{path}: every row needs seven values")
-    return d
+    return _read_table(path, TEMP_COLUMNS, "a static record: the channels' volts")
 
 
 def fit_temperature(path):

@@ -144,6 +144,13 @@ def _publisher(a):
         raise CliError(str(e))
 
 
+def _close(*things):
+    """The terminal's keys, the web server, the MAVLink link: whichever a command opened."""
+    for t in things:
+        if t is not None:
+            t.close()
+
+
 def _mavlink_summary(pub):
     if pub is not None:
         print(f"MAVLink to {pub.url}: " + ", ".join(f"{k} {v}" for k, v in sorted(pub.sent.items()))
@@ -296,12 +303,7 @@ def cmd_record(a):
         print(f"tgins: error: {e}; the bytes received are in {s.capture_path}", file=sys.stderr)
         return 1
     finally:
-        if keys is not None:
-            keys.close()
-        if web is not None:
-            web.close()
-        if pub is not None:
-            pub.close()
+        _close(keys, web, pub)
     _mavlink_summary(pub)
     c = s.rec.counters()
     print(f"recording ended: {s.ended}")
@@ -359,12 +361,7 @@ def cmd_replay(a):
     try:
         n = player.run()
     finally:
-        if keys is not None:
-            keys.close()
-        if web is not None:
-            web.close()
-        if pub is not None:
-            pub.close()
+        _close(keys, web, pub)
     _mavlink_summary(pub)
     print(f"replayed {a.log}: up to record {n} of {len(player.t)}, unit time {player.state.t_unit:.2f} s")
     return 0
