@@ -32,7 +32,8 @@ class Player:
             raise matlog.LogError(f"{path}: a log with no data messages (nothing to replay)")
         self.t = np.asarray(self.arrays[tname], dtype=float) / 1000.0
         self.cols = [np.asarray(self.arrays[n], dtype=float) for n in self.names]
-        self.rows = np.column_stack(self.cols)          # a record's values, for the listeners
+        self.rows = None                # a record's values as one row, built for the listeners only
+        self.dt = float(np.median(np.diff(self.t[:1000]))) if len(self.t) > 1 else 0.0   # [s] between records
         self.listeners = list(listeners)
         self.fed = -1               # the last record given to the listeners
         self.state = state or LiveState(path, "replay")
@@ -64,7 +65,7 @@ class Player:
         st = self.state
         if lat is not None and lon is not None:
             st.origin = None
-            step = max(1, int(round(TRACK_STEP_S / max(np.median(np.diff(self.t[:1000])) if len(self.t) > 1 else 1.0, 1e-6))))
+            step = max(1, int(round(TRACK_STEP_S / max(self.dt, 1e-6)))) if self.dt > 0 else 1
             for i in range(0, k, step):
                 if np.isfinite(lat[i]) and np.isfinite(lon[i]) and not (lat[i] == 0 and lon[i] == 0):
                     n, e = st.local_metres(lat[i], lon[i])
@@ -105,6 +106,8 @@ class Player:
             for t, s in new:
                 for li in self.listeners:
                     li.status(s, self.pos if t is None else t)
+            if self.rows is None:
+                self.rows = np.column_stack(self.cols)
             rows, t = self.rows, self.t
             # at --speed max a step is < 1 ms of wall time: its newest record stands for it (the
             # listeners send at wall-clock rates, with the newest record when due)
@@ -119,8 +122,7 @@ class Player:
         for t, s in new:
             st.add_status(t, s)
         self.status_shown += len(new)
-        dt = float(np.median(np.diff(self.t[:1000]))) if n > 1 else 0.0
-        st.rate_hz = 0.0 if st.paused or dt <= 0 or st.speed == float("inf") else st.speed / dt
+        st.rate_hz = 0.0 if st.paused or self.dt <= 0 or st.speed == float("inf") else st.speed / self.dt
         if st.speed == float("inf"):
             return self.shown < n - 1
         return self.pos <= self.t[-1]
