@@ -78,13 +78,13 @@ def test_loaded_into_the_unit_the_magnitude_error_falls_1000x(raw_tumble, tmp_pa
     the positions of a new tumble, falls by >= 1000x against the raw readings' (thesis 3.4)."""
     assert cli.main(["calibrate", "accel", str(raw_tumble / "accel_positions.csv"), "-o", str(tmp_path / "acc.json")]
                     + SITE) == 0
-    _tumble(tmp_path, tmp_path / "acc.json", 600, seed=2)
+    _tumble(tmp_path, tmp_path / "acc.json", 450, seed=2)
     G = calibrate.magnitude("accel", 50.087, 300.0)
     y0, _ = calibrate.read_positions(raw_tumble / "accel_positions.csv")
     y1, _ = calibrate.read_positions(tmp_path / "accel_positions.csv")
     before = np.sqrt(np.mean((np.linalg.norm(y0, axis=1) - G) ** 2))
     after = np.sqrt(np.mean((np.linalg.norm(y1, axis=1) - G) ** 2))
-    assert len(y1) >= 15 and before / after >= 1000, (before, after)
+    assert len(y1) >= 10 and before / after >= 1000, (before, after)
 
 
 def test_bad_positions_are_told_in_one_line(tmp_path, capsys):

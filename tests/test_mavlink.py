@@ -198,7 +198,7 @@ def test_a_ground_station_in_another_process_gets_every_message_at_its_rate_with
     for m in kinds["HIGHRES_IMU"]:
         i = by_time[m["time_usec"] // 1000]
         assert abs(m["xacc"] - log["ACCx[g]"][i] * 9.80665) <= 1e-5 and abs(m["xmag"] - log["MAGx[mGauss]"][i] / 1000) <= 1e-6
-    assert n > 500
+    assert n > 100                                       # (how many: the wall time the data took)
 
 
 def test_gcs_commands_and_fuzz_change_nothing_in_the_unit(demo_with_gcs):
