@@ -40,20 +40,22 @@ def ts_matrix(p):
     return T @ np.diag(S)
 
 
-def check(y, n=None):
+def check(y, n=None, min_rows=MIN_POSITIONS, what="positions", hint=" (the thesis used 160)"):
+    """``y`` as an (n x 3) array, or ``FitError`` for rows that are not three finite numbers, fewer
+    than ``min_rows`` of them, or directions near a plane or a line."""
     y = np.asarray(y, dtype=float)
     if y.ndim != 2 or y.shape[1] != 3:
-        raise FitError("positions need three axes (x, y, z) per row")
+        raise FitError(f"{what} need three axes (x, y, z) per row")
     if not np.all(np.isfinite(y)):
-        raise FitError(f"{int(np.sum(~np.isfinite(y).all(axis=1)))} positions have values that are not finite")
-    if len(y) < MIN_POSITIONS:
-        raise FitError(f"{len(y)} positions: the nine parameters need at least {MIN_POSITIONS} (the thesis used 160)")
+        raise FitError(f"{int(np.sum(~np.isfinite(y).all(axis=1)))} {what} have values that are not finite")
+    if len(y) < min_rows:
+        raise FitError(f"{len(y)} {what}: the nine parameters need at least {min_rows}{hint}")
     if n is not None and (np.any(~np.isfinite(n)) or np.any(np.asarray(n) <= 0)):
         raise FitError("the sample counts n must be positive numbers")
     u = y - y.mean(axis=0)
     w = np.linalg.svd(u / max(np.abs(u).max(), 1e-300), compute_uv=False)
     if w[-1] < 0.05 * w[0]:
-        raise FitError("degenerate geometry: the positions' directions lie near a plane or a line "
+        raise FitError(f"degenerate geometry: the {what}' directions lie near a plane or a line "
                        "(turn the unit through orientations on all three axes)")
     return y
 
@@ -70,6 +72,17 @@ def sphere_start(y, G):
     return np.sqrt(a / k) * G, b
 
 
+def covariance(J, r, what):
+    """s^2 (J^T J)^-1 of a least-squares solution (Jacobian ``J`` of the weighted residuals ``r``),
+    s^2 the residual variance per degree of freedom."""
+    dof = J.shape[0] - J.shape[1]
+    s2 = float(np.sum(r ** 2) / dof) if dof > 0 else float("nan")
+    try:
+        return s2 * np.linalg.inv(J.T @ J)
+    except np.linalg.LinAlgError:
+        raise FitError(f"degenerate geometry: the parameters are not determined by these {what}")
+
+
 def fit(y, G, n=None):
     """The nine parameters, their 1-sigma uncertainties, RMSE of |y| - G before and of |u| - G after."""
     y = check(y, n)
@@ -83,14 +96,7 @@ def fit(y, G, n=None):
     sol = least_squares(resid, p0, x_scale=scale, xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=2000)
     p = sol.x
     r = np.linalg.norm(model(p, y), axis=1) - G
-    dof = len(y) - 9
-    s2 = float(np.sum((w * r) ** 2) / dof) if dof > 0 else float("nan")
-    J = sol.jac
-    try:
-        cov = s2 * np.linalg.inv(J.T @ J)
-    except np.linalg.LinAlgError:
-        raise FitError("degenerate geometry: the parameters are not determined by these positions")
-    sigma = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    sigma = np.sqrt(np.maximum(np.diag(covariance(sol.jac, w * r, "positions")), 0.0))
     before = float(np.sqrt(np.mean((np.linalg.norm(y, axis=1) - G) ** 2)))
     after = float(np.sqrt(np.mean(r ** 2)))
     return p, sigma, before, after

@@ -46,6 +46,7 @@ from gtsam.symbol_shorthand import B, D, E, M, N, V, X
 from mcu_twin.nav import earth
 from mcu_twin.nav.attitude import euler_from_dcm, heading_of
 from mcu_twin.nav.ekf import EkfParams
+from mcu_twin.nav.mag_cal import MagCalibration
 from mcu_twin.nav.process_noise import ThermalWalk
 
 DEG = math.pi / 180.0
@@ -207,6 +208,7 @@ class Smoother:
         self.lever = np.array(cfg.get("install", "gps_antenna_m"), dtype=float)
         self.declination = cfg.get("site", "declination_deg") * DEG
         self.mag_latency = cfg.get("mag", "latency_s")
+        self.mag_cal = MagCalibration(cfg)          # the JN's iron calibration, the same numbers
         self.mag_sigma = cfg.get("mag", "heading_sigma_deg") * DEG * math.sqrt(cfg.get("mag", "heading_corr_s") / MAG_STEP_S)
         self.zupt_sigma = cfg.get("filter", "zupt_sigma_mps")
         self.zupt = (cfg.get("filter", "zupt_gps_speed_mps"), cfg.get("filter", "zupt_gyro_dps") * DEG,
@@ -453,7 +455,7 @@ class Smoother:
             next_t = tk[k] + MAG_STEP_S - 1e-6
             roll, pitch, _ = euler_from_dcm(init["pose"][k].rotation().matrix())
             yaw_rate = init["w_b"][k][2]       # level car: body z ~ down
-            z = heading_of(m["m"][i], roll, pitch) + self.declination + yaw_rate * (tk[k] - tm[i])
+            z = heading_of(self.mag_cal.correct(m["m"][i]), roll, pitch) + self.declination + yaw_rate * (tk[k] - tm[i])
             v0.insert(M(j), guess["m"][j] if guess is not None and j < len(guess["m"]) else 0.0)
             if j:
                 custom.append(gtsam.CustomFactor(qn, [M(j - 1), M(j)], mk))

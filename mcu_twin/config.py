@@ -21,7 +21,10 @@ DEFAULTS = {
     "accel": {"vrw_mps_sqrt_h": 0.012671, "bias_instability_ug": 31.8, "turn_on_bias_ug": 150.0,
               "thermal_residual_ug": [237.0, 640.0, 2620.0], "warmup_s": 600.0,
               "thermal_span_c": 15.0},
-    "mag": {"heading_sigma_deg": 1.0, "heading_corr_s": 30.0, "bias_sigma_deg": 1.5, "bias_tc_s": 300.0, "latency_s": 0.010},
+    "mag": {"heading_sigma_deg": 1.0, "heading_corr_s": 30.0, "bias_sigma_deg": 1.5, "bias_tc_s": 300.0, "latency_s": 0.010,
+            # the iron calibration (``tgins calibrate mag``, nav/mag_cal.py): m = W (m_raw - b)
+            "hard_iron_mgauss": [0.0, 0.0, 0.0],                                    # b [mGauss]
+            "soft_iron_correction": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]},  # W, row by row
     "gps": {"cep_m": 2.5, "vertical_factor": 2.0, "corr_sigma_m": 1.5, "corr_tc_s": 300.0, "fast_tc_s": 1.0,
             "vel_sigma_mps": 0.1, "latency_s": 0.10, "latency_sigma_s": 0.05, "latency_jitter_s": 0.02,
             "min_speed_mps": 2.0},

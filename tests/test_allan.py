@@ -124,3 +124,45 @@ def test_allan_of_a_csv_and_bad_data(tmp_path, capsys):
     norate.write_text("x\n" + "".join(f"{k}\n" for k in range(100)))
     one_line(["allan", str(norate), "--out", str(tmp_path / "b")], "--rate")
     one_line(["allan", str(tmp_path / "missing.csv"), "--out", str(tmp_path / "b")], "no such file")
+
+
+def test_the_sensor_tap_decodes_as_the_driver_does():
+    """``simulate --sensors`` decodes gyro frames on arrays by the driver's rules: the same good frames
+    and rates as ``GyroParser`` frame by frame, broken checksums and invalid frames dropped."""
+    from hil.rigs.sensor_tap import decode_frames
+    from mcu_twin.drivers import dsp3100
+    rng = np.random.default_rng(3)
+    fr = bytearray(5 * 600)
+    for k in range(600):
+        dsp3100.encode_into(fr, 5 * k, int(rng.integers(dsp3100.COUNT_MIN, dsp3100.COUNT_MAX)),
+                            dsp3100.STATUS_VALID if k % 37 else 0)
+        if k % 23 == 0:
+            fr[5 * k + 4] ^= 0x5A
+    ok, rate = decode_frames(bytes(fr))
+    p = dsp3100.GyroParser()
+    for k in range(600):
+        good = p.good
+        p.on_burst(memoryview(fr)[5 * k:5 * k + 5], 5)
+        assert ok[k] == (p.good > good) and (not ok[k] or rate[k] == p.rate_dps), k
+    assert 0 < ok.sum() < 600
+
+
+def test_the_raw_sensors_record_gives_the_drawn_white_noise(tmp_path, capsys):
+    """``simulate --sensors 100`` (the world's sensors alone, 20 min warm) into ``tgins allan``: the
+    white terms of all six within 10 % of the figures the world drew (summary.json); bad options
+    told in one line."""
+    out = tmp_path / "s"
+    assert cli.main(["simulate", "--scenario", "static", "--duration", "1200", "--set", "thermal.t_start_c=39.85",
+                     "--sensors", "100", "--out", str(out), "--quiet"]) == 0
+    truth = json.load(open(out / "summary.json"))["unit_truth"]
+    assert cli.main(["allan", str(out / "sensors.npz"), "--out", str(out), "--no-plots"]) == 0
+    res = json.load(open(out / "allan.json"))
+    assert set(res) == set(truth) and len(res) == 6
+    for name, r in res.items():
+        assert abs(r["N"] / truth[name]["N"] - 1) < 0.10 and r["tau_min_s"] < 0.011, (name, r["N"], truth[name])
+    capsys.readouterr()
+    for args, what in ((["--sensors", "100", "--mcu-runtime", "cpython"], "without the MCUs"),
+                       (["--sensors", "0"], "--sensors must be")):
+        assert cli.main(["simulate", "--scenario", "static", "--duration", "10", *args, "--out", str(tmp_path / "x")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and what in err[0], err

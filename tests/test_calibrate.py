@@ -18,19 +18,26 @@ WARM = "thermal.t_start_c=39.85"              # calibrated at the steady tempera
 SITE = ["--lat", "50.087", "--alt", "300"]    # the scenarios' site (hil/world/scenarios.py)
 
 
-def _tumble(out, params, duration, seed=2):
+# an installation's iron for the magnetometer calibration (a symmetric soft iron: W = its inverse)
+HARD_IRON = [80.0, -45.0, 30.0]                                        # [mGauss]
+SOFT_IRON = [[1.06, 0.03, -0.02], [0.03, 0.95, 0.015], [-0.02, 0.015, 1.01]]
+IRON = ["--set", "mag.hard_iron_mgauss=" + json.dumps(HARD_IRON), "--set", "mag.soft_iron=" + json.dumps(SOFT_IRON)]
+
+
+def _tumble(out, params, duration, seed=2, extra=()):
     rc = cli.main(["simulate", "--scenario", "tumble", "--duration", str(duration), "--seed", str(seed), "--set", WARM,
-                   "--params", str(params), "--can-log", str(out / "can.csv"), "--out", str(out), "--quiet"])
+                   "--params", str(params), "--can-log", str(out / "can.csv"), "--out", str(out), "--quiet", *extra])
     assert rc == 0
     assert cli.main(["calibrate", "export", str(out / "can.csv"), "--out", str(out)]) == 0
 
 
 @pytest.fixture(scope="module")
 def raw_tumble(tmp_path_factory):
-    """The tumble (32 static positions) with the JSD sending its raw readings (an identity SEM)."""
+    """The tumble (31 static positions) with the JSD sending its raw readings (an identity SEM), the
+    magnetometer in an installation's iron (``IRON``)."""
     out = tmp_path_factory.mktemp("tumble")
     (out / "identity.json").write_text(json.dumps(IDENTITY))
-    _tumble(out, out / "identity.json", 1100)
+    _tumble(out, out / "identity.json", 1100, extra=IRON)
     return out
 
 
@@ -134,12 +141,14 @@ def test_the_temperature_fit_recovers_the_worlds_drift_within_its_uncertainty(wa
     polynomials) over the temperatures the record went through: within 3 sigma of the fit's own
     uncertainty and of the bias the accelerometers' flicker adds meanwhile (its slow states' spread,
     which no static record can tell from a temperature drift)."""
+    _check_temperature_fit(json.load(open(warm_up / "temp.json")), calibrate.read_temperature(warm_up / "temperature.csv"))
+
+
+def _check_temperature_fit(r, d, scenario="static"):
     from estimator import temp_fit
     from mcu_twin.drivers import ads1282
     from mcu_twin.dsp import tempcomp
-    r = json.load(open(warm_up / "temp.json"))
-    d = calibrate.read_temperature(warm_up / "temperature.csv")
-    B = scenarios.get("static").accel.bias_instability_g
+    B = scenarios.get(scenario).accel.bias_instability_g
     slow_v = math.sqrt(sum(s * s for _, s in sensors.flicker_bank(B))) * ads1282.V_PER_G
     for i, a in enumerate(r["axes"]):
         tau = np.linspace(d[:, 4 + i].min(), d[:, 4 + i].max(), 60)
@@ -158,6 +167,18 @@ def test_the_temperature_fit_recovers_the_worlds_drift_within_its_uncertainty(wa
         assert abs(tempcomp.delta_a(dfw, 0.004) - (want[0] - want[1])) < 1e-12
 
 
+def test_the_18h_thermal_record_runs_on_the_sensors_alone(tmp_path):
+    """The ``thermal`` scenario (+-15 degC sweep) through ``simulate --sensors 10`` (the world's
+    sensors without the MCUs, ~160x real time): its first hour -- a quarter of the sweep, 15 K up --
+    fitted from ``sensors.npz`` recovers the world's drift as the warm-up does."""
+    assert cli.main(["simulate", "--scenario", "thermal", "--duration", "3600", "--sensors", "10",
+                     "--out", str(tmp_path), "--quiet"]) == 0
+    assert cli.main(["calibrate", "temperature", str(tmp_path / "sensors.npz"), "-o", str(tmp_path / "t.json")]) == 0
+    d = calibrate.read_temperature(str(tmp_path / "sensors.npz"))
+    assert len(d) > 35000 and np.ptp(d[:, 4]) > 0.01                # > 10 K of the sweep
+    _check_temperature_fit(json.load(open(tmp_path / "t.json")), d, "thermal")
+
+
 def test_loaded_into_the_unit_the_warm_up_drift_goes(warm_up, tmp_path):
     """The fitted model as the JSD's temperature parameters on the same warm-up: the output's
     std over it (the thesis' Tab. 7 "after") falls to the noise, y by ~100x."""
@@ -171,3 +192,97 @@ def test_loaded_into_the_unit_the_warm_up_drift_goes(warm_up, tmp_path):
         assert s1 < 2.5e-5, ("xyz"[i], s1)                       # ~1.8e-5 V: the 10 Hz noise, 80 ug
         if i > 0:
             assert s0 / s1 > 40, ("xyz"[i], s0, s1)              # y, z: the large drifts of Tab. 7
+
+
+def test_the_tumble_has_the_thesis_160_positions():
+    sc = scenarios.get("tumble")
+    rot = [x.target_att for x in sc.segments if x.kind == "rotate"]
+    assert len(rot) == 160 and len(set(rot)) == 160
+    assert sum(1 for x in sc.segments if x.kind == "static") == 161 and sc.default_duration_s == 30 + 160 * 35
+
+
+# ---------------------------------------------------------------- the magnetometer's iron (issue 16)
+SITE_MAG = ["--lat", "50.087", "--lon", "14.421", "--alt", "300", "--date", "2015-05-20"]
+
+
+@pytest.fixture(scope="module")
+def mag_cal(raw_tumble):
+    out = raw_tumble
+    assert cli.main(["calibrate", "mag", str(out / "can.csv"), "-o", str(out / "mag.json"), *SITE_MAG]) == 0
+    return json.loads((out / "mag.json").read_text())
+
+
+def test_the_iron_fit_recovers_the_installation_within_its_uncertainty(mag_cal):
+    """Hard iron b and soft-iron correction W = A^-1 within 4 sigma of the world's; W's overall scale
+    carries WMM's field against the world's (|F| differs by 0.7 %: no heading moves with it)."""
+    r = mag_cal
+    F_true = float(np.linalg.norm(World(scenarios.get("tumble"), 2).mag_model.m_n))
+    sg = r["sigma"]
+    db = np.array(r["hard_iron_mgauss"]) - HARD_IRON
+    assert all(abs(db[i]) < 4 * sg["b_" + a] for i, a in enumerate("xyz")), (db, sg)
+    dW = np.array(r["soft_iron_correction"]) * F_true / r["field_mgauss"] - np.linalg.inv(SOFT_IRON)
+    for (i, j), n in zip(((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)), ("W_xx", "W_yy", "W_zz", "W_xy", "W_xz", "W_yz")):
+        assert abs(dW[i, j]) < 4 * sg[n] and sg[n] < 1e-4, (n, dW[i, j], sg[n])
+    assert r["rmse_before"] > 30.0 and r["rmse_after"] < 0.2            # 0.1 mGauss: the HMR-2300's noise
+    h = r["heading_error_deg"]
+    assert h["before_rms_deg"] > 10.0 and h["after_rms_deg"] < 0.1, h
+
+
+def test_loaded_into_the_navigation_unit_the_magnetic_heading_error_falls(mag_cal, raw_tumble, tmp_path):
+    """The fit into a unit configuration (``unit-config --mag-cal``), a drive in the same iron: the
+    JN's magnetic heading error against the truth falls >= 10x, to the level the realistic world's
+    residual iron, mounting and declination model leave."""
+    unit = tmp_path / "unit.json"
+    assert cli.main(["unit-config", *SITE_MAG, "--mag-cal", str(raw_tumble / "mag.json"), "--out", str(unit)]) == 0
+    cfg = json.loads(unit.read_text())
+    assert cfg["mag"]["hard_iron_mgauss"] == mag_cal["hard_iron_mgauss"] and len(cfg["mag"]["soft_iron_correction"]) == 9
+    rep = {}
+    for name, extra in (("raw", []), ("calibrated", ["--unit-config", str(unit)])):
+        assert cli.main(["demo", "--duration", "300", "--seed", "2", *IRON, *extra, "--out", str(tmp_path / name),
+                         "--quiet", "--no-plots"]) == 0
+        rep[name] = json.loads((tmp_path / name / "report.json").read_text())
+    before, after = rep["raw"]["mag_heading_rmse_deg"], rep["calibrated"]["mag_heading_rmse_deg"]
+    assert before > 10.0 * after and after < 1.5, (before, after)
+    assert rep["calibrated"]["yaw_rmse_deg"] <= 0.3, rep["calibrated"]
+
+
+def test_the_calibration_applies_w_times_y_minus_b():
+    from mcu_twin.config import UnitConfig
+    from mcu_twin.nav.mag_cal import MagCalibration
+    W = np.array(SOFT_IRON)
+    c = MagCalibration(UnitConfig({"mag": {"hard_iron_mgauss": HARD_IRON, "soft_iron_correction": W.ravel().tolist()}}))
+    y = [120.0, -300.5, 410.25]
+    assert np.allclose(c.correct(y), W @ (np.array(y) - HARD_IRON), rtol=0, atol=1e-12)
+    ident = MagCalibration(UnitConfig())
+    assert ident.identity and ident.correct(y) is y                    # uncalibrated: the JSD's field as it came
+
+
+def test_bad_magnetometer_data_is_told_in_one_line(tmp_path, capsys):
+    def one_line(path, what, args=SITE_MAG):
+        assert cli.main(["calibrate", "mag", str(path), "-o", str(tmp_path / "m.json"), *args]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and what in err[0], err
+    rng = np.random.default_rng(0)
+    d = rng.normal(size=(400, 3))
+    d = 490.0 * d / np.linalg.norm(d, axis=1)[:, None] + HARD_IRON
+
+    def write(name, rows, header="mag_x,mag_y,mag_z"):
+        p = tmp_path / name
+        p.write_text(header + "\n" + "".join(",".join(str(v) for v in r) + "\n" for r in rows))
+        return p
+    good = write("good.csv", d)
+    one_line(good, "--field-nT", [])                                  # no site, no field
+    one_line(write("few.csv", d[:20]), "at least 50")
+    level = d.copy()
+    level[:, 2] = 440.0                                                # a car turning on level ground only
+    one_line(write("level.csv", level), "degenerate geometry")
+    nan = d.copy()
+    nan[7, 1] = float("nan")
+    one_line(write("nan.csv", nan), "not finite")
+    one_line(write("cols.csv", d, header="x,y,z"), "header mag_x,mag_y,mag_z")
+    one_line(good, "--field-nT must be", ["--field-nT", "5"])
+    (tmp_path / "bad.json").write_text('{"sensor": "accel"}')
+    assert cli.main(["unit-config", *SITE_MAG, "--mag-cal", str(tmp_path / "bad.json"), "--out", str(tmp_path / "u.json")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "calibrate mag" in err[0] and not (tmp_path / "u.json").exists(), err
+    assert cli.main(["calibrate", "mag", str(good), "-o", str(tmp_path / "m.json"), "--field-nT", "49000"]) == 0

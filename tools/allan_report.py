@@ -5,6 +5,9 @@ DATA is one of:
   ``.csv`` -- ``tgins simulate --can-log``, a real logger): the six inertial channels decoded
   with the JN's own decoder, ``GYRx[deg/s]`` ... ``ACCz[g]``, at their 100 Hz;
 * a ``.mat`` log our tools wrote (``tgins record/parse/demo``): its announced fields;
+* ``sensors.npz`` of ``tgins simulate --sensors HZ``: the raw sensors' bin means at their rate,
+  no FIR; by default the six inertial ones (``gyro_x[deg/s]`` ... ``acc_z[g]``), the
+  temperature channels (``temp_x[V]`` ...) by ``--column``;
 * a CSV with a header row: its numeric columns; the rate from ``--rate`` or a time column
   (``t_s``, ``t``, ``time_s`` in seconds, ``time[ms]`` / ``time_ms`` in ms).
 
@@ -57,23 +60,29 @@ def read(path, rate=None):
     ext = os.path.splitext(path)[1].lower()
     if ext == ".mat":
         from tools import matlog
-        try:
-            arrays, _ = matlog.load_recording(path)
-        except matlog.LogError as e:
-            raise AllanInputError(str(e))
+        arrays = matlog.load_arrays(path, AllanInputError)
         tname = next((n for n in arrays if n.startswith("time")), None)
         r = rate or (_rate_from_time(arrays[tname], 1e-3, path) if tname else None)
         return ({n: v for n, v in arrays.items() if n != tname}, r, [n for n in INERTIAL if n in arrays], FIR_MIN_TAU_S,
                 UNIT_SKIP_S)
-    if ext == ".csv" and not _is_can_csv(path):
+    if ext == ".npz":
+        return _read_npz(path, rate)
+    from tools.can_log import is_can_csv
+    if ext == ".csv" and not is_can_csv(path):
         return _read_csv(path, rate)
     return _read_can(path, rate)
 
 
-def _is_can_csv(path):
-    with open(path, newline="") as f:
-        head = f.readline()
-    return "arbitration_id" in head
+def _read_npz(path, rate):
+    """``tgins simulate --sensors`` output: the sensors' bin means, no FIR (nothing to skip)."""
+    try:
+        with np.load(path) as z:
+            d = {k: np.asarray(z[k], dtype=float) for k in z.files}
+    except Exception as e:             # numpy raises ValueError, OSError, zipfile errors for damage
+        raise AllanInputError(f"{path}: not a readable .npz file ({type(e).__name__})")
+    r = rate or (float(d["rate_hz"]) if "rate_hz" in d else None)
+    cols = {k: v for k, v in d.items() if v.ndim == 1 and k not in ("t_s", "rate_hz")}
+    return cols, r, [k for k in cols if k.startswith(("gyro_", "acc_"))], 0.0, 0.0
 
 
 def _read_csv(path, rate):

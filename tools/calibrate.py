@@ -21,6 +21,14 @@ sweep, and those datasets from a run (SPEC 4.1, 4.2, thesis Tab. 7-9; DESIGN 4).
   channels' volts, the 1 Hz readings interpolated to each sample's time (a held reading is up to
   1 s old: docs/jsd.md); the first 2 s (the FIR's start from zero) left out.  For a temperature calibration the unit runs without its temperature
   correction (``{"temperature": {"poly": [[0,0,0,0,0], ...]}}``).
+* ``mag DATA -o PARAMS.json``: hard and soft iron (``estimator.mag_fit``: an ellipsoid fit with
+  |W (y - b)| = F, F the WMM field magnitude at ``--lat``/``--lon``/``--alt``/``--date``, or
+  ``--field-nT``) from a record of the unit turned through many orientations: a JSD CAN log, a
+  ``.mat`` log (``MAGx/y/z``) or a CSV with the header ``mag_x,mag_y,mag_z`` (or ``t_s,...``)
+  [mGauss].  PARAMS.json: ``sensor`` "mag", ``hard_iron_mgauss`` [3], ``soft_iron_correction``
+  [3x3], ``sigma``, ``rmse_before``/``rmse_after`` [mGauss], the heading errors over a level turn
+  before and after, the field used; ``tgins unit-config --mag-cal`` puts it into a unit
+  configuration (the JN applies it: ``mcu_twin.nav.mag_cal``).
 * ``temperature DATA -o PARAMS.json``: per axis F(tau) (``estimator.temp_fit``: degree by the std
   reduction, max 4), the reference A_s, the std before and after -- the thesis' Tab. 7 -- and
   ``temperature: {poly, tau_ref_v}`` for ``tgins simulate --params``.
@@ -75,6 +83,72 @@ def fit(sensor, path, lat=None, alt=0.0):
             "rmse_before": before, "rmse_after": after,
             "sigma": dict(zip(sem_fit.NAMES, s.tolist())), "G": G, "positions": int(len(y)),
             "units": "deg/s" if sensor == "gyro" else "g"}
+
+
+MAG_COLUMNS = ["mag_x", "mag_y", "mag_z"]
+
+
+def read_mag(path):
+    """The magnetometer samples [mGauss] (n x 3) of a JSD CAN log, a ``.mat`` log or a CSV."""
+    ext = os.path.splitext(path)[1].lower()
+    if ext == ".mat":
+        from tools import matlog
+        arrays = matlog.load_arrays(path, CalibrationError)
+        names = [n for n in arrays if n.split("[")[0] in ("MAGx", "MAGy", "MAGz")]
+        if len(names) != 3:
+            raise CalibrationError(f"{path}: the log has no magnetometer fields (MAGx, MAGy, MAGz)")
+        return np.column_stack([arrays[n] for n in sorted(names)]).astype(float)
+    from tools.can_log import is_can_csv, sensor_record
+    if ext == ".csv" and not is_can_csv(path):
+        from tools import csv_table
+        names, data = csv_table.read(path, CalibrationError, what="magnetometer samples [mGauss]")
+        if names not in (MAG_COLUMNS, ["t_s"] + MAG_COLUMNS):
+            raise CalibrationError(f"{path}: needs the header {','.join(MAG_COLUMNS)} or t_s,{','.join(MAG_COLUMNS)} "
+                                   f"(magnetometer samples [mGauss]), found {','.join(names)}")
+        return data[:, -3:]
+    m = sensor_record(path, 0, CalibrationError).mag["m"]
+    if not len(m):
+        raise CalibrationError(f"{path}: no magnetometer frames in the CAN log")
+    return m
+
+
+def fit_mag(path, lat=None, lon=None, alt=0.0, date=None, field_nT=None):
+    """Hard and soft iron of the samples in ``path``; F from ``field_nT`` or WMM at the site."""
+    from estimator import mag_fit
+    from tools import unit_config
+    if field_nT is None and (lat is None or lon is None or date is None):
+        raise CalibrationError("calibrate mag: give the site (--lat, --lon, --date) for the field magnitude, or --field-nT")
+    inc = 66.0
+    if lat is not None and lon is not None and date is not None:
+        F_model, inc, _, model = unit_config.wmm_field(lat, lon, alt, date)
+        source = f"{model.split('/')[-1][:-4]} (pygeomag) at {lat:.4f} N {lon:.4f} E, {alt / 1000.0:.1f} km, {date.isoformat()}"
+    if field_nT is not None:
+        F_model, source = field_nT, "given (--field-nT)" + ("" if lat is None else ", inclination " + source)
+    F = F_model * 1e-2                                   # nT -> mGauss
+    y = read_mag(path)
+    try:
+        p, s, cov, before, after, n, dropped = mag_fit.fit(y, F)
+    except sem_fit.FitError as e:
+        raise CalibrationError(f"{path}: {e}")
+    h = mag_fit.heading_errors(p, cov, after, F, inc)
+    W = mag_fit.w_matrix(p)
+    return {"sensor": "mag", "hard_iron_mgauss": p[0:3].tolist(), "soft_iron_correction": W.tolist(),
+            "sigma": dict(zip(mag_fit.NAMES, s.tolist())), "rmse_before": before, "rmse_after": after,
+            "heading_error_deg": h, "field_mgauss": F, "inclination_deg": inc, "field_source": source,
+            "samples": n, "samples_dropped": dropped, "units": "mGauss"}
+
+
+def print_mag_report(r, stream):
+    sg, b, W = r["sigma"], r["hard_iron_mgauss"], r["soft_iron_correction"]
+    stream.write(f"magnetometer iron from {r['samples']} samples ({r['samples_dropped']} off the ellipsoid dropped), "
+                 f"|W (y - b)| = F = {r['field_mgauss']:.2f} mGauss ({r['field_source']})\n")
+    stream.write("  hard iron b = " + ", ".join(f"{b[i]:.3f} +- {sg['b_' + a]:.2g}" for i, a in enumerate("xyz")) + " mGauss\n")
+    for i, a in enumerate("xyz"):
+        stream.write(f"  W_{a}. = " + "  ".join(f"{W[i][j]:+.6f}" for j in range(3)) + "\n")
+    h = r["heading_error_deg"]
+    stream.write(f"  RMSE of |m| - F: {r['rmse_before']:.4g} mGauss before, {r['rmse_after']:.4g} after\n")
+    stream.write(f"  heading error over a level turn: {h['before_rms_deg']:.3g} deg RMS ({h['before_max_deg']:.3g} max) "
+                 f"before, {h['after_rms_deg']:.3g} deg RMS ({h['after_max_deg']:.3g} max) after\n")
 
 
 def write(result, path):
@@ -140,8 +214,26 @@ UNIT_START_S = 2.0          # [s] of the unit's output left out: its FIR starts 
 TEMP_COLUMNS = ["t_s", "acc_x_V", "acc_y_V", "acc_z_V", "temp_x_V", "temp_y_V", "temp_z_V"]
 
 
-def read_temperature(path):
-    return _read_table(path, TEMP_COLUMNS, "a static record: the channels' volts")
+def read_temperature(path, rate_hz=10.0):
+    """(n x 7) ``TEMP_COLUMNS`` of a CSV, or of ``tgins simulate --sensors`` output (``sensors.npz``:
+    the raw accelerations back to volts, block means at ``rate_hz`` -- the fit needs no more)."""
+    if os.path.splitext(path)[1].lower() != ".npz":
+        return _read_table(path, TEMP_COLUMNS, "a static record: the channels' volts")
+    from mcu_twin.drivers import ads1282
+    names = ["t_s"] + [f"acc_{a}[g]" for a in "xyz"] + [f"temp_{a}[V]" for a in "xyz"]
+    try:
+        with np.load(path) as z:
+            if not all(n in z.files for n in names):
+                raise CalibrationError(f"{path}: not a 'tgins simulate --sensors' record with temperatures "
+                                       f"(needs {', '.join(names)})")
+            d = np.column_stack([np.asarray(z[n], dtype=float) for n in names])
+            rate = float(z["rate_hz"]) if "rate_hz" in z.files else 1.0 / float(np.median(np.diff(d[:, 0])))
+    except (OSError, ValueError) as e:
+        raise CalibrationError(f"{path}: not a readable .npz file ({type(e).__name__})")
+    d[:, 1:4] *= ads1282.V_PER_G
+    k = max(1, int(round(rate / rate_hz)))
+    m = (len(d) // k) * k
+    return d[:m].reshape(-1, k, 7).mean(axis=1)
 
 
 def fit_temperature(path):

@@ -15,3 +15,9 @@ def sensor_record(path, min_samples, error=ValueError):
     if n < min_samples:
         raise error(f"{path}: {n} inertial samples in the CAN log (not a JSD CAN log?)")
     return rec
+
+
+def is_can_csv(path):
+    """A CSV is python-can's log format (its header names ``arbitration_id``), not a table."""
+    with open(path, newline="") as f:
+        return "arbitration_id" in f.readline()

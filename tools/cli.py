@@ -77,6 +77,17 @@ def cmd_simulate(a):
     sc, duration = _scenario_args(a)           # bad input is told before the heavy imports
     from tools import simulate
     runtime = None if a.mcu_runtime == "none" else a.mcu_runtime
+    if a.sensors is not None:
+        if not 0.01 <= a.sensors <= 1000.0:
+            raise CliError("--sensors must be within 0.01..1000 Hz (the gyros send 1000 frames a second)")
+        if runtime or a.can_log or a.params or a.can_interface:
+            raise CliError("--sensors reads the sensors without the MCUs: not with --mcu-runtime, --can-log, --params "
+                           "or --can-interface")
+        out = _out_dir(a.out)
+        summary = simulate.run_sensors(sc, duration, a.seed, out, a.sensors, noise=not a.no_noise, progress=not a.quiet)
+        simulate.print_sensors_summary(summary, sys.stdout)
+        print(f"wrote {out}/sensors.npz, {out}/summary.json (tgins allan {out}/sensors.npz analyses it)")
+        return 0
     if a.can_log and runtime is None:
         runtime = "cpython"                     # CAN output needs the measurement unit
     if a.can_log:
@@ -223,10 +234,11 @@ def cmd_unit_config(a):
     base = a.base or DEFAULT_UNIT_CONFIG
     _unit_config(base)
     try:
-        d = unit_config.write(base, a.out, a.lat, a.lon, a.alt, date)
+        d = unit_config.write(base, a.out, a.lat, a.lon, a.alt, date, a.mag_cal)
     except ValueError as e:
         raise CliError(str(e))
-    print(f"declination {d['site']['declination_deg']:.4f} deg ({d['sources']['site.declination_deg']}); wrote {a.out}")
+    cal = "; the magnetometer's iron calibration of " + a.mag_cal if a.mag_cal else ""
+    print(f"declination {d['site']['declination_deg']:.4f} deg ({d['sources']['site.declination_deg']}){cal}; wrote {a.out}")
     return 0
 
 
@@ -414,6 +426,8 @@ def cmd_calibrate(a):
             return 0
         if a.lat is not None and not -90.0 <= a.lat <= 90.0:
             raise CliError("--lat must be within -90..90 deg")
+        if a.what == "mag":
+            return _calibrate_mag(a, calibrate)
         _input_file(a.data, "DATA")
         _out_dir(os.path.dirname(os.path.abspath(a.output)))
         r = calibrate.fit(a.what, a.data, a.lat, a.alt)
@@ -422,6 +436,30 @@ def cmd_calibrate(a):
     calibrate.write(r, a.output)
     calibrate.print_report(r, sys.stdout)
     print(f"wrote {a.output} (tgins simulate --params {a.output} loads it into the JSD twin)")
+    return 0
+
+
+def _calibrate_mag(a, calibrate):
+    if a.lon is not None and not -180.0 <= a.lon <= 360.0:
+        raise CliError("--lon must be within -180..360 deg")
+    if a.field_nT is not None and not 1000.0 <= a.field_nT <= 100000.0:
+        raise CliError("--field-nT must be within 1000..100000 nT (the Earth's field is 22 000-67 000 nT)")
+    date = None
+    if a.date is not None:
+        from tools import unit_config
+        try:
+            date = unit_config.parse_date(a.date)
+        except ValueError:
+            raise CliError(f"--date {a.date!r}: need YYYY-MM-DD")
+    _input_file(a.data, "DATA")
+    _out_dir(os.path.dirname(os.path.abspath(a.output)))
+    try:
+        r = calibrate.fit_mag(a.data, a.lat, a.lon, a.alt, date, a.field_nT)
+    except ValueError as e:              # CalibrationError, and WMM's "no model for that date"
+        raise CliError(str(e))
+    calibrate.write(r, a.output)
+    calibrate.print_mag_report(r, sys.stdout)
+    print(f"wrote {a.output} (tgins unit-config --mag-cal {a.output} puts it into a unit configuration)")
     return 0
 
 
@@ -447,6 +485,9 @@ def build_parser():
                    help="firmware parameters (SEM, temperature polynomials, FIR) replacing the thesis defaults")
     s.add_argument("--mcu-runtime", default="none", choices=["none", "cpython", "micropython"],
                    help="run the JSD firmware twin on the world (micropython: also replayed in a real MicroPython)")
+    s.add_argument("--sensors", type=float, default=None, metavar="HZ",
+                   help="only the inertial sensors, decoded at their outputs and averaged to HZ, into sensors.npz "
+                        "(no byte streams, no MCU, no truth.mat: long static records for tgins allan)")
     s.add_argument("--out", required=True, help="output directory")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.add_argument("--pure-python", action="store_true", help=_PURE_HELP)
@@ -497,6 +538,8 @@ def build_parser():
     u.add_argument("--alt", type=float, default=0.0, help="site height [m]")
     u.add_argument("--date", required=True, help="date of the drive, YYYY-MM-DD")
     u.add_argument("--base", default=None, metavar="UNIT.json", help="start from this configuration (default: the shipped one)")
+    u.add_argument("--mag-cal", default=None, metavar="PARAMS.json", help="the magnetometer's hard and soft iron "
+                                                                        "('tgins calibrate mag' result)")
     u.add_argument("--out", required=True, metavar="UNIT.json")
     u.set_defaults(func=cmd_unit_config)
     c = sub.add_parser("compile", help="compile the simulation's hot modules with Cython (same sources, ~1.4x faster)")
@@ -504,13 +547,19 @@ def build_parser():
     c.add_argument("--jobs", type=int, default=None, help="parallel compiler jobs (default: CPUs)")
     c.set_defaults(func=cmd_compile)
     ca = sub.add_parser("calibrate", help="the sensor error model from static positions; the positions from a run")
-    ca.add_argument("what", choices=["accel", "gyro", "temperature", "export"],
+    ca.add_argument("what", choices=["accel", "gyro", "temperature", "mag", "export"],
                     help="accel/gyro: the SEM from a positions CSV (x,y,z,n); temperature: F(tau) from a static "
-                         "record CSV; export: those CSVs from a JSD CAN log")
-    ca.add_argument("data", metavar="DATA", help="positions CSV (accel, gyro) or a JSD CAN log (export)")
-    ca.add_argument("-o", "--output", default=None, metavar="PARAMS.json", help="accel/gyro: the fitted parameters")
-    ca.add_argument("--lat", type=float, default=None, help="accel: site latitude [deg] for the local gravity (default: G = 1 g)")
-    ca.add_argument("--alt", type=float, default=0.0, help="accel: site height [m]")
+                         "record CSV; mag: hard and soft iron from a record turned through many orientations; "
+                         "export: the positions and temperature CSVs from a JSD CAN log")
+    ca.add_argument("data", metavar="DATA", help="positions CSV (accel, gyro), a JSD CAN log, .mat log or CSV (mag), "
+                                                 "a JSD CAN log (export)")
+    ca.add_argument("-o", "--output", default=None, metavar="PARAMS.json", help="the fitted parameters")
+    ca.add_argument("--lat", type=float, default=None, help="accel: site latitude [deg] for the local gravity (default: "
+                                                            "G = 1 g); mag: the site for the WMM field")
+    ca.add_argument("--lon", type=float, default=None, help="mag: site longitude [deg]")
+    ca.add_argument("--date", default=None, help="mag: date of the record, YYYY-MM-DD (the WMM epoch)")
+    ca.add_argument("--field-nT", type=float, default=None, help="mag: the field magnitude [nT] instead of WMM's")
+    ca.add_argument("--alt", type=float, default=0.0, help="accel, mag: site height [m]")
     ca.add_argument("--out", default=None, help="export: output directory (default out/calibration)")
     ca.add_argument("--threshold", type=float, default=0.5, metavar="DEG_S", help="export: static below this rate")
     ca.add_argument("--min-static", type=float, default=10.0, metavar="S", help="export: shortest static window [s]")

@@ -103,6 +103,17 @@ class LogError(ValueError):
     """A file that is not a log ``save_recording`` wrote (or MATLAB could read as one)."""
 
 
+def load_arrays(path, error=None):
+    """The arrays of a recording (``load_recording``), a ``LogError`` raised as ``error`` (a
+    ValueError subclass of the caller's, one line)."""
+    try:
+        return load_recording(path)[0]
+    except LogError as e:
+        if error is None:
+            raise
+        raise error(str(e))
+
+
 def load_recording(path):
     """``(arrays, meta)`` of a recording: arrays by announced field name, ``meta`` with ``units``
     (field -> unit), ``info``, ``status`` [(unit time [s], None before any data message; text)],

@@ -21,6 +21,8 @@ import json
 import os
 import time
 
+import numpy as np
+
 from hil.world import bringup
 from hil.world.streams import StreamSet
 from hil.world.truth import TruthRecorder
@@ -108,6 +110,37 @@ def run(scenario, duration_s, seed, out_dir, noise=True, progress=True, chunk_s=
     with open(os.path.join(out_dir, "summary.json"), "w") as f:
         json.dump(summary, f, indent=1)
     return summary
+
+
+def run_sensors(scenario, duration_s, seed, out_dir, rate_hz, noise=True, progress=True):
+    """The world's inertial sensors alone (``hil.rigs.sensor_tap``), averaged to ``rate_hz``, into
+    ``DIR/sensors.npz`` (``t_s``, the six channels, ``rate_hz``) and ``DIR/summary.json`` (with the
+    noise figures the world drew for this unit: the truth an Allan analysis is compared with)."""
+    from hil.rigs import sensor_tap
+    bar = Progress(duration_s, scenario.name + " sensors")
+    bar.enabled = progress
+    t0 = time.perf_counter()
+    tap, world = sensor_tap.record(scenario, duration_s, seed, rate_hz, noise, progress=bar.update)
+    wall = time.perf_counter() - t0
+    bar.close()
+    cols = tap.columns()
+    np.savez(os.path.join(out_dir, "sensors.npz"), rate_hz=np.float64(rate_hz), **cols)
+    summary = {"scenario": scenario.name, "duration_s": duration_s, "seed": seed, "noise": noise, "rate_hz": rate_hz,
+               "samples": int(len(cols["t_s"])), "wall_s": wall,
+               "realtime_factor": duration_s / wall if wall > 0 else float("inf"),
+               "gyro_bad_frames": tap.bad_frames, "gyro_rates_hz": [g.rate_hz for g in world.gyros],
+               "unit_truth": sensor_tap.unit_truth(world), "scenario_metadata": scenario.metadata()}
+    with open(os.path.join(out_dir, "summary.json"), "w") as f:
+        json.dump(summary, f, indent=1, default=list)
+    return summary
+
+
+def print_sensors_summary(s, stream):
+    stream.write("scenario %s  duration %.1f s  seed %d  noise %s: %d samples at %g Hz of the six inertial sensors "
+                 "and the three temperature channels\n" % (
+        s["scenario"], s["duration_s"], s["seed"], "on" if s["noise"] else "off", s["samples"], s["rate_hz"]))
+    stream.write("wall %.2f s  -> %.1fx real time; gyro frames dropped (checksum, valid bit): %s\n" % (
+        s["wall_s"], s["realtime_factor"], s["gyro_bad_frames"]))
 
 
 def print_summary(summary, stream):

@@ -391,13 +391,21 @@ def static():
 
 
 def tumble():
-    """Multi-position calibration: 60 static orientations of 30 s (30 gravity directions x 2 headings, |pitch| <= 70 deg)."""
+    """Multi-position calibration, the thesis' 160 positions (SPEC 4.2): static orientations of 30 s
+    joined by 5 s rotations.  The first 60 (30 gravity directions x 2 headings, |pitch| <= 70 deg)
+    already determine the SEM -- a shorter ``--duration`` keeps a prefix of them; the other 100
+    (4 more headings, other pitches and rolls) fill in the sphere, for the gravity and the
+    magnetic field directions alike (``tgins calibrate mag``)."""
     segs = [Segment("static", 30.0)]
-    for yaw in (0.0, 120.0):
-        for pitch in (-70.0, -35.0, 0.0, 35.0, 70.0):
-            for roll in (0.0, 60.0, 120.0, 180.0, 240.0, 300.0):
-                r = roll if roll <= 180.0 else roll - 360.0
-                segs += [Segment("rotate", 5.0, roll=r, pitch=pitch, yaw=yaw), Segment("static", 30.0)]
+
+    def add(yaws, pitches, rolls):
+        for yaw in yaws:
+            for pitch in pitches:
+                for roll in rolls:
+                    r = roll if roll <= 180.0 else roll - 360.0
+                    segs.extend([Segment("rotate", 5.0, roll=r, pitch=pitch, yaw=yaw), Segment("static", 30.0)])
+    add((0.0, 120.0), (-70.0, -35.0, 0.0, 35.0, 70.0), (0.0, 60.0, 120.0, 180.0, 240.0, 300.0))
+    add((60.0, 180.0, 300.0, 240.0), (-60.0, -25.0, 10.0, 45.0, 65.0), (36.0, 108.0, 180.0, 252.0, 324.0))
     s = Scenario("tumble", segs)
     s.default_duration_s = sum(x.T for x in segs)
     return s

@@ -66,7 +66,7 @@ class ErrorProcess:
     """
 
     def __init__(self, rng, dt, N=0.0, B=0.0, K=0.0, bias=0.0, flicker_tau=(1.0, 2e4)):
-        self.dt, self.N, self.K, self.bias = dt, N, K, bias
+        self.dt, self.N, self.B, self.K, self.bias = dt, N, B, K, bias
         bank = flicker_bank(B, *flicker_tau)
         # one child stream per component: sample(n1) then sample(n2) draws exactly what
         # sample(n1 + n2) draws, so the realisation does not depend on how a run is chunked

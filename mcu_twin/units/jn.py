@@ -36,6 +36,7 @@ from mcu_twin.nav.aiding.zupt import ZuptAiding
 from mcu_twin.nav.align import Align
 from mcu_twin.nav.cf import ComplementaryFilter
 from mcu_twin.nav.ekf import Ekf, EkfParams
+from mcu_twin.nav.mag_cal import MagCalibration
 from mcu_twin.nav.output import NavOutput
 from mcu_twin.uptime import Uptime
 
@@ -70,6 +71,7 @@ class Jn:
         self.data = JsdData()
         self.gps = GpsAiding(config)
         self.mag = MagAiding(config)
+        self.mag_cal = MagCalibration(config)
         self.zupt = ZuptAiding(config)
         self.nhc = NhcAiding(config)
         self.align = Align(config.get("gyro", "turn_on_bias_deg_h") / 3600.0, 0.0)
@@ -129,7 +131,7 @@ class Jn:
             self.host.send_status(self.start_status if self.state == ST_RUN else sf.STATUS_INIT)
             st = self.state
         if st == ST_INIT:
-            self.align.add(d.acc, d.gyr, d.mag if d.have_mag else None)
+            self.align.add(d.acc, d.gyr, self.mag_cal.correct(d.mag) if d.have_mag else None)
             self.gps.add_initial(d)
             if t - self.init_t0 >= self.init_s:
                 self._start_filter(t)
@@ -145,7 +147,7 @@ class Jn:
                     f.temperature(i, d.temp_c[i])
             d.temp_new = 0
         self.gps.fuse(f, d, t, w)
-        self.mag.fuse(f, d, t)
+        self.mag.fuse(f, d, t, self.mag_cal)
         self.zupt.fuse(f, self.gps, d, t, w)
         if not self.zupt.standing:
             self.nhc.fuse(f, w)

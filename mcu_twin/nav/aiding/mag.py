@@ -36,14 +36,16 @@ class MagAiding:
     def rebase(self, shift_s):
         self.t -= shift_s
 
-    def fuse(self, nav, d, t):
-        """Take a sample of ``d`` (``link.jsd_data.JsdData``) and fuse it once ``nav``'s time (now
-        ``t``) has reached its epoch."""
+    def fuse(self, nav, d, t, cal):
+        """Take a sample of ``d`` (``link.jsd_data.JsdData``), corrected by ``cal``
+        (``nav.mag_cal.MagCalibration``), and fuse it once ``nav``'s time (now ``t``) has reached
+        its epoch."""
         if d.have_mag and d.mag_count >= EVERY and not self.pending:
             d.mag_count = 0
             self.pending = True
             self.t = t + IMU_DELAY_S - d.age_s(d.mag_rx_us) - self.latency
-            self.m = (d.mag[0], d.mag[1], d.mag[2])
+            m = cal.correct(d.mag)
+            self.m = (m[0], m[1], m[2])
         e = None
         if self.pending and not self.shown and nav.nav.t >= self.t:
             self.shown = True                       # the output's heading at the sample's epoch
