@@ -21,7 +21,7 @@ def test_byte_layout_by_hand():
     cf.pack_time(buf, 123456789012)
     assert bytes(buf) == (123456789012).to_bytes(8, "little")
     cf.pack_f64(buf, 50.087123456789)
-    assert cf.unpack(cf.ID_LAT_F64, buf) == (50.087123456789,)          # lossless
+    assert cf.unpack(cf.ID_LAT_F64, buf) == (50.087123456789, 0.0)     # lossless (hi, lo: lo 0 in double)
 
 
 def test_round_trip_through_a_python_can_virtual_bus():

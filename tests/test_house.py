@@ -24,7 +24,7 @@ THIRD_PARTY = {
     "hil": (),
     "hil/world": ("numpy", "scipy"),
     "hil/rigs": ("numpy", "can"),
-    "hil/replay": ("numpy", "mpy_cross"),
+    "hil/replay": ("numpy", "mpy_cross", "mpremote", "uctypes"),   # uctypes: MicroPython's (hil/replay/mpy/m4_main.py)
     "estimator": ("numpy", "scipy", "gtsam"),
     "mavlink_out": ("pymavlink",),
     "tools": None,                       # anything

@@ -312,12 +312,12 @@ def test_the_filter_learns_the_receivers_latency_from_motion():
     f = rig.jn.filter
     prior = f.gps_latency
     receipts = []
-    update = f.update_gps
+    update = f.update_gps_deg
 
     def spy(t_fix, *a, **k):                     # the receipt time the aiding worked t_fix out from
         receipts.append(t_fix + f.gps_latency + rig.jn.epoch_ms / 1000.0)
         return update(t_fix, *a, **k)
-    f.update_gps = spy
+    f.update_gps_deg = spy
     rig.run(400.0)
     rig.close()
     epochs = np.array([e[0] for e in rig.world.gps_model.log])

@@ -15,19 +15,23 @@ exactly 1077538's.  Then, on purpose: the GPS latency became error state 21 (the
 (the world's other draws unchanged), the accelerometers' thermal residual walks with their measured
 temperature, and the world's vibration lines wander in frequency (constant integer-Hz lines
 phase-locked with the JSD's 1 Hz temperature reading), the receiver's accuracy is drawn per unit, and
-the aiding fuses at the covariance steps: this run's horizontal RMSE 0.950 -> 1.052 m."""
+the aiding fuses at the covariance steps: this run's horizontal RMSE 0.950 -> 1.052 m.  Issue 17
+(the float32 board): the JN's latitude/longitude became two-floats in degrees (mcu_twin/twofloat.py)
+and its starting fix the mean of differences from the first fix -- the same numerics on CPython,
+so the float32 output bits moved (this run's horizontal RMSE 1.05225583 -> 1.05225588 m, the
+counts unchanged); the measurement unit's CAN output is as it was."""
 import hashlib
 import json
 
 from tools import cli
 
 # tgins demo --duration 100 --no-plots (seed 1, two processes)
-DEMO_CAPTURE = "dfcc8e59151b4bd109a9e384ed2fbffb81f67901f5130e02dea7712820b0e5d0"
-DEMO_UART = "8fc689dac45eaf1da95dc98472d67d9c563c62785c7dd299a8649b0bf6ad0478"
+DEMO_CAPTURE = "bf8990779a6c605eed3d95f15512dd448a622602f52724bf86b56b7e1198dc93"
+DEMO_UART = "3a8d6d343570862ecb91c5122ab661fd57ac887731f805dc8b701463b174e3ab"
 DEMO_REPORT = {
-    "pos_h_rmse_m": 1.0522558265053852, "pos_v_rmse_m": 1.8527254263149497, "vel_rmse_mps": 0.024337388587370116,
-    "roll_rmse_deg": 0.052426894030964476, "pitch_rmse_deg": 0.024645856593649432,
-    "yaw_rmse_deg": 0.12621435725879407, "pos_h_max_m": 1.2574188718779864, "nees_in_bounds_frac": 1.0,
+    "pos_h_rmse_m": 1.0522558753731823, "pos_v_rmse_m": 1.8527253940221662, "vel_rmse_mps": 0.024337381074384507,
+    "roll_rmse_deg": 0.052426896121794506, "pitch_rmse_deg": 0.024645849607412406,
+    "yaw_rmse_deg": 0.12621438878769922, "pos_h_max_m": 1.2574189733031778, "nees_in_bounds_frac": 1.0,
     "data_messages": 3946, "gps_updates": 197, "heading_updates": 394, "speed_updates": 187, "zupt_updates": 0,
     "nhc_updates": 370, "rejected_updates": 0, "decoder_bad": 0, "capture_bytes": 576658,
     "status_messages": ["Waiting for data of sensors", "Start init 60 second", "EKF start"]}

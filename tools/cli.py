@@ -105,6 +105,7 @@ def cmd_simulate(a):
         except ValueError as e:
             raise CliError(str(e))
         runtime = runtime or "cpython"
+    _m4_ready(runtime)
     bus = None
     if a.can_interface:
         import can
@@ -169,9 +170,24 @@ def _mavlink_summary(pub):
               f"{pub.inbound_bad} malformed dropped")
 
 
+def _m4_ready(runtime):
+    """For ``--mcu-runtime m4-float32``: the QEMU board's firmware (built now if need be) before the
+    run, so that a missing package is told in one line before minutes of simulation."""
+    if runtime != "m4-float32":
+        return
+    from hil.replay import qemu
+    try:
+        qemu.firmware()
+        qemu.romfs()
+    except (qemu.M4Unavailable, ImportError) as e:
+        raise CliError(str(e) if not isinstance(e, ImportError) else f"--mcu-runtime m4-float32 needs {e.name} "
+                       f"(pip install mpremote mpy-cross)")
+
+
 def cmd_demo(a):
     sc, duration = _scenario_args(a)           # bad input is told before the heavy imports
     cfg = _unit_config(a.unit_config, a.scenario)
+    _m4_ready(a.mcu_runtime)
     out = _out_dir(a.out)
     pub = _publisher(a)
     from tools import demo
@@ -483,8 +499,9 @@ def build_parser():
     s.add_argument("--can-channel", default="tgins", metavar="CH", help="channel for --can-interface")
     s.add_argument("--params", action="append", metavar="PARAMS.json",
                    help="firmware parameters (SEM, temperature polynomials, FIR) replacing the thesis defaults")
-    s.add_argument("--mcu-runtime", default="none", choices=["none", "cpython", "micropython"],
-                   help="run the JSD firmware twin on the world (micropython: also replayed in a real MicroPython)")
+    s.add_argument("--mcu-runtime", default="none", choices=["none", "cpython", "micropython", "m4-float32"],
+                   help="run the JSD firmware twin on the world (micropython: also replayed in a real MicroPython; "
+                        "m4-float32: in the float32 Cortex-M4F MicroPython in QEMU, with its budgets)")
     s.add_argument("--sensors", type=float, default=None, metavar="HZ",
                    help="only the inertial sensors, decoded at their outputs and averaged to HZ, into sensors.npz "
                         "(no byte streams, no MCU, no truth.mat: long static records for tgins allan)")
@@ -498,8 +515,9 @@ def build_parser():
     d.add_argument("--seed", type=int, default=1)
     d.add_argument("--out", default="out/demo", help="output directory (default out/demo)")
     d.add_argument("--mode", default="ekf", choices=["ekf", "cf"], help="navigation filter (cf: complementary)")
-    d.add_argument("--mcu-runtime", default="cpython", choices=["cpython", "micropython"],
-                   help="micropython: also run both units in a real MicroPython and compare")
+    d.add_argument("--mcu-runtime", default="cpython", choices=["cpython", "micropython", "m4-float32"],
+                   help="micropython: also run both units in a real MicroPython (WebAssembly, double) and compare; "
+                        "m4-float32: in the float32 Cortex-M4F MicroPython in QEMU, compared, with the handlers' budgets")
     d.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario parameter (JSON value)")
     _mavlink_args(d)
     d.add_argument("--processes", type=int, default=2, choices=[1, 2],

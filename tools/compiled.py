@@ -43,7 +43,7 @@ HOT_MODULES = (
     "mcu_twin.nav.earth", "mcu_twin.nav.attitude", "mcu_twin.nav.align", "mcu_twin.nav.mechanisation",
     "mcu_twin.nav.covariance", "mcu_twin.nav.ekf", "mcu_twin.nav.cf", "mcu_twin.nav.output",
     "mcu_twin.nav.aiding.gps", "mcu_twin.nav.aiding.mag", "mcu_twin.nav.aiding.zupt", "mcu_twin.nav.aiding.nhc",
-    "mcu_twin.nav.measurements", "mcu_twin.nav.process_noise", "mcu_twin.nav.mag_cal",
+    "mcu_twin.nav.measurements", "mcu_twin.nav.process_noise", "mcu_twin.nav.mag_cal", "mcu_twin.twofloat",
     "mcu_twin.units.jsd", "mcu_twin.units.jn",
 )
 

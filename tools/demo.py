@@ -41,7 +41,7 @@ def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runt
     ``mavlink_out.publisher.Publisher`` fed with the decoded stream (its clock: simulated time)."""
     cap = os.path.join(out_dir, "capture.bin")
     jn_kw = {"layout": "extended", "mode": mode}
-    mpy = mcu_runtime == "micropython"
+    mpy = mcu_runtime in ("micropython", "m4-float32")
     rig = SystemRig(scenario, seed, jn_kwargs=jn_kw, jsd_kwargs={"keep_can": False}, record_hal=mpy,
                     parallel=(processes > 1 and not mpy), unit_config=unit_config,
                     can_log=os.path.join(out_dir, CAN_LOG))
@@ -88,7 +88,13 @@ def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runt
                 "rejected_updates": c["rejected_updates"], "rejected_by_source": c["rejected_by_source"],
                 "decoder_bad": rec.decoder.bad, "capture_bytes": os.path.getsize(cap),
                 "log": os.path.basename(log_path)})
-    if mcu_runtime == "micropython":
+    if mcu_runtime == "m4-float32":
+        from hil.replay import jn as mpy_jn, jsd as mpy_jsd
+        t1 = time.perf_counter()
+        a = mpy_jsd.replay(rig.jsd, os.path.join(out_dir, "jsd_hal_events.bin"), runtime=mcu_runtime)
+        b = mpy_jn.replay_jn(rig, os.path.join(out_dir, "jn_hal_events.bin"), unit_kwargs=jn_kw, runtime=mcu_runtime)
+        rep["m4_float32"] = {"jsd": a, "jn": b, "wall_s": time.perf_counter() - t1}
+    elif mcu_runtime == "micropython":
         from hil.replay import jn as mpy_jn, jsd as mpy_jsd
         t1 = time.perf_counter()
         a = mpy_jsd.replay(rig.jsd, os.path.join(out_dir, "jsd_hal_events.bin"))
@@ -134,6 +140,17 @@ def print_summary(rep, stream):
         rep["data_messages"], rep["gps_updates"], rep["speed_updates"], rep["heading_updates"], rep["zupt_updates"],
         rep["nhc_updates"],
         rep["rejected_updates"], ", ".join("%s %d" % kv for kv in rep["rejected_by_source"].items())))
+    m4 = rep.get("m4_float32")
+    if m4:
+        from tools.simulate import print_budget
+        a, b = m4["jsd"], m4["jn"]
+        stream.write("float32 Cortex-M4F (QEMU): JSD %d/%d CAN frames identical, max difference %.3g; JN %d/%d messages "
+                     "identical, positions up to %.3f m apart (%.1f s)\n" % (
+                         a["identical_frames"], a["can_frames"], a["max_abs_diff"], b["identical_messages"],
+                         b["messages"], b["pos_diff_m"], m4["wall_s"]))
+        for name, r in (("JSD", a), ("JN", b)):
+            stream.write(" %s on the board:\n" % name)
+            print_budget(r["budget"], stream)
     m = rep.get("micropython")
     if m:
         stream.write("MicroPython: JSD %d/%d CAN frames identical; JN %d/%d messages identical, all within float32 "

@@ -31,6 +31,7 @@ from mcu_twin.drivers import ads1282, dsp3100
 from tools.progress import Progress
 
 WORLD_CHUNK_S = 10.0       # [s] the world alone: its chunk
+REPLAYED = ("micropython", "m4-float32")   # runtimes that replay the JSD's port traffic after the CPython run
 
 
 def run(scenario, duration_s, seed, out_dir, noise=True, progress=True, chunk_s=None,
@@ -46,7 +47,7 @@ def run(scenario, duration_s, seed, out_dir, noise=True, progress=True, chunk_s=
     if mcu_runtime:
         from hil.rigs.jsd import JsdRig
         rig = JsdRig(scenario, seed, noise=noise, can_log=can_log, can_bus=can_bus, unit_kwargs=unit_kwargs,
-                     record_hal=(mcu_runtime == "micropython"), keep_can=False)
+                     record_hal=(mcu_runtime in REPLAYED), keep_can=False)
         world = rig.world
     else:
         world = World(scenario, seed, noise=noise, gyro_mode="record")
@@ -91,11 +92,12 @@ def run(scenario, duration_s, seed, out_dir, noise=True, progress=True, chunk_s=
                "gyro_bad_checksum": [g.bad_checksum for g in u.gyro], "can_errors": u.tx.errors,
                "mag_state": u.mag.state if u.mag else None, "gps_baud_found": u.gps.baud_found if u.gps else None,
                "can_log": can_log}
-        if mcu_runtime == "micropython":
+        if mcu_runtime in REPLAYED:
             from hil.replay import jsd as mpy_jsd
             t1 = time.perf_counter()
-            res = mpy_jsd.replay(rig, os.path.join(out_dir, "jsd_hal_events.bin"), unit_kwargs=unit_kwargs)
-            jsd["micropython"] = dict(res, wall_s=time.perf_counter() - t1)
+            res = mpy_jsd.replay(rig, os.path.join(out_dir, "jsd_hal_events.bin"), unit_kwargs=unit_kwargs,
+                                 runtime=mcu_runtime)
+            jsd["micropython"] = dict(res, wall_s=time.perf_counter() - t1, runtime=mcu_runtime)
     info = streams.close()
     truth.save(os.path.join(out_dir, "truth.mat"),
                {"scenario": scenario.metadata_json(), "seed": seed, "noise": int(noise)})
@@ -143,6 +145,23 @@ def print_sensors_summary(s, stream):
         s["wall_s"], s["realtime_factor"], s["gyro_bad_frames"]))
 
 
+TAG_NAMES = {"V": "main-loop pass", "T": "timer interrupt", "R": "UART rx interrupt", "D": "ADC DRDY interrupt",
+             "K": "CAN rx interrupt"}
+
+
+def print_budget(b, stream):
+    """The QEMU board's handler costs [thousand instructions] and heap use (issue 17)."""
+    stream.write("  %-20s %9s %12s %11s %14s %10s\n" % ("handler", "calls", "mean kinsn", "max kinsn", "alloc B/call",
+                                                         "alloc max"))
+    for tag, h in sorted(b["handlers"].items()):
+        stream.write("  %-20s %9d %12.1f %11d %14.1f %10d\n" % (TAG_NAMES.get(tag, tag), h["calls"], h["mean_kinsn"],
+                                                                h["max_kinsn"], h["alloc_bytes_per_call"],
+                                                                h["alloc_max_bytes"]))
+    hp = b["heap"]
+    stream.write("  heap: %d B in use after boot, %d after setup, %d at the end, of %d\n" % (
+        hp["boot_bytes"], hp["after_setup_bytes"], hp["at_end_bytes"], hp["heap_bytes"]))
+
+
 def print_summary(summary, stream):
     s = summary
     stream.write("scenario %s  duration %.1f s  seed %d  noise %s\n" % (
@@ -163,6 +182,9 @@ def print_summary(summary, stream):
             stream.write("CAN log: %s\n" % j["can_log"])
         m = j.get("micropython")
         if m:
-            stream.write("MicroPython replay: %d events, %d CAN frames, max float difference %.3g, "
-                         "%.1f s wall (%.2fx real time)\n" % (m["events"], m["can_frames"], m["max_abs_diff"],
-                                                             m["wall_s"], s["duration_s"] / m["wall_s"]))
+            stream.write("MicroPython replay (%s): %d events, %d CAN frames (%d identical), max float difference %.3g "
+                         "(%.1f float32 ulps), %.1f s wall (%.2fx real time)\n" % (
+                             m.get("runtime", "micropython"), m["events"], m["can_frames"], m["identical_frames"],
+                             m["max_abs_diff"], m["max_ulps"], m["wall_s"], s["duration_s"] / m["wall_s"]))
+            if m.get("budget"):
+                print_budget(m["budget"], stream)

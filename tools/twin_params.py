@@ -15,7 +15,7 @@ one line saying what is wrong.
 """
 import json
 
-from mcu_twin.dsp import fir
+from mcu_twin.dsp import fir, tempcomp
 
 
 def _sem(d, name):
@@ -55,13 +55,16 @@ def load(path):
         kw["sem_gyro"] = _sem(d["gyro"], "gyro")
     if "temperature" in d:
         t = d["temperature"]
+        poly = tempcomp.THESIS_POLY
         if "poly" in t:
             poly = t["poly"]
             if len(poly) != 3 or any(len(p) != 5 for p in poly):
                 raise ValueError("temperature.poly: three polynomials of 5 coefficients (highest power first)")
-            kw["temp_poly"] = tuple(tuple(float(c) for c in p) for p in poly)
-        if "tau_ref_v" in t:
-            kw["tau_ref"] = float(t["tau_ref_v"])
+            poly = tuple(tuple(float(c) for c in p) for p in poly)
+        tau_ref = float(t["tau_ref_v"]) if "tau_ref_v" in t else tempcomp.TAU_REF_DEFAULT
+        # re-expanded here, in double: the unit takes the expansion (mcu_twin.dsp.tempcomp)
+        kw["temp_d"] = tuple(tempcomp.reexpand(p, tau_ref) for p in poly)
+        kw["tau_ref"] = tau_ref
     if "fir" in d:
         if d["fir"] not in fir.DESIGNS:
             raise ValueError(f"fir: one of {', '.join(fir.DESIGNS)}")

@@ -61,6 +61,8 @@ class NmeaParser:
         self.utc_s = 0.0
         self.lat_deg = 0.0
         self.lon_deg = 0.0
+        self.lat_lo = 0.0               # [deg] what a float32 lat_deg cannot hold (mcu_twin.twofloat)
+        self.lon_lo = 0.0
         self.alt_msl_m = 0.0
         self.geoid_sep_m = 0.0
         self.quality = 0
@@ -190,6 +192,8 @@ class NmeaParser:
         self.utc_hhmmss, self.utc_s = t, s
         self.lat_deg = lat
         self.lon_deg = lon
+        self.lat_lo = f.lat_lo
+        self.lon_lo = f.lon_lo
         self.alt_msl_m = alt
         self.geoid_sep_m = sep
         self.quality = q
@@ -214,6 +218,8 @@ class NmeaParser:
         self.utc_hhmmss, self.utc_s = t, s
         self.lat_deg = lat
         self.lon_deg = lon
+        self.lat_lo = f.lat_lo
+        self.lon_lo = f.lon_lo
         self.rmc_valid = True
         self.speed_mps = spd
         self.course_ok = crs_ok
@@ -247,6 +253,8 @@ class NmeaParser:
         self.utc_hhmmss, self.utc_s = t, s
         self.lat_deg = lat
         self.lon_deg = lon
+        self.lat_lo = f.lat_lo
+        self.lon_lo = f.lon_lo
         self.new |= NEW_GLL
         return True
 

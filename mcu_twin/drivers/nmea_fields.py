@@ -5,9 +5,11 @@ take field ``k`` as a number or an angle (``ddmm.mmmm`` + hemisphere, thesis eq.
 degrees + minutes / 60 in double); ``type_is`` reads the sentence type before any split.  A field that does not parse clears ``ok``
 (the sentence is then malformed) and reads as 0.
 """
+import math
 from array import array
 
 from mcu_twin.compat import const
+from mcu_twin.twofloat import FLOAT32
 
 NMEA_MAX = const(96)          # NMEA 0183 allows 82; u-blox high-precision modes a little more
 MAX_FIELDS = const(24)
@@ -21,6 +23,7 @@ class NmeaFields:
         self.fe = array("H", [0] * MAX_FIELDS)     # field end offsets
         self.nf = 0
         self.ok = True
+        self.lo = self.lat_lo = self.lon_lo = 0.0  # [deg] what a float32 angle cannot hold (twofloat)
 
     def split(self):
         """Field offsets of the body; False when it has more than ``MAX_FIELDS`` fields."""
@@ -100,11 +103,18 @@ class NmeaFields:
         return default if self.fs[k] == self.fe[k] else self.num(k)
 
     def position(self, k):
-        """(lat, lon) [deg] from the four fields lat, N/S, lon, E/W starting at field k."""
-        return self.angle(k, 2, k + 1, 0x53), self.angle(k + 2, 3, k + 3, 0x57)   # 'S', 'W'
+        """(lat, lon) [deg] from the four fields lat, N/S, lon, E/W starting at field k; on a float32
+        board what they cannot hold goes to ``lat_lo``, ``lon_lo`` (0 on a host)."""
+        lat = self.angle(k, 2, k + 1, 0x53)      # 'S'
+        self.lat_lo = self.lo
+        lon = self.angle(k + 2, 3, k + 3, 0x57)  # 'W'
+        self.lon_lo = self.lo
+        return lat, lon
 
     def angle(self, k, deg_digits, hemi_k, neg_char):
-        """ddmm.mmmm (or dddmm.mmmm) + hemisphere -> signed degrees, in double."""
+        """ddmm.mmmm (or dddmm.mmmm) + hemisphere -> signed degrees, in double (on a float32 board
+        the remainder in ``lo``)."""
+        self.lo = 0.0
         s = self.fs[k]
         e = self.fe[k]
         buf = self.buf
@@ -122,7 +132,34 @@ class NmeaFields:
         if minutes >= 60.0:
             self.ok = False
         v = d + minutes / 60.0
+        self.lo = self._angle_lo(s + deg_digits, e, d, v) if FLOAT32 and self.ok else 0.0
         if self.fe[hemi_k] - self.fs[hemi_k] != 1:
             self.ok = False
             return 0.0
-        return -v if buf[self.fs[hemi_k]] == neg_char else v
+        if buf[self.fs[hemi_k]] == neg_char:
+            self.lo = -self.lo
+            return -v
+        return v
+
+    def _angle_lo(self, s, e, d, v):
+        """On a float32 board: (d + mm.mmmm / 60) - v exactly enough, by integers (v's error)."""
+        buf = self.buf
+        m = 0
+        scale = 1
+        dot = False
+        for i in range(s, e):
+            c = buf[i]
+            if c == 0x2E:
+                dot = True
+            else:
+                m = m * 10 + (c - 0x30)
+                if dot:
+                    scale *= 10
+        g = v - d                                  # exact: v and d are within a factor of 2 (or d = 0)
+        if g == 0.0:
+            return m / (60.0 * scale)
+        f, ex = math.frexp(g)
+        mg = int(f * 16777216.0)                   # g = mg 2^(ex - 24)
+        sh = 24 - ex                               # > 0: g < 1
+        num = (m << sh) - mg * 60 * scale
+        return num / (60.0 * scale) / (1 << sh) if sh < 60 else 0.0

@@ -18,11 +18,22 @@ THESIS_POLY = (
 )
 TAU_REF_DEFAULT = 0.313   # [V] temperature-channel voltage at 40 degC (313.15 K * 1 mV/K)
 
+# reexpand(THESIS_POLY[i], TAU_REF_DEFAULT), computed in double on a host and written out: a board
+# computes in float32, where the expansion's cancellation (terms ~1e4 summing to ~1) costs up to
+# 13 ug on y over a warm-up (measured in the float32 Cortex-M4F build, issue 17) -- so the firmware
+# takes re-expanded coefficients, never expands on the chip (a test keeps these equal to the expansion)
+THESIS_D = (
+    (-1098.0, 26.304000000000087, 1.0192279999999982, 0.02951457599999685),
+    (-8884.0, 487.23199999999997, -8.349575999998706, -1.1141881919998013),
+    (-4831.0, 271.58799999999974, -3.249434000000292, 0.18736477200002355),
+)
+
 
 def reexpand(poly, tau_ref):
     """Coefficients (d4, d3, d2, d1) of F(tau_ref + x) - F(tau_ref), highest first.
 
-    Taylor expansion in double: d_k = F^(k)(tau_ref) / k!.
+    Taylor expansion in double: d_k = F^(k)(tau_ref) / k! -- a host's job (``THESIS_D``, the
+    parameters files of ``tools/twin_params``): in float32 it loses ~1e-5 V.
     """
     n = len(poly) - 1
     # coefficients lowest first

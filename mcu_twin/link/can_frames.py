@@ -10,6 +10,7 @@ magnetic field [mGauss], run time [ms].
 """
 import struct
 
+from mcu_twin import twofloat
 from mcu_twin.compat import const
 
 BITRATE = 1000000
@@ -81,9 +82,10 @@ def pack_time(buf, ms):
     struct.pack_into("<Q", buf, 0, ms)
 
 
-def pack_f64(buf, value):
-    """One float64 into ``buf[0:8]``."""
-    struct.pack_into("<d", buf, 0, value)
+def pack_f64(buf, value, lo=0.0):
+    """One float64 into ``buf[0:8]``: ``value`` + ``lo`` (a two-float on a float32 board,
+    ``mcu_twin.twofloat``)."""
+    twofloat.pack_f64(buf, 0, value, lo)
 
 
 def unpack(can_id, data):
@@ -96,5 +98,5 @@ def unpack(can_id, data):
     if layout == "slow":
         return (data[1], struct.unpack_from("<f", data, 4)[0])
     if layout == "d":
-        return struct.unpack_from("<d", data, 0)
+        return twofloat.unpack_f64(data, 0)      # (hi, lo): lo is 0 where floats are double
     return struct.unpack_from("<Q", data, 0)

@@ -31,6 +31,7 @@ class JsdCanTx:
         self.slow_pending = 0
         self.lat = 0.0                 # [deg] double: the lossless frames
         self.lon = 0.0
+        self.lat_lo = self.lon_lo = 0.0     # [deg] their two-float remainders on a float32 board
         self.f64_pending = False
         self.ok = True
         self.errors = 0
@@ -65,8 +66,9 @@ class JsdCanTx:
         self.slow_val[k] = value
         self.slow_pending |= 1 << k
 
-    def gps_fix(self, utc_hhmmss, lat_deg, lon_deg, h_m):
-        """A new GPS fix: time (hhmmss.ss), latitude, longitude [deg], ellipsoidal height [m]."""
+    def gps_fix(self, utc_hhmmss, lat_deg, lon_deg, h_m, lat_lo=0.0, lon_lo=0.0):
+        """A new GPS fix: time (hhmmss.ss), latitude, longitude [deg] (+ what a float32 board could
+        not hold of them, ``lat_lo``/``lon_lo``), ellipsoidal height [m]."""
         sv = self.slow_val
         sv[3] = utc_hhmmss
         sv[4] = lat_deg
@@ -74,6 +76,8 @@ class JsdCanTx:
         sv[6] = h_m
         self.lat = lat_deg
         self.lon = lon_deg
+        self.lat_lo = lat_lo
+        self.lon_lo = lon_lo
         self.f64_pending = True
         self.slow_pending |= _S_FIX
 
@@ -127,8 +131,8 @@ class JsdCanTx:
             cf.pack_ff(f, mag[2], mag[2])
             self._send(cf.ID_MAG_ZZ)
         if self.f64_pending:
-            cf.pack_f64(f, self.lat)
+            cf.pack_f64(f, self.lat, self.lat_lo)
             self._send(cf.ID_LAT_F64)
-            cf.pack_f64(f, self.lon)
+            cf.pack_f64(f, self.lon, self.lon_lo)
             if self._send(cf.ID_LON_F64):
                 self.f64_pending = False

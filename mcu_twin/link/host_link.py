@@ -46,8 +46,9 @@ class HostLink:
         self.ports[0].write(self.info[0])
         self.ports[1].write(self.info[1])
 
-    def send_data(self, values):
-        """One data message: the thesis fields of ``values`` on the UART, the VCP layout's on the VCP."""
+    def send_data(self, values, lo=None):
+        """One data message: the thesis fields of ``values`` on the UART, the VCP layout's on the VCP
+        (``lo``: the two-float low parts of its float64 fields, a float32 board)."""
         self.ports[0].write(self.enc[0].encode(values[:THESIS_N]))
-        self.ports[1].write(self.enc[1].encode(values if self.vcp_all else values[:THESIS_N]))
+        self.ports[1].write(self.enc[1].encode(values if self.vcp_all else values[:THESIS_N], lo))
         self.messages_sent += 1

@@ -49,11 +49,13 @@ class JsdData:
         self.mag_rx_us = 0
         self.mag_count = 0              # magnetometer samples since the aiding last took one
         self.gps_lat = self.gps_lon = None     # [deg] of the last complete fix
+        self.gps_lat_lo = self.gps_lon_lo = 0.0   # [deg] their two-float remainders (a float32 board)
         self.gps_alt = 0.0              # [m] ellipsoidal
         self.gps_time = 0.0             # hhmmss.ss
         self.gps_new = False            # a complete fix not yet served
         self.gps_rx_us = 0
         self.fix = [0.0, 0.0, 0.0, 0.0]         # the fix being assembled: time, lat, lon, alt
+        self.fix_lo = [0.0, 0.0, 0.0, 0.0]      # ... the two-float remainders of its lossless lat/lon
         self.fix_parts = 0
         self.fix_lossless = False       # its latitude/longitude came as float64
         self.fix_rx_us = 0
@@ -89,9 +91,9 @@ class JsdData:
             self.mag_rx_us = self.now_us
             self.mag_count += 1
         elif can_id == cf.ID_LAT_F64:
-            self._fix_part(FIX_LAT, 1, v[0], True)
+            self._fix_part(FIX_LAT, 1, v[0], True, v[1])
         elif can_id == cf.ID_LON_F64:
-            self._fix_part(FIX_LON, 2, v[0], True)
+            self._fix_part(FIX_LON, 2, v[0], True, v[1])
         elif can_id == cf.ID_SLOW:
             t = v[0]
             if t == cf.SLOW_GPS_TIME:
@@ -113,12 +115,13 @@ class JsdData:
                 self.temp_c[i] = v[1]
                 self.temp_new |= 1 << i
 
-    def _fix_part(self, bit, k, value, lossless):
+    def _fix_part(self, bit, k, value, lossless, lo=0.0):
         if self.fix_parts & bit:                   # this fix already has it: a new fix began
             self.fixes_dropped += 1
             self.fix_parts = 0
             self.fix_lossless = False
         self.fix[k] = value
+        self.fix_lo[k] = lo
         self.fix_parts |= bit
         if lossless:
             self.fix_lossless = True
@@ -127,6 +130,7 @@ class JsdData:
         if self.fix_parts == FIX_ALL:
             f = self.fix
             self.gps_time, self.gps_lat, self.gps_lon, self.gps_alt = f[0], f[1], f[2], f[3]
+            self.gps_lat_lo, self.gps_lon_lo = self.fix_lo[1], self.fix_lo[2]
             self.gps_rx_us = self.fix_rx_us
             self.gps_new = True
             self.fix_parts = 0

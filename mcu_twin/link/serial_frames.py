@@ -15,6 +15,7 @@ extension (DESIGN 4); all little-endian.
 import struct
 from array import array
 
+from mcu_twin import twofloat
 from mcu_twin.compat import const
 
 ID_GET_INFO = const(1)
@@ -174,11 +175,23 @@ class DataEncoder:
         self.buf[self.off + x + 2] = 0x0D
         self.buf[self.off + x + 3] = 0x0A
         self.n = len(self.buf)
+        self.f64 = []                                      # (value index, byte offset) of the float64 fields
+        at = 0
+        for k in range(layout.n_values):
+            t = layout.types[k]
+            if t == 10:
+                self.f64.append((k, at))
+            at += TYPES[t][1]
 
-    def encode(self, values):
-        """Pack ``values`` (one per field, in order); returns the message buffer (valid until next call)."""
+    def encode(self, values, lo=None):
+        """Pack ``values`` (one per field, in order); returns the message buffer (valid until next call).
+        ``lo``: per value the low part of a two-float (``mcu_twin.twofloat``, a float32 board), packed
+        into the float64 fields exactly."""
         lay, buf, off = self.layout, self.buf, self.off
         struct.pack_into(lay.fmt_values, buf, off, *values)
+        if lo is not None:
+            for k, at in self.f64:
+                twofloat.pack_f64(buf, off + at, values[k], lo[k])
         if lay.crc:
             k = off + lay.size - 2
             struct.pack_into("<H", buf, k, crc16(buf, 0, k))

@@ -13,7 +13,7 @@ from array import array
 
 from mcu_twin.nav import earth
 from mcu_twin.nav.attitude import heading_of
-from mcu_twin.nav.mechanisation import IA, IBG, IP, IV, N_NAV, Mechanisation
+from mcu_twin.nav.mechanisation import DEG, IA, IBG, IP, IV, N_NAV, Mechanisation
 
 
 class ComplementaryFilter:
@@ -56,10 +56,16 @@ class ComplementaryFilter:
             x[i] = 0.0
 
     def update_gps(self, t_fix, lat, lon, h, dt_fix=0.2):
+        """A fix in radians (a host's convenience): ``update_gps_deg``."""
+        return self.update_gps_deg(t_fix, lat / DEG, 0.0, lon / DEG, 0.0, h, dt_fix)
+
+    def update_gps_deg(self, t_fix, lat_hi, lat_lo, lon_hi, lon_lo, h, dt_fix=0.2):
+        """A fix (lat/lon [deg] two-floats, h [m]) into the position loop."""
         n = self.nav
         la, lo, hh = n.position_at(t_fix)
+        dla, dlo = n.offset_at(t_fix, lat_hi, lat_lo, lon_hi, lon_lo)
         rm, rn = earth.radii(la)
-        e = ((lat - la) * (rm + hh), (lon - lo) * (rn + hh) * math.cos(la), -(h - hh))
+        e = (dla * DEG * (rm + hh), dlo * DEG * (rn + hh) * math.cos(la), -(h - hh))
         x = self.x
         for i in range(3):
             x[IP + i] = self.k1 * e[i]

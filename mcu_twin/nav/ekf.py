@@ -89,6 +89,14 @@ class EkfParams:
         self.sig_mount = cfg.get("install", "imu_to_vehicle_sigma_deg") * DEG
 
 
+def lever_ned(q, l, out):
+    """The antenna lever arm ``l`` (body [m]) in NED with attitude ``q`` (C_nb l) into ``out``; returns C_nb."""
+    c = quat_to_dcm(q)
+    for i in range(3):
+        out[i] = c[i][0] * l[0] + c[i][1] * l[1] + c[i][2] * l[2]
+    return c
+
+
 class Ekf:
     def __init__(self, params):
         self.p = params
@@ -227,25 +235,24 @@ class Ekf:
         self.rejected_by[src] += 1
         return False
 
-    def _lever(self):
-        """The antenna lever arm in NED [m] with the present attitude (C_nb l)."""
-        c = quat_to_dcm(self.nav.q)
-        l = self.p.lever
-        for i in range(3):
-            self.lever_n[i] = c[i][0] * l[0] + c[i][1] * l[1] + c[i][2] * l[2]
-        return c
-
     def update_gps(self, t_fix, lat, lon, h, dt_fix=0.2):
-        """GPS position fix of time ``t_fix`` (lat/lon [rad], h ellipsoidal [m]) of the antenna
-        (the lever arm from the configuration), ``t_fix`` with the latency estimate ``gps_latency``:
-        its error moves the fix along the velocity (H = -v); returns the number of axes accepted."""
+        """GPS position fix of time ``t_fix`` (lat/lon [rad], h ellipsoidal [m]): ``update_gps_deg``
+        (a host's convenience: radians in double)."""
+        return self.update_gps_deg(t_fix, lat / DEG, 0.0, lon / DEG, 0.0, h, dt_fix)
+
+    def update_gps_deg(self, t_fix, lat_hi, lat_lo, lon_hi, lon_lo, h, dt_fix=0.2):
+        """GPS position fix of time ``t_fix`` (lat/lon [deg] as two-floats, ``mcu_twin.twofloat``;
+        h ellipsoidal [m]) of the antenna (the lever arm from the configuration), ``t_fix`` with
+        the latency estimate ``gps_latency``: its error moves the fix along the velocity (H = -v);
+        returns the number of axes accepted."""
         self.flush()
         la, lo, hh = self.nav.position_at(t_fix)
+        dla, dlo = self.nav.offset_at(t_fix, lat_hi, lat_lo, lon_hi, lon_lo)
         rm, rn = earth.radii(la)
-        self._lever()
+        lever_ned(self.nav.q, self.p.lever, self.lever_n)
         ln = self.lever_n
-        z = ((lat - la) * (rm + hh) - ln[0] - self.e_gps[0],
-             (lon - lo) * (rn + hh) * math.cos(la) - ln[1] - self.e_gps[1],
+        z = (dla * DEG * (rm + hh) - ln[0] - self.e_gps[0],
+             dlo * DEG * (rn + hh) * math.cos(la) - ln[1] - self.e_gps[1],
              -(h - hh) - ln[2] - self.e_gps[2])
         p = self.p
         rho = math.exp(-dt_fix / p.gps_tc_fast)
@@ -271,7 +278,7 @@ class Ekf:
         self.flush()
         nvn, nve = self.nav.velocity_at(t_fix)
         acn, ace = self.nav.acceleration_at(t_fix, ACC_SPAN_S)   # the latency's error: H = -a then
-        an, ae = meas.lever_velocity(self._lever(), self.p.lever, w_b)
+        an, ae = meas.lever_velocity(lever_ned(self.nav.q, self.p.lever, self.lever_n), self.p.lever, w_b)
         s2 = self.p.vel_sigma ** 2
         ok = self._scalar(vn - nvn - an, (IV, IL), (1.0, -acn), s2, SRC_VEL)
         ok = self._scalar(ve - nve - ae, (IV + 1, IL), (1.0, -ace), s2, SRC_VEL) and ok

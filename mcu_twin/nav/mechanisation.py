@@ -1,21 +1,29 @@
 """Strapdown mechanisation on WGS-84: the nominal navigation state both filters share (docs/ekf.md).
 
-State in Python floats (lat/lon/h need double: SPEC 2): ``t`` [s], ``lat``, ``lon`` [rad], ``h``
+State in Python floats: ``t`` [s], ``lat``, ``lon`` [rad] (for the trigonometry), ``h``
 [m], ``v`` (NED) [m/s], ``q`` (q_nb, Hamilton), gyro and accelerometer bias estimates ``bg``
 [rad/s], ``ba`` [m/s^2].  ``step`` advances it with one IMU sample -- time, body rate [rad/s],
 specific force [m/s^2], point values of the FIR-smoothed signals -- and keeps, for a covariance
 propagation, the interval's ``dt``, the DCM ``c`` and the specific force in NED ``fn`` it used.
 A short history of position and horizontal velocity (``HIST`` samples) lets a measurement of an
 earlier epoch be compared with the state of that epoch (``position_at``, ``velocity_at``).
+
+The position itself is ``plat``, ``plon``: latitude and longitude [deg] as two-floats
+(``mcu_twin.twofloat``, issue 17) -- a float32 board resolves 0.4 m in a latitude and its 10 ms
+steps are below that; ``lat``/``lon`` follow them.  A fix is compared in degrees
+(``offset_at``), the output takes them as they are (``extrapolate``).
 """
 import math
 from array import array
 
+from mcu_twin import twofloat
 from mcu_twin.compat import const
 from mcu_twin.nav import earth
 from mcu_twin.nav.attitude import euler_from_dcm, euler_from_quat, qmul, qnormalize, qrot, quat_from_euler, quat_to_dcm
 
 HIST = const(128)          # nominal-state history: 1.28 s at 100 Hz
+DEG = math.pi / 180.0
+R2D = 180.0 / math.pi
 # the error state's layout (docs/ekf.md): position, velocity, attitude, gyro bias, accelerometer bias
 IP = const(0)
 IV = const(3)
@@ -29,6 +37,10 @@ class Mechanisation:
     def __init__(self):
         self.t = 0.0
         self.lat = self.lon = self.h = 0.0
+        self.plat = [0.0, 0.0]              # [deg] two-floats: the position
+        self.plon = [0.0, 0.0]
+        self.xlat = [0.0, 0.0]              # [deg] ``extrapolate``'s results
+        self.xlon = [0.0, 0.0]
         self.v = [0.0, 0.0, 0.0]
         self.q = [1.0, 0.0, 0.0, 0.0]
         self.bg = [0.0, 0.0, 0.0]
@@ -40,8 +52,10 @@ class Mechanisation:
         self.c = None                       # the last step's C_nb (rows) and f_n [m/s^2]
         self.fn = None
         self.h_t = array("d", [0.0] * HIST)
-        self.h_lat = array("d", [0.0] * HIST)
+        self.h_lat = array("d", [0.0] * HIST)     # [deg] the two-floats' high ...
         self.h_lon = array("d", [0.0] * HIST)
+        self.h_lat_lo = array("d", [0.0] * HIST)  # ... and low parts
+        self.h_lon_lo = array("d", [0.0] * HIST)
         self.h_h = array("d", [0.0] * HIST)
         self.h_vn = array("f", [0.0] * HIST)
         self.h_ve = array("f", [0.0] * HIST)
@@ -51,7 +65,8 @@ class Mechanisation:
     def init(self, t, lat, lon, h, roll, pitch, yaw, bg):
         """Start at rest at time ``t`` [s] with the alignment's attitude [rad] and gyro bias [rad/s]."""
         self.t = t
-        self.lat, self.lon, self.h = lat, lon, h
+        self.h = h
+        self.set_position_deg(lat * R2D, 0.0, lon * R2D, 0.0)
         self.v = [0.0, 0.0, 0.0]
         self.q = quat_from_euler(roll, pitch, yaw)
         self.bg = list(bg)
@@ -60,6 +75,16 @@ class Mechanisation:
         self.have_prev = False
         self.running = True
         self.push_history()
+
+    def set_position_deg(self, lat_hi, lat_lo, lon_hi, lon_lo):
+        """The position as two-floats [deg] (a fix's, on a float32 board to ~1e-14 deg)."""
+        twofloat.set_pair(self.plat, lat_hi, lat_lo)
+        twofloat.set_pair(self.plon, lon_hi, lon_lo)
+        self._sync()
+
+    def _sync(self):
+        self.lat = (self.plat[0] + self.plat[1]) * DEG
+        self.lon = (self.plon[0] + self.plon[1]) * DEG
 
     def step(self, t, w_b, f_b):
         """Advance to time ``t`` [s] with body rate ``w_b`` [rad/s] and specific force ``f_b`` [m/s^2];
@@ -105,9 +130,10 @@ class Mechanisation:
         q = qmul(self.q, qrot(wx * dt, wy * dt, wz * dt))
         q = qmul(qrot(-(wie[0] + wen[0]) * dt, -(wie[1] + wen[1]) * dt, -(wie[2] + wen[2]) * dt), q)
         self.q = qnormalize(q)
-        # position (trapezoid in velocity)
-        self.lat = lat + 0.5 * (v[0] + v_new[0]) / (rm + h) * dt
-        self.lon += 0.5 * (v[1] + v_new[1]) / ((rn + h) * cl) * dt
+        # position (trapezoid in velocity), in degrees as two-floats
+        twofloat.add(self.plat, 0.5 * (v[0] + v_new[0]) / (rm + h) * dt * R2D)
+        twofloat.add(self.plon, 0.5 * (v[1] + v_new[1]) / ((rn + h) * cl) * dt * R2D)
+        self._sync()
         self.h = h - 0.5 * (v[2] + v_new[2]) * dt
         self.v = v_new
         self.push_history()
@@ -125,8 +151,9 @@ class Mechanisation:
         position [m] N/E/D, velocity [m/s], attitude error [rad] with C_true = (I + [phi x]) C,
         gyro and accelerometer bias errors)."""
         rm, rn = earth.radii(self.lat)
-        self.lat += x[IP] / (rm + self.h)
-        self.lon += x[IP + 1] / ((rn + self.h) * math.cos(self.lat))
+        twofloat.add(self.plat, x[IP] / (rm + self.h) * R2D)
+        twofloat.add(self.plon, x[IP + 1] / ((rn + self.h) * math.cos(self.lat)) * R2D)
+        self._sync()
         self.h -= x[IP + 2]
         for i in range(3):
             self.v[i] += x[IV + i]
@@ -144,8 +171,10 @@ class Mechanisation:
     def push_history(self):
         i = self.h_i
         self.h_t[i] = self.t
-        self.h_lat[i] = self.lat
-        self.h_lon[i] = self.lon
+        self.h_lat[i] = self.plat[0]
+        self.h_lon[i] = self.plon[0]
+        self.h_lat_lo[i] = self.plat[1]
+        self.h_lon_lo[i] = self.plon[1]
         self.h_h[i] = self.h
         self.h_vn[i] = self.v[0]
         self.h_ve[i] = self.v[1]
@@ -168,14 +197,29 @@ class Mechanisation:
         return k, k, 0.0
 
     def position_at(self, t):
-        """Nominal (lat, lon, h) at an earlier time ``t`` (linear between history samples)."""
+        """Nominal (lat, lon [rad], h [m]) at an earlier time ``t`` (linear between history samples;
+        for the trigonometry -- a fix is compared by ``offset_at``)."""
         r = self.history_index(t)
         if r is None:
             return self.lat, self.lon, self.h
         j, k, a = r
-        return (self.h_lat[j] + a * (self.h_lat[k] - self.h_lat[j]),
-                self.h_lon[j] + a * (self.h_lon[k] - self.h_lon[j]),
+        la = self.h_lat[j] + self.h_lat_lo[j]
+        lo = self.h_lon[j] + self.h_lon_lo[j]
+        return ((la + a * ((self.h_lat[k] + self.h_lat_lo[k]) - la)) * DEG,
+                (lo + a * ((self.h_lon[k] + self.h_lon_lo[k]) - lo)) * DEG,
                 self.h_h[j] + a * (self.h_h[k] - self.h_h[j]))
+
+    def offset_at(self, t, lat_hi, lat_lo, lon_hi, lon_lo):
+        """(dlat, dlon) [deg]: a position (two-floats [deg]) less the nominal one at the earlier time
+        ``t`` -- the differences taken in the high parts first, exact however coarse a float is."""
+        r = self.history_index(t)
+        if r is None:
+            return twofloat.diff(self.plat, lat_hi, lat_lo) * -1.0, twofloat.diff(self.plon, lon_hi, lon_lo) * -1.0
+        j, k, a = r
+        hl, hll, ho, hol = self.h_lat, self.h_lat_lo, self.h_lon, self.h_lon_lo
+        dla = (lat_hi - hl[j]) + (lat_lo - hll[j]) - a * ((hl[k] - hl[j]) + (hll[k] - hll[j]))
+        dlo = (lon_hi - ho[j]) + (lon_lo - hol[j]) - a * ((ho[k] - ho[j]) + (hol[k] - hol[j]))
+        return dla, dlo
 
     def velocity_at(self, t):
         """Nominal horizontal velocity (v_N, v_E) at an earlier time ``t``."""
@@ -199,10 +243,14 @@ class Mechanisation:
     def extrapolate(self, dt, w_b):
         """Position and attitude ``dt`` [s] ahead of the state with its velocity and the body rate
         ``w_b`` [rad/s] (the output at the output time, the state being at IMU time):
-        (lat, lon [rad], h [m], roll, pitch, yaw [rad])."""
+        (xlat, xlon [deg] two-floats (``self.xlat``/``xlon``, valid until the next call), h [m],
+        roll, pitch, yaw [rad])."""
         rm, rn = earth.radii(self.lat)
-        lat = self.lat + self.v[0] * dt / (rm + self.h)
-        lon = self.lon + self.v[1] * dt / ((rn + self.h) * math.cos(self.lat))
+        lat, lon = self.xlat, self.xlon
+        lat[0], lat[1] = self.plat[0], self.plat[1]
+        lon[0], lon[1] = self.plon[0], self.plon[1]
+        twofloat.add(lat, self.v[0] * dt / (rm + self.h) * R2D)
+        twofloat.add(lon, self.v[1] * dt / ((rn + self.h) * math.cos(self.lat)) * R2D)
         bg = self.bg
         q = qmul(self.q, qrot((w_b[0] - bg[0]) * dt, (w_b[1] - bg[1]) * dt, (w_b[2] - bg[2]) * dt))
         r, p, y = euler_from_dcm(quat_to_dcm(q))

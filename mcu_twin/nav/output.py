@@ -11,6 +11,7 @@ heading [deg] (``serial_frames.layout_fields``).
 import math
 
 from mcu_twin.nav.mechanisation import IA, IP, IV
+from mcu_twin.twofloat import FLOAT32
 
 DEG = math.pi / 180.0
 
@@ -20,6 +21,9 @@ class NavOutput:
         self.sigmas = sigmas
         self.vals = [0.0] * (30 if sigmas else 21)
         self.vals[0] = 0
+        # the low parts of LAT/LON (fields 10, 11) on a float32 board, for the float64 fields of the
+        # extended layout (``serial_frames.DataEncoder``); None where floats are double
+        self.lo = [0.0] * len(self.vals) if FLOAT32 else None
 
     def fill(self, up, epoch_ms, filt, d, mag_heading_deg):
         """The values now -- the unit's run time ``up`` (``uptime.Uptime``), the filter's time being
@@ -32,8 +36,12 @@ class NavOutput:
         v[1], v[2], v[3] = d.acc
         v[4], v[5], v[6] = g
         v[7], v[8], v[9] = d.mag
-        v[10] = lat / DEG
-        v[11] = lon / DEG
+        if self.lo is None:
+            v[10] = lat[0] + lat[1]
+            v[11] = lon[0] + lon[1]
+        else:
+            v[10], self.lo[10] = lat[0], lat[1]
+            v[11], self.lo[11] = lon[0], lon[1]
         v[12] = h
         v[13], v[14], v[15] = n.v
         v[16] = r / DEG

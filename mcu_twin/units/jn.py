@@ -166,6 +166,9 @@ class Jn:
                                    share * c.get("mag", "bias_sigma_deg") * DEG, t - self.init_t0)
         self.filter.init(t, lat, lon, h, a.roll, a.pitch, a.yaw, bg, sig_pos, 0.05,
                          (max(a.sigma_roll, 2e-5), max(a.sigma_pitch, 2e-5), a.sigma_yaw), share, sig_bg)
+        if self.gps.n:
+            m = self.gps.mean                          # the mean fix to the last bit a float can carry
+            self.filter.nav.set_position_deg(m[0], m[1], m[2], m[3])
         self.state = ST_RUN
         self.host.send_status(self.start_status)
 
@@ -177,4 +180,5 @@ class Jn:
         self.mag.rebase(EPOCH_STEP_S)
 
     def _output(self):
-        self.host.send_data(self.out.fill(self.up, self.epoch_ms, self.filter, self.data, self.mag.heading_deg))
+        self.host.send_data(self.out.fill(self.up, self.epoch_ms, self.filter, self.data, self.mag.heading_deg),
+                            self.out.lo)

@@ -45,13 +45,15 @@ from mcu_twin.uptime import Uptime
 
 class Jsd:
     def __init__(self, ports, sem_acc=sem.THESIS_ACC, sem_gyro=sem.THESIS_GYRO,
-                 temp_poly=tempcomp.THESIS_POLY, tau_ref=tempcomp.TAU_REF_DEFAULT,
+                 temp_d=tempcomp.THESIS_D, tau_ref=tempcomp.TAU_REF_DEFAULT,
                  fir_design="thesis", imu_only=False, boot_wait_us=20000000, power_up_us=0):
+        """``temp_d``: the temperature model re-expanded around ``tau_ref`` (``tempcomp.reexpand``,
+        done on a host: a board's float32 would lose ~1e-5 V to the expansion's cancellation)."""
         self.p = ports
         self.up = Uptime(power_up_us)
         self.sem_acc, self.sem_gyro = sem_acc, sem_gyro
         self.tau_ref = tau_ref
-        self.temp_d = tuple(tempcomp.reexpand(poly, tau_ref) for poly in temp_poly)
+        self.temp_d = tuple(tuple(float(c) for c in d) for d in temp_d)
         self.imu_only = imu_only
         self.boot_wait_us = boot_wait_us
         self.gyro = [dsp3100.GyroParser() for _ in range(3)]
@@ -189,6 +191,7 @@ class Jsd:
         new = nm.new
         nm.new = 0
         if new & nmea.NEW_GGA and nm.quality > 0:
-            self.tx.gps_fix(nm.utc_hhmmss, nm.lat_deg, nm.lon_deg, nm.alt_msl_m + nm.geoid_sep_m)   # ellipsoidal [m]
+            self.tx.gps_fix(nm.utc_hhmmss, nm.lat_deg, nm.lon_deg, nm.alt_msl_m + nm.geoid_sep_m,   # ellipsoidal [m]
+                            nm.lat_lo, nm.lon_lo)
         if new & nmea.NEW_RMC and nm.rmc_valid:
             self.tx.gps_speed(nm.speed_mps, nm.course_deg if nm.course_ok else None)

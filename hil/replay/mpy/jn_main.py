@@ -17,15 +17,13 @@ class JnCan:
         self.cb = cb
 
 
-def run(events, out, unit_kw, config_path):
-    log = Log(open(events, "rb").read())
+def build(log, unit_kw, cfg):
+    """The JN on replay ports of ``log`` with configuration ``cfg``: (ports, unit, {port: out}, {tag: handler})."""
     p = Ports()
     p.can = JnCan()
     p.uart = Out(log, 5)
     p.vcp = Out(log, 6)
     p.systick = Timer(log)
-    with open(config_path) as f:
-        cfg = config.UnitConfig(json.load(f))           # as a board's main reads its unit.json
     unit = Jn(p, cfg, **unit_kw)
     unit.start()
     d = log.d
@@ -33,6 +31,14 @@ def run(events, out, unit_kw, config_path):
     def can_frame(header, at):                        # K: CAN frame id<H> + 8 bytes
         p.can.cb(header[0], bytes(d[at:at + 8]), 8)
 
-    run_log(log, unit, p.systick, {5: p.uart, 6: p.vcp}, {hf.K: can_frame})
+    return p, unit, {5: p.uart, 6: p.vcp}, {hf.K: can_frame}
+
+
+def run(events, out, unit_kw, config_path):
+    log = Log(open(events, "rb").read())
+    with open(config_path) as f:
+        cfg = config.UnitConfig(json.load(f))           # as a board's main reads its unit.json
+    p, unit, outs, extra = build(log, unit_kw, cfg)
+    run_log(log, unit, p.systick, outs, extra)
     open(out, "wb").write(p.vcp.out)
     return log.count, len(p.vcp.out)

@@ -6,8 +6,8 @@ from hil.replay.mpy.ports import Can, Log, Pin, Ports, Spi, Timer, Uart, run as 
 from mcu_twin.units.jsd import Jsd
 
 
-def run(events, out, unit_kw):
-    log = Log(open(events, "rb").read())
+def build(log, unit_kw):
+    """The JSD on replay ports of ``log``: (ports, unit, {port number: uart}, {tag: handler})."""
     p = Ports()
     p.gyro_uarts = [Uart(log, 0), Uart(log, 1), Uart(log, 2)]
     p.mag_uart = Uart(log, 3)
@@ -22,6 +22,12 @@ def run(events, out, unit_kw):
     def drdy(header, at):                             # D: ADS1282 DRDY edge
         unit.adc.on_drdy(header[0])
 
-    run_log(log, unit, p.tick_timer, {k: u for k, u in enumerate(uarts)}, {hf.D: drdy})
+    return p, unit, {k: u for k, u in enumerate(uarts)}, {hf.D: drdy}
+
+
+def run(events, out, unit_kw):
+    log = Log(open(events, "rb").read())
+    p, unit, uarts, extra = build(log, unit_kw)
+    run_log(log, unit, p.tick_timer, uarts, extra)
     open(out, "wb").write(p.can.frames)
     return log.count, len(p.can.frames) // 10

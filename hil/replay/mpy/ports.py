@@ -16,9 +16,17 @@ class Log:
         self.i = 0
         self.count = 0
 
+    def more(self):
+        """Records left (a whole log in memory: up to its end)."""
+        return self.i < len(self.d)
+
+    def ensure(self):
+        pass
+
     def take(self, tag):
         """The next record must be ``tag`` (the firmware asked for it): its header values; ``at`` is
         then the offset of its data bytes."""
+        self.ensure()
         d = self.d
         if self.i >= len(d) or d[self.i] != tag:
             got = chr(d[self.i]) if self.i < len(d) else "end"
@@ -29,6 +37,42 @@ class Log:
 
     def data(self, n):
         return self.d[self.at:self.at + n]
+
+
+MAX_RECORD = 4096     # bytes: the longest record a log holds (a UART burst of <= 512, an SPI transfer)
+
+
+class StreamLog(Log):
+    """A log read from ``stream`` (``readinto``) as it is consumed, ``total`` bytes: a fixed buffer,
+    refilled when less than a record is left -- for a board-sized heap (the QEMU runs stream the log
+    over the UART).  ``d`` stays the same bytearray (compacted in place)."""
+
+    def __init__(self, stream, total, size=16384):
+        Log.__init__(self, bytearray(size))
+        self.stream = stream
+        self.total = total
+        self.base = 0              # stream offset of d[0]
+        self.fill = 0              # valid bytes in d
+        self.mv = memoryview(self.d)
+        self.ensure()
+
+    def more(self):
+        return self.base + self.i < self.total
+
+    def ensure(self):
+        if self.fill - self.i >= MAX_RECORD or self.base + self.fill >= self.total:
+            return
+        d, i, n = self.d, self.i, self.fill - self.i
+        d[0:n] = d[i:self.fill]
+        self.base += i
+        self.i = 0
+        self.fill = n
+        want = min(len(d), self.total - self.base)
+        while self.fill < want:
+            k = self.stream.readinto(self.mv[self.fill:want])
+            if not k:
+                raise Divergence("the log stream ended at byte %d of %d" % (self.base + self.fill, self.total))
+            self.fill += k
 
 
 class Uart:
@@ -142,28 +186,54 @@ class Ports:
     pass
 
 
-def run(log, unit, timer, rx_ports, extra):
+def apply(f, a, b=None, c=None):
+    """f(a), f(a, b) or f(a, b, c): a handler's call without building an argument tuple."""
+    if b is None:
+        f(a)
+    elif c is None:
+        f(a, b)
+    else:
+        f(a, b, c)
+
+
+class NoStats:
+    """``run``'s measuring hook that measures nothing (the WebAssembly replay)."""
+
+    def call(self, tag, f, a, b=None, c=None):
+        apply(f, a, b, c)
+
+
+def run(log, unit, timer, rx_ports, extra, stats=None, every=None, each=0):
     """Feed the recorded inputs to the firmware until the log ends.
 
     V: ``unit.service(t)``; T: the timer's callback; R: the rx callback of ``rx_ports[k]``;
-    ``extra``: {tag: handler(header, data offset)} for the unit's own inputs."""
+    ``extra``: {tag: handler(header, data offset)} for the unit's own inputs.  ``stats``: a hook
+    whose ``call(tag, f, args...)`` runs each input's handler (and may measure it); ``every``:
+    called every ``each`` records (to flush outputs)."""
     d = log.d
-    end = len(d)
     rxbuf = bytearray(512)
-    while log.i < end:
+    st = stats or NoStats()
+    k_each = 0
+    while log.more():
+        log.ensure()
+        if every is not None:
+            k_each += 1
+            if k_each >= each:
+                k_each = 0
+                every()
         tag, header, at, nxt = hf.parse(d, log.i)
         log.i = nxt
         log.count += 1
         if tag == hf.V:
-            unit.service(header[0])
+            st.call(tag, unit.service, header[0])
         elif tag == hf.T:
-            timer.cb(timer)
+            st.call(tag, timer.cb, timer)
         elif tag == hf.R:
             k, n = header
             for j in range(n):
                 rxbuf[j] = d[at + j]
-            rx_ports[k].cb(rxbuf, n)
+            st.call(tag, rx_ports[k].cb, rxbuf, n)
         elif tag in extra:
-            extra[tag](header, at)
+            st.call(tag, extra[tag], header, at)
         else:
             raise Divergence("at byte %d: recorded %s, but the firmware did not ask for it" % (at - 1, chr(tag)))

@@ -11,6 +11,7 @@ the starting position.
 """
 import math
 
+from mcu_twin import twofloat
 from mcu_twin.link.jsd_data import IMU_DELAY_S
 
 DEG = math.pi / 180.0
@@ -21,24 +22,38 @@ class GpsAiding:
         self.min_speed = cfg.get("gps", "min_speed_mps")      # [m/s]
         self.t_fix = None                 # epoch of the last fix applied [s]
         self.t_speed = None               # epoch of the last speed [s] (standstill detection)
-        self.sum = [0.0, 0.0, 0.0]        # initialisation: sums of lat, lon [deg], h [m]
+        self.sum = [0.0, 0.0, 0.0]        # initialisation: sums of lat, lon [deg] from the first fix, h [m]
+        self.first = [0.0, 0.0, 0.0, 0.0] # the first fix: lat, lon [deg] as two-floats (hi, lo, hi, lo)
+        self.mean = [0.0, 0.0, 0.0, 0.0]  # the mean fix, the same way (``initial_position``)
         self.n = 0
 
     def add_initial(self, d):
         """During the initialisation: a new fix of ``d`` (``link.jsd_data.JsdData``) into the mean."""
         if d.gps_new:
             d.gps_new = False
-            self.sum[0] += d.gps_lat
-            self.sum[1] += d.gps_lon
+            f = self.first
+            if not self.n:
+                f[0], f[1], f[2], f[3] = d.gps_lat, d.gps_lat_lo, d.gps_lon, d.gps_lon_lo
+            # sums of the differences from the first fix: a float32 sum of latitudes would lose metres
+            self.sum[0] += (d.gps_lat - f[0]) + (d.gps_lat_lo - f[1])
+            self.sum[1] += (d.gps_lon - f[2]) + (d.gps_lon_lo - f[3])
             self.sum[2] += d.gps_alt
             self.n += 1
 
     def initial_position(self, cep_m):
-        """(lat, lon [rad], h [m], sigma N/E/D [m]): the mean fix, or an unknown position without one."""
+        """(lat, lon [rad], h [m], sigma N/E/D [m]): the mean fix, or an unknown position without one;
+        the mean as two-floats [deg] in ``mean`` (lat hi, lo, lon hi, lo)."""
         if self.n:
             s = cep_m / 1.1774
-            return (self.sum[0] / self.n * DEG, self.sum[1] / self.n * DEG, self.sum[2] / self.n,
-                    (s, s, 2.0 * s))
+            f, m = self.first, self.mean
+            m[0], m[1], m[2], m[3] = f[0], f[1], f[2], f[3]
+            p = [f[0], f[1]]
+            twofloat.add(p, self.sum[0] / self.n)
+            m[0], m[1] = p[0], p[1]
+            p = [f[2], f[3]]
+            twofloat.add(p, self.sum[1] / self.n)
+            m[2], m[3] = p[0], p[1]
+            return ((m[0] + m[1]) * DEG, (m[2] + m[3]) * DEG, self.sum[2] / self.n, (s, s, 2.0 * s))
         return 0.0, 0.0, 0.0, (1e4, 1e4, 1e3)
 
     def rebase(self, shift_s):
@@ -58,7 +73,7 @@ class GpsAiding:
             d.gps_new = False
             t_fix = t + IMU_DELAY_S - d.age_s(d.gps_rx_us) - nav.gps_latency
             self.t_fix = t_fix
-            nav.update_gps(t_fix, d.gps_lat * DEG, d.gps_lon * DEG, d.gps_alt)
+            nav.update_gps_deg(t_fix, d.gps_lat, d.gps_lat_lo, d.gps_lon, d.gps_lon_lo, d.gps_alt)
         if d.speed_new and self.t_fix is not None:
             d.speed_new = False
             self.t_speed = self.t_fix

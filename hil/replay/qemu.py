@@ -1,0 +1,191 @@
+"""The float32 Cortex-M4F MicroPython in QEMU: the interpreter an STM32F4 board runs (issue 17).
+
+* **Build** (once, cached in ``~/.cache/tgins/m4`` or ``$TGINS_M4_DIR``): MicroPython's QEMU port
+  with the ``MPS2_AN386`` board -- a Cortex-M4 with the single-precision FPU, so MicroPython's
+  floats are float32 -- and ulab, from ``../shared/micropython-qemu`` (or
+  ``$TGINS_M4_SOURCES``), with ``MICROPY_HEAP_SIZE=131072``: the 128 KiB heap of the budget.
+  Needs ``qemu-system-arm``, ``arm-none-eabi-gcc`` (+ newlib) and ``make``; missing ones are named
+  in one line (``M4Unavailable``).
+* **Firmware**: ``mcu_twin`` and the replay harness ``hil/replay/mpy`` compiled by ``mpy-cross``
+  into a ROMFS image (mpremote's builder), loaded at the board's ROMFS partition (0x21000000):
+  MicroPython mounts it at ``/rom`` (on ``sys.path``) and runs the ``.mpy`` from ROM, as a board
+  runs its romfs.
+* **Input**: the HAL log loaded into the board's PSRAM at ``m4_main.LOG_ADDR`` (viewed in place
+  by ``uctypes``: not streamed over the emulated UART, which moves ~16 kB/s); at most
+  ``MAX_LOG`` bytes.
+* **Run**: the raw REPL on the emulated UART (stdio); ``-icount shift=0``: one guest
+  instruction = 1 ns of guest time, so ``time.ticks_us`` counts thousands of instructions.
+"""
+import contextlib
+import hashlib
+import io
+import os
+import shutil
+import subprocess
+import tarfile
+import tempfile
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(os.path.dirname(HERE))
+ROMFS_ADDR = 0x21000000
+LOG_ADDR = 0x21100000          # = hil/replay/mpy/m4_main.py LOG_ADDR (the guest side)
+MAX_LOG = 0x22000000 - LOG_ADDR
+HEAP_BYTES = 131072
+MACHINE = "mps2-an386"
+BOARD = "MPS2_AN386"
+TOOLS = (("qemu-system-arm", "qemu-system-arm"), ("arm-none-eabi-gcc", "gcc-arm-none-eabi libnewlib-arm-none-eabi"),
+         ("make", "make"))
+
+
+class M4Unavailable(RuntimeError):
+    """QEMU, the toolchain or the sources are missing (one line naming what)."""
+
+
+class M4Error(RuntimeError):
+    """The firmware raised inside the QEMU MicroPython (message: its traceback's last line)."""
+
+
+def cache_dir():
+    return os.environ.get("TGINS_M4_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "tgins", "m4")
+
+
+def sources_dir():
+    return os.environ.get("TGINS_M4_SOURCES") or os.path.join(os.path.dirname(REPO), "shared", "micropython-qemu")
+
+
+def check_tools(build=True):
+    """``M4Unavailable`` naming the Debian packages of what is missing: QEMU to run, and to build
+    (``build``) the ARM toolchain and make."""
+    missing = [pkg for exe, pkg in (TOOLS if build else TOOLS[:1]) if not shutil.which(exe)]
+    if missing:
+        raise M4Unavailable("--mcu-runtime m4-float32 needs QEMU and the ARM toolchain: apt-get install "
+                            + " ".join(missing))
+
+
+def firmware(build=True, log=None):
+    """Path of the float32 firmware ELF, built first if it is not in the cache."""
+    elf = os.path.join(cache_dir(), "micropython", "ports", "qemu", "build-tgins", "firmware.elf")
+    check_tools(build=not os.path.exists(elf))
+    if os.path.exists(elf) or not build:
+        if not os.path.exists(elf):
+            raise M4Unavailable(f"no m4-float32 firmware at {elf}")
+        return elf
+    src = sources_dir()
+    tars = [os.path.join(src, n) for n in ("micropython-qemu-min.tar.xz", "ulab-src.tar.xz")]
+    for t in tars:
+        if not os.path.exists(t):
+            raise M4Unavailable(f"--mcu-runtime m4-float32: the MicroPython QEMU sources are missing ({t}; "
+                                f"set TGINS_M4_SOURCES to the folder that holds them)")
+    root = cache_dir()
+    os.makedirs(root, exist_ok=True)
+    with tarfile.open(tars[0]) as tf:
+        tf.extractall(root, filter="data")
+    ulab = os.path.join(root, "ulab")
+    os.makedirs(ulab, exist_ok=True)
+    with tarfile.open(tars[1]) as tf:
+        tf.extractall(ulab, filter="data")
+    cmd = ["make", "-C", os.path.join(root, "micropython", "ports", "qemu"), f"BOARD={BOARD}", "FROZEN_MANIFEST=",
+           f"USER_C_MODULES={os.path.join(ulab, 'code')}", f"MICROPY_HEAP_SIZE={HEAP_BYTES}", "BUILD=build-tgins",
+           f"-j{os.cpu_count() or 2}"]
+    r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    if r.returncode != 0 or not os.path.exists(elf):
+        tail = r.stdout.strip().splitlines()[-1:] or ["?"]
+        raise M4Unavailable(f"building the m4-float32 MicroPython failed: {tail[0]}")
+    return elf
+
+
+def _sources():
+    """(path in the image, path here) of every firmware and harness source."""
+    out = [("hil/__init__.py", None), ("hil/replay/__init__.py", None)]
+    for top in ("mcu_twin", os.path.join("hil", "replay", "mpy")):
+        for dp, dns, fs in os.walk(os.path.join(REPO, top)):
+            dns[:] = sorted(d for d in dns if d != "__pycache__")
+            for f in sorted(fs):
+                if f.endswith(".py"):
+                    p = os.path.join(dp, f)
+                    out.append((os.path.relpath(p, REPO).replace(os.sep, "/"), p))
+    return out
+
+
+def romfs():
+    """Path of the ROMFS image of this checkout's firmware (cached by the sources' hash)."""
+    import mpy_cross
+    from mpremote import romfs as rf
+    files = _sources()
+    h = hashlib.sha256(getattr(mpy_cross, "__version__", "").encode())
+    for rel, p in files:
+        h.update(rel.encode())
+        if p:
+            with open(p, "rb") as f:
+                h.update(f.read())
+    path = os.path.join(cache_dir(), "romfs-%s.img" % h.hexdigest()[:16])
+    if os.path.exists(path):
+        return path
+    with tempfile.TemporaryDirectory() as d:
+        for rel, p in files:
+            dst = os.path.join(d, rel)
+            os.makedirs(os.path.dirname(dst), exist_ok=True)
+            if p:
+                shutil.copyfile(p, dst)
+            else:
+                open(dst, "w").close()
+        with contextlib.redirect_stdout(io.StringIO()):
+            img = rf.make_romfs(d, mpy_cross=True)
+    os.makedirs(cache_dir(), exist_ok=True)
+    tmp = path + ".tmp"
+    with open(tmp, "wb") as f:
+        f.write(img)
+    os.replace(tmp, path)
+    return path
+
+
+def run(code, log_bytes=b"", timeout_s=3600.0, icount=True):
+    """Run ``code`` (MicroPython source) on the emulated board with ``log_bytes`` at ``LOG_ADDR``;
+    returns the lines it printed.  A traceback raises ``M4Error``."""
+    if len(log_bytes) > MAX_LOG:
+        raise M4Unavailable(f"the port traffic ({len(log_bytes) / 1e6:.1f} MB) exceeds the board's "
+                            f"{MAX_LOG / 1e6:.0f} MB for it: replay a shorter run")
+    elf = firmware()
+    img = romfs()
+    with tempfile.TemporaryDirectory() as d:
+        lp = os.path.join(d, "log.bin")
+        with open(lp, "wb") as f:
+            f.write(bytes(log_bytes) or b"\0")
+        cmd = ["qemu-system-arm", "-machine", MACHINE, "-nographic", "-monitor", "null", "-semihosting",
+               "-serial", "stdio", "-kernel", elf,
+               "-device", f"loader,file={img},addr={ROMFS_ADDR:#x},force-raw=on",
+               "-device", f"loader,file={lp},addr={LOG_ADDR:#x},force-raw=on"]
+        if icount:
+            cmd += ["-icount", "shift=0"]
+        p = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=0)
+        try:
+            _read_until(p, b">>> ")
+            p.stdin.write(b"\x01")
+            _read_until(p, b"raw REPL; CTRL-B to exit\r\n>")
+            p.stdin.write(code.encode() + b"\x04")
+            _read_until(p, b"OK")
+            out = _read_until(p, b"\x04")[:-1]
+            err = _read_until(p, b"\x04")[:-1]
+        finally:
+            p.kill()
+            p.wait()
+    if err.strip():
+        tb = err.decode(errors="replace").strip().splitlines()
+        where = [ln.strip() for ln in tb if ln.strip().startswith("File ")]
+        raise M4Error(tb[-1] + (" (" + where[-1] + ")" if where else ""))
+    return out.decode().replace("\r\n", "\n").splitlines()
+
+
+def _read_until(p, token):
+    """Bytes up to and including ``token`` from QEMU's stdout (what came after stays for the next call)."""
+    buf = p.__dict__.setdefault("_pending", bytearray())
+    while True:
+        k = buf.find(token)
+        if k >= 0:
+            out = bytes(buf[:k + len(token)])
+            del buf[:k + len(token)]
+            return out
+        c = os.read(p.stdout.fileno(), 65536)
+        if not c:
+            raise M4Error("QEMU ended: " + bytes(buf[-200:]).decode(errors="replace"))
+        buf += c

@@ -1,0 +1,126 @@
+"""Both units on a chip's terms (issue 17, first part): the float32 Cortex-M4F MicroPython in QEMU
+(``--mcu-runtime m4-float32``) runs the unchanged firmware on its recorded port traffic, from a
+ROMFS image of mpy-cross output, in a 128 KiB heap; the outputs are compared with the CPython
+run's and the handlers' instruction counts and allocations measured (``hil.replay.qemu``)."""
+import os
+import shutil
+
+import pytest
+
+from hil.replay import jn as rjn, jsd as rjsd, qemu
+from hil.rigs.jsd import JsdRig
+from hil.rigs.system import CHUNK_S, SystemRig
+from hil.world import scenarios
+from tools import cli
+
+
+def test_the_board_computes_in_float32():
+    out = qemu.run("import sys, gc\nprint(1.0 + 1e-8 == 1.0, repr(1 / 3), sys.implementation._machine)\n"
+                   "gc.collect()\nprint(gc.mem_alloc() + gc.mem_free())\n")
+    assert out[0].split()[:2] == ["True", "0.33333334"] and "Cortex-M4F" in out[0], out
+    assert 120_000 < int(out[1]) <= 131_072                     # the 128 KiB heap of the budget
+
+
+def test_the_jsd_runs_on_the_float32_board(tmp_path):
+    rig = JsdRig(scenarios.get("drive"), 1, record_hal=True, keep_can=False)
+    rig.world.run(2.0, CHUNK_S)
+    rig.close()
+    r = rjsd.replay(rig, str(tmp_path / "jsd.bin"), runtime="m4-float32")   # the CAN id sequence is checked there
+    assert r["can_frames"] == len(rig.can.sent) > 500 and r["identical_frames"] > 0
+    assert r["max_abs_diff"] < 1e-3, r                          # float32 arithmetic, not a different program
+    h = r["budget"]["handlers"]
+    assert set(h) == {"V", "T", "R", "D"} and all(x["calls"] > 100 for x in h.values())
+    assert h["V"]["mean_kinsn"] > 1.0 and h["V"]["max_kinsn"] >= h["V"]["mean_kinsn"]
+    hp = r["budget"]["heap"]
+    assert 0 < hp["after_setup_bytes"] < hp["heap_bytes"] <= 131_072
+
+
+def test_the_jn_runs_on_the_float32_board(tmp_path):
+    kw = {"layout": "extended", "init_s": 4.0}
+    srig = SystemRig(scenarios.get("drive"), 1, jn_kwargs=kw, record_hal=True)
+    srig.run(8.0)
+    r = rjn.replay_jn(srig, str(tmp_path / "jn.bin"), unit_kwargs=kw, runtime="m4-float32")
+    assert r["messages"] > 300 and r["text_messages"] >= 3              # info + status texts identical
+    assert r["pos_diff_m"] < 0.2 and r["max_abs_diff"]["YAW[deg]"] < 0.01, r     # cm level (4.3 m before the two-floats)
+    h = r["budget"]["handlers"]
+    assert {"V", "T", "K"} <= set(h) and h["V"]["max_kinsn"] > h["V"]["mean_kinsn"] > 0
+
+
+def test_without_qemu_the_runtime_is_told_in_one_line(tmp_path, capsys, monkeypatch):
+    empty = tmp_path / "bin"
+    empty.mkdir()
+    monkeypatch.setenv("PATH", str(empty))
+    assert cli.main(["simulate", "--duration", "1", "--mcu-runtime", "m4-float32", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "apt-get install qemu-system-arm" in err[0], err
+
+
+def test_the_temperature_model_is_expanded_on_the_host():
+    """On the float32 board the re-expansion's cancellation loses ~1e-5 V (13 ug on y over a
+    warm-up); the firmware takes the expansion made in double (``tempcomp.THESIS_D``, the parameters
+    files), which the board evaluates to float32 rounding."""
+    from mcu_twin.dsp import tempcomp
+    assert tempcomp.THESIS_D == tuple(tempcomp.reexpand(p, tempcomp.TAU_REF_DEFAULT) for p in tempcomp.THESIS_POLY)
+    out = qemu.run("from mcu_twin.dsp import tempcomp as tc\n"
+                   "print(repr(tc.delta_a(tc.reexpand(tc.THESIS_POLY[1], 0.313), -0.015)))\n"
+                   "print(repr(tc.delta_a(tc.THESIS_D[1], -0.015)))\n")
+    exact = tempcomp.delta_a(tempcomp.THESIS_D[1], -0.015)
+    on_chip, from_host = float(out[0]), float(out[1])
+    assert abs(on_chip - exact) > 1e-6 and abs(from_host - exact) < 2e-8, (on_chip, from_host, exact)
+
+
+# ---------------------------------------------------------------- two-floats (mcu_twin.twofloat)
+def test_two_floats_carry_what_float32_cannot():
+    """A latitude [deg] stepped 100 times a second by a car's ~1e-7 deg, in float32 arithmetic
+    (numpy's, as the board's): as a two-float it stays within 1e-10 deg (11 um) of the exact sum
+    over an hour; a plain float32 does not move (each step is below half its spacing)."""
+    import numpy as np
+    from fractions import Fraction
+    from mcu_twin import twofloat
+    f = np.float32
+    rng = np.random.default_rng(1)
+    steps = (rng.uniform(0.5, 1.5, 360_000) * 1e-7).astype(np.float32)
+    p, plain = [f(50.087), f(0.0)], f(50.087)
+    for d in steps:
+        twofloat.add(p, d)
+        plain = f(plain + d)
+    exact = Fraction(float(f(50.087))) + sum(Fraction(float(d)) for d in steps)
+    assert abs(Fraction(float(p[0])) + Fraction(float(p[1])) - exact) < Fraction(1, 10 ** 10)
+    assert abs(Fraction(float(plain)) - exact) > Fraction(3, 100)        # 0.036 deg: 4 km lost
+
+
+def test_float64_bytes_from_and_to_two_floats_exactly():
+    """The board's integer path (``pack_f64_words``/``unpack_f64_words``, fed float32 values here):
+    a double splits into float32 hi + lo that sum to it exactly, and hi + lo packs to its exact double."""
+    import struct
+    import numpy as np
+    from fractions import Fraction
+    from mcu_twin import twofloat
+    rng = np.random.default_rng(0)
+    for _ in range(5000):
+        v = float(rng.uniform(-180, 180)) * 10.0 ** int(rng.integers(-3, 3))
+        hi, lo = twofloat.unpack_f64_words(struct.pack("<d", v), 0)
+        assert float(np.float32(hi)) == hi and hi + lo == v
+        lo32, buf = float(np.float32(lo)), bytearray(8)
+        twofloat.pack_f64_words(buf, 0, hi, lo32)
+        assert Fraction(struct.unpack("<d", buf)[0]) == Fraction(hi) + Fraction(lo32)
+
+
+def test_the_board_parses_a_fix_to_a_millimetre():
+    """NMEA ddmm.mmmmm on the float32 board: hi + lo within 1e-9 deg (0.1 mm) of the exact angle,
+    where the float32 angle alone is off by up to 2e-6 deg (0.2 m); and through the CAN frame 0x152."""
+    from fractions import Fraction
+    code = ("from mcu_twin.drivers.nmea_fields import NmeaFields\nfrom mcu_twin.link import can_frames as cf\n"
+            "f = NmeaFields()\nb = b'GPGGA,101500.00,5005.21989,N,01425.25937,E'\n"
+            "f.buf[:len(b)] = b\nf.n = len(b)\nf.split()\nla, lo = f.position(2)\n"
+            "buf = bytearray(8)\ncf.pack_f64(buf, la, f.lat_lo)\n"
+            "print(repr(la), repr(f.lat_lo), repr(lo), repr(f.lon_lo), buf.hex(), cf.unpack(cf.ID_LAT_F64, buf))\n")
+    import numpy as np
+    out = qemu.run(code)[0].split()
+    la, la_lo, lo, lo_lo = (Fraction(float(np.float32(x))) for x in out[:4])   # the board's float32 values
+    exact_la = 50 + Fraction(521989, 100000 * 60)
+    exact_lo = 14 + Fraction(2525937, 100000 * 60)
+    assert abs(la + la_lo - exact_la) < Fraction(1, 10 ** 9) and abs(lo + lo_lo - exact_lo) < Fraction(1, 10 ** 9)
+    assert abs(la - exact_la) > Fraction(1, 10 ** 7)              # what float32 alone would send
+    import struct
+    assert abs(Fraction(struct.unpack("<d", bytes.fromhex(out[4]))[0]) - exact_la) < Fraction(1, 10 ** 9)
