@@ -23,7 +23,7 @@ THIRD_PARTY = {
     "mcu_twin": (),                      # MicroPython's modules only: test_mcu_twin_portability.py
     "hil": (),
     "hil/world": ("numpy", "scipy"),
-    "hil/rigs": ("numpy", "can"),
+    "hil/rigs": ("numpy", "can"),                   # pyserial ports come in as objects (tools.serial_port)
     "hil/replay": ("numpy", "mpy_cross", "mpremote", "uctypes"),   # uctypes: MicroPython's (hil/replay/mpy/m4_main.py)
     "estimator": ("numpy", "scipy", "gtsam"),
     "mavlink_out": ("pymavlink",),

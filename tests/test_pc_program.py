@@ -569,3 +569,15 @@ def test_q_on_the_dashboard_stops_a_recording(tmp_path):
     assert os.waitstatus_to_exitcode(status) == 0
     assert b"recording ended: stopped (q)" in buf
     assert len(matlog.load_recording(_log(out))[0]["time[ms]"]) > 100
+
+
+def test_a_closed_capture_is_not_flushed_again(tmp_path):
+    """The session's last view tick comes after the capture closed (``Session.finish``): once a
+    second had passed since the last flush it flushed a closed file (a Ctrl-C at the wrong moment
+    ended ``tgins record`` with an error instead of its log)."""
+    from tools.recorder import CaptureFile
+    c = CaptureFile(str(tmp_path / "c.bin"), flush_s=0.0)
+    c.write(b"abc")
+    c.close()
+    c.tick()                                    # raised ValueError: flush of closed file
+    assert (tmp_path / "c.bin").read_bytes() == b"abc"

@@ -19,19 +19,21 @@ the aiding fuses at the covariance steps: this run's horizontal RMSE 0.950 -> 1.
 (the float32 board): the JN's latitude/longitude became two-floats in degrees (mcu_twin/twofloat.py)
 and its starting fix the mean of differences from the first fix -- the same numerics on CPython,
 so the float32 output bits moved (this run's horizontal RMSE 1.05225583 -> 1.05225588 m, the
-counts unchanged); the measurement unit's CAN output is as it was."""
+counts unchanged); the measurement unit's CAN output is as it was.  Then (issue 18, found with
+``tgins twin jn``): the output extrapolates by the newest sample's age on the JN's own clock, not
+by the JN's uptime against the JSD's run time (two boots, two origins): 1.05226 -> 1.05292 m."""
 import hashlib
 import json
 
 from tools import cli
 
 # tgins demo --duration 100 --no-plots (seed 1, two processes)
-DEMO_CAPTURE = "bf8990779a6c605eed3d95f15512dd448a622602f52724bf86b56b7e1198dc93"
-DEMO_UART = "3a8d6d343570862ecb91c5122ab661fd57ac887731f805dc8b701463b174e3ab"
+DEMO_CAPTURE = "f17a62b2727067dc170fd1dd7d2f0850d9b5e893d3a73d898e64a5cc64276303"
+DEMO_UART = "a5c19dd26a44c60263fbaace317836ed2c063f9c6747e94cadf8e02e9f4fb569"
 DEMO_REPORT = {
-    "pos_h_rmse_m": 1.0522558753731823, "pos_v_rmse_m": 1.8527253940221662, "vel_rmse_mps": 0.024337381074384507,
-    "roll_rmse_deg": 0.052426896121794506, "pitch_rmse_deg": 0.024645849607412406,
-    "yaw_rmse_deg": 0.12621438878769922, "pos_h_max_m": 1.2574189733031778, "nees_in_bounds_frac": 1.0,
+    "pos_h_rmse_m": 1.0529177562301675, "pos_v_rmse_m": 1.852725862045109, "vel_rmse_mps": 0.024337381074384507,
+    "roll_rmse_deg": 0.05242683358667193, "pitch_rmse_deg": 0.024645586588048086,
+    "yaw_rmse_deg": 0.1262144410699458, "pos_h_max_m": 1.2591024023837696, "nees_in_bounds_frac": 1.0,
     "data_messages": 3946, "gps_updates": 197, "heading_updates": 394, "speed_updates": 187, "zupt_updates": 0,
     "nhc_updates": 370, "rejected_updates": 0, "decoder_bad": 0, "capture_bytes": 576658,
     "status_messages": ["Waiting for data of sensors", "Start init 60 second", "EKF start"]}

@@ -123,7 +123,9 @@ def fit_mag(path, lat=None, lon=None, alt=0.0, date=None, field_nT=None):
         F_model, inc, _, model = unit_config.wmm_field(lat, lon, alt, date)
         source = f"{model.split('/')[-1][:-4]} (pygeomag) at {lat:.4f} N {lon:.4f} E, {alt / 1000.0:.1f} km, {date.isoformat()}"
     if field_nT is not None:
-        F_model, source = field_nT, "given (--field-nT)" + ("" if lat is None else ", inclination " + source)
+        F_model, source = field_nT, "given (--field-nT)" + (
+            "; inclination 66 deg assumed for the heading error (no site given)" if lat is None or lon is None
+            or date is None else ", inclination " + source)
     F = F_model * 1e-2                                   # nT -> mGauss
     y = read_mag(path)
     try:

@@ -479,6 +479,73 @@ def _calibrate_mag(a, calibrate):
     return 0
 
 
+def cmd_twin(a):
+    """``tgins twin jn``: the navigation unit on real ports in wall-clock time (issue 18)."""
+    if a.speed <= 0 or (a.duration is not None and a.duration <= 0) or a.baud <= 0:
+        raise CliError("--speed, --duration and --baud must be positive")
+    cfg = _unit_config(a.unit_config)
+    pub = _publisher(a)
+    import can
+    from tools.serial_port import PortError, open_port
+    try:
+        bus = can.Bus(interface=a.can_interface, channel=a.can_channel,
+                      **({"bitrate": a.can_bitrate} if a.can_bitrate else {}))
+    except Exception as e:          # python-can raises many kinds for a missing interface or channel
+        _close(pub)
+        raise CliError(f"cannot open CAN interface {a.can_interface!r} channel {a.can_channel!r}: {e}")
+    ports = []
+    try:
+        for url in [a.vcp] + ([a.uart] if a.uart else []):
+            ports.append(open_port(url, a.baud, read_timeout_s=0, write_timeout_s=0))
+    except PortError as e:
+        _close(pub, *ports)
+        bus.shutdown()
+        raise CliError(str(e))
+    from hil.rigs.jn_twin import JnTwin
+    taps, rec = [], None
+    if pub is not None:
+        from tools.recorder import Recorder
+        rec = Recorder()
+        rec.listeners.append(pub)
+        taps.append(lambda data: rec.feed(data, twin.clock.seconds()))
+    twin = JnTwin(bus, ports[0], ports[1] if len(ports) > 1 else None, cfg, a.speed,
+                  {"layout": a.layout, "mode": a.mode}, taps)
+    stop = _stop_flag()
+    last = [0.0]
+
+    def tick():
+        t = twin.clock.seconds()
+        if pub is not None and t - last[0] >= 0.02:
+            last[0] = t
+            pub.tick(t, rec.counters())
+        return stop[0]
+    print(f"twin jn: CAN {a.can_interface}:{a.can_channel}, VCP {a.vcp}" + (f", UART {a.uart}" if a.uart else "")
+          + f", {a.speed:g}x real time" + (f", MAVLink to {pub.url}" if pub else ""), flush=True)
+    try:
+        twin.run(a.duration, tick)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        bus.shutdown()
+        _close(pub, *ports)
+    c = twin.counters()
+    _mavlink_summary(pub)
+    print(f"twin jn stopped at {twin.clock.seconds():.1f} s: {c['can_frames']} CAN frames in, {c['vcp_bytes']} VCP bytes "
+          f"out, {c['host_bytes']} host bytes in, {c['gps_updates']} GPS updates")
+    return 0
+
+
+def _stop_flag():
+    """[False] that SIGTERM sets (Ctrl-C raises KeyboardInterrupt as usual)."""
+    import signal
+    flag = [False]
+    try:
+        signal.signal(signal.SIGTERM, lambda *_: flag.__setitem__(0, True))
+    except ValueError:              # not the main thread (a test calling main in a thread)
+        pass
+    return flag
+
+
 _PURE_HELP = "run the pure-Python modules even where 'tgins compile' has compiled them"
 
 
@@ -596,6 +663,24 @@ def build_parser():
     al.add_argument("--out", default="out/allan", help="output directory (default out/allan)")
     al.add_argument("--no-plots", action="store_true")
     al.set_defaults(func=cmd_allan)
+    tw = sub.add_parser("twin", help="a firmware unit on real ports in wall-clock time (HIL)")
+    tw.add_argument("unit", choices=["jn"], help="jn: the navigation unit (CAN in, serial out)")
+    tw.add_argument("--can-interface", required=True, metavar="NAME",
+                    help="python-can interface (socketcan, pcan, slcan, serial, udp_multicast, ...)")
+    tw.add_argument("--can-channel", default=None, metavar="CH", help="its channel (can0, /dev/ttyACM0, 239.0.0.1, ...)")
+    tw.add_argument("--can-bitrate", type=int, default=None, help="bitrate where the interface takes one (1000000)")
+    tw.add_argument("--vcp", required=True, metavar="PORT", help="the unit's USB VCP: a serial port or pyserial URL")
+    tw.add_argument("--uart", default=None, metavar="PORT", help="the unit's RS-232 port (default: not connected)")
+    tw.add_argument("--baud", type=int, default=115200)
+    tw.add_argument("--layout", default="extended", choices=["extended", "thesis"], help="the VCP's layout")
+    tw.add_argument("--mode", default="ekf", choices=["ekf", "cf"])
+    tw.add_argument("--unit-config", default=None, metavar="UNIT.json", help="default: config/unit.json")
+    tw.add_argument("--speed", type=float, default=1.0, help="the unit's clock this many times real time "
+                                                             "(a recorded stream played faster)")
+    tw.add_argument("--duration", type=float, default=None, help="stop after this much unit time [s] (default: "
+                                                                 "Ctrl-C or SIGTERM)")
+    _mavlink_args(tw)
+    tw.set_defaults(func=cmd_twin)
     pp = sub.add_parser("ports", help="list serial ports")
     pp.set_defaults(func=cmd_ports)
     r = sub.add_parser("record", help="live session with a unit: GET info, decode, live view, capture, .mat on stop")

@@ -45,9 +45,10 @@ class CaptureFile:
             self.flushed = now
 
     def tick(self):
-        """Flush if ``flush_s`` has passed since the last flush (call it when no bytes come)."""
+        """Flush if ``flush_s`` has passed since the last flush (call it when no bytes come); a
+        closed capture has nothing left to flush (the session's last view tick after its end)."""
         now = time.monotonic()
-        if now - self.flushed >= self.flush_s:
+        if now - self.flushed >= self.flush_s and not self.f.closed:
             self.f.flush()
             self.flushed = now
 

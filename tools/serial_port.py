@@ -17,9 +17,10 @@ def list_ports():
     return sorted((p.device, p.description or "", p.hwid or "") for p in list_ports.comports())
 
 
-def open_port(url, baud=115200, read_timeout_s=0.05):
+def open_port(url, baud=115200, read_timeout_s=0.05, write_timeout_s=1.0):
+    """``write_timeout_s`` 0: writes never wait (a unit's UART sends whether anyone listens)."""
     import serial
-    kw = {"baudrate": baud, "timeout": read_timeout_s, "write_timeout": 1.0}
+    kw = {"baudrate": baud, "timeout": read_timeout_s, "write_timeout": write_timeout_s}
     if "://" not in url:
         kw["exclusive"] = True
     try:

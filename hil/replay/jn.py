@@ -10,7 +10,7 @@ import math
 
 from hil.replay.hal_log import writes
 from hil.replay.jsd import ReplayMismatch
-from hil.replay.micropython import MicroPython, MicroPythonError
+from hil.replay.micropython import run_replay
 from mcu_twin.link import serial_frames as sf
 
 
@@ -33,17 +33,9 @@ def replay_jn(srig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None, 
         cmp = compare_fields(ref, res["out"])
         return dict(cmp, events=res["records"], vcp_bytes=len(res["out"]), ref_bytes=len(ref),
                     budget={k: v for k, v in res.items() if k != "out"})
-    with MicroPython(heap_bytes) as mp:
-        mp.load_package("mcu_twin")
-        mp.load_package("hil/replay/mpy")
-        mp.put_file("/jn_events.bin", buf)
-        mp.put_file("/unit.json", json.dumps(srig.unit_config.values).encode())    # the unit's configuration file
-        try:
-            out = mp.exec("from hil.replay.mpy import jn_main\nprint(*jn_main.run('/jn_events.bin', '/vcp.bin', %r, '/unit.json'))"
-                          % kw)
-        except MicroPythonError as e:
-            raise ReplayMismatch(str(e).strip().splitlines()[-1])
-        vcp = mp.read_file("/vcp.bin")
+    out, vcp = run_replay({"/jn_events.bin": buf, "/unit.json": json.dumps(srig.unit_config.values).encode()},
+                          "from hil.replay.mpy import jn_main\nprint(*jn_main.run('/jn_events.bin', '/vcp.bin', %r, "
+                          "'/unit.json'))" % kw, "/vcp.bin", heap_bytes, ReplayMismatch)
     ref = writes(buf, 6)                  # what the CPython JN wrote to its VCP, from the log
     cmp = compare_serial(ref, vcp)
     return dict(cmp, events=int(out.split()[0]), vcp_bytes=len(vcp), ref_bytes=len(ref))

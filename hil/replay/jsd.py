@@ -14,7 +14,7 @@ import struct
 
 import numpy as np
 
-from hil.replay.micropython import MicroPython, MicroPythonError
+from hil.replay.micropython import run_replay
 from mcu_twin.link import can_frames as cf
 
 
@@ -45,16 +45,9 @@ def replay(rig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None, runt
         res = run_m4("jsd", rig.hal.buf, "%r" % unit_kw)
         frames, events, budget = res["out"], res["records"], res
     else:
-        with MicroPython(heap_bytes) as mp:
-            mp.load_package("mcu_twin")
-            mp.load_package("hil/replay/mpy")
-            mp.put_file("/events.bin", rig.hal.buf)
-            try:
-                out = mp.exec("from hil.replay.mpy import jsd_main\nprint(*jsd_main.run('/events.bin', '/can.bin', %r))"
-                              % unit_kw)
-            except MicroPythonError as e:
-                raise ReplayMismatch(str(e).strip().splitlines()[-1])
-            frames = mp.read_file("/can.bin")
+        out, frames = run_replay({"/events.bin": rig.hal.buf},
+                                 "from hil.replay.mpy import jsd_main\nprint(*jsd_main.run('/events.bin', '/can.bin', %r))"
+                                 % unit_kw, "/can.bin", heap_bytes, ReplayMismatch)
         events = int(out.split()[0])
     mine = [(struct.unpack_from("<H", frames, k)[0], frames[k + 2:k + 10]) for k in range(0, len(frames), 10)]
     ref = [(i, d) for _, i, d in rig.can.sent]

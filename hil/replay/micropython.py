@@ -127,3 +127,19 @@ def compile_mpy(path):
             raise MicroPythonError(f"mpy-cross failed on {path}: {err.decode().strip()}")
         with open(out, "rb") as f:
             return f.read()
+
+
+def run_replay(files, code, result, heap_bytes, mismatch):
+    """A replay in a fresh interpreter: ``mcu_twin`` and the harness loaded, ``files`` {path:
+    bytes} written, ``code`` run; returns (what it printed, the bytes of the file ``result``).
+    A traceback raises ``mismatch`` (an exception class) with its last line."""
+    with MicroPython(heap_bytes) as mp:
+        mp.load_package("mcu_twin")
+        mp.load_package("hil/replay/mpy")
+        for path, data in files.items():
+            mp.put_file(path, data)
+        try:
+            out = mp.exec(code)
+        except MicroPythonError as e:
+            raise mismatch(str(e).strip().splitlines()[-1])
+        return out, mp.read_file(result)

@@ -90,3 +90,57 @@ class CanReplayRig(JnSide):
             self.clock.run_until(end)
             end += chunk_ns
         self.clock.run_until(stop)
+
+
+def play(frames, bus, speed=1.0, stop=lambda: False, start_delay_s=0.0):
+    """Send ``frames`` (``read_log``'s) on the python-can ``bus`` at their logged times, ``speed``
+    times real time, the first ``start_delay_s`` [s] of wall time after the call; returns how many
+    were sent.  A frame falls late when the host is busy, never early (a real bus's timing fault)."""
+    import time
+    import can
+    t0 = time.perf_counter() + start_delay_s
+    first = None
+    n = 0
+    for t_ns, can_id, data in frames:
+        if stop():
+            break
+        if first is None:
+            first = t_ns
+        due = t0 + (t_ns - first) / 1e9 / speed
+        wait = due - time.perf_counter()
+        if wait > 0.0005:
+            time.sleep(wait)
+        bus.send(can.Message(arbitration_id=can_id, data=data, is_extended_id=False))
+        n += 1
+    return n
+
+
+def main(argv=None):
+    """``python -m hil.rigs.can_replay LOG --interface NAME [--channel CH] [--speed X]``: play a
+    recorded JSD CAN stream onto a bus (for ``tgins twin jn`` without a JSD)."""
+    import argparse
+    import sys
+    import can
+    ap = argparse.ArgumentParser(prog="python -m hil.rigs.can_replay")
+    ap.add_argument("log")
+    ap.add_argument("--interface", required=True)
+    ap.add_argument("--channel", default=None)
+    ap.add_argument("--speed", type=float, default=1.0)
+    ap.add_argument("--start-delay", type=float, default=0.0, help="wall seconds before the first frame")
+    a = ap.parse_args(argv)
+    try:
+        frames = list(read_log(a.log))
+        bus = can.Bus(interface=a.interface, channel=a.channel)
+    except (CanLogError, can.CanError, OSError, ValueError, ImportError) as e:
+        print("can_replay: error: %s" % e, file=sys.stderr)
+        return 2
+    try:
+        n = play(frames, bus, a.speed, start_delay_s=a.start_delay)
+    finally:
+        bus.shutdown()
+    print("sent %d frames" % n)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -33,6 +33,9 @@ FIR_DELAY_S = 0.025        # [s] the JSD's 51-tap FIR at 1 kHz: (51 - 1) / 2 ms
 SENSOR_AGE_S = 0.0013
 # [s] IMU time = JSD run time (whole ms, the tick is on average 0.5 ms later) - FIR delay - sensor age
 IMU_DELAY_S = FIR_DELAY_S + SENSOR_AGE_S - 0.0005
+# [s] the time frame 0x14F arrives after the run time it carries: it ends the JSD's cycle, after the
+# three inertial frames and a slow frame (SPEC 5.1), ~125 us each on the 1 Mbit/s bus with stuffing
+TIME_FRAME_DELAY_S = 5 * 125e-6
 
 
 class JsdData:

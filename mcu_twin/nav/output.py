@@ -2,7 +2,7 @@
 
 The filter lives at IMU time (the FIR's delay behind); position and attitude are brought
 forward to the output time with the velocity and the latest body rate
-(``Mechanisation.extrapolate``).  Values: the thesis fields (SPEC 6.1: time [ms], the sensors in
+(``Mechanisation.extrapolate``) by the newest sample's age on the unit's own clock.  Values: the thesis fields (SPEC 6.1: time [ms], the sensors in
 wire units, LAT/LON [deg], ALT [m], velocity NED [m/s], roll/pitch/yaw [deg], yaw 0..360), then
 -- for the extended layout -- the filter's standard deviations (only where it has a covariance:
 position NED [m], velocity [m/s], attitude [deg]), the GPS course [deg] and the magnetic
@@ -10,6 +10,7 @@ heading [deg] (``serial_frames.layout_fields``).
 """
 import math
 
+from mcu_twin.link.jsd_data import IMU_DELAY_S, TIME_FRAME_DELAY_S
 from mcu_twin.nav.mechanisation import IA, IP, IV
 from mcu_twin.twofloat import FLOAT32
 
@@ -31,7 +32,13 @@ class NavOutput:
         n = filt.nav
         v = self.vals
         g = d.gyr
-        lat, lon, h, r, p_, y = n.extrapolate(up.seconds(epoch_ms) - n.t, (g[0] * DEG, g[1] * DEG, g[2] * DEG))
+        # how far the output time is ahead of the filter: the newest sample's age on this unit's own
+        # clock (its receipt) plus its delay behind its JSD time stamp and the time frame's transit,
+        # plus any newer sample not yet
+        # filtered -- never the two units' clocks against each other (they start when each boots: a
+        # JN that booted 5 s before its JSD extrapolated 5 s of motion, found with ``tgins twin jn``)
+        dt = d.imu_time(epoch_ms) - n.t + IMU_DELAY_S + TIME_FRAME_DELAY_S + d.age_s(d.last_rx_us)
+        lat, lon, h, r, p_, y = n.extrapolate(dt, (g[0] * DEG, g[1] * DEG, g[2] * DEG))
         v[0] = up.ms
         v[1], v[2], v[3] = d.acc
         v[4], v[5], v[6] = g
