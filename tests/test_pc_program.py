@@ -517,7 +517,7 @@ def test_an_sd_card_style_capture_of_the_rs232_bytes_parses(demo_log, tmp_path):
 
 
 def test_ctrl_c_ends_a_recording_with_its_log(tmp_path):
-    unit = Unit(tmp_path, duration=60, speed=5)
+    unit = Unit(tmp_path, duration=600, speed=5)     # longer than the test: the recording must end by the stop asked for, not the unit's end
     out = tmp_path / "rec"
     p = subprocess.Popen([PY, "-m", "tools.cli", "record", "--port", unit.port, "--out", str(out), "--view", "plain"],
                          cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -530,7 +530,8 @@ def test_ctrl_c_ends_a_recording_with_its_log(tmp_path):
     unit.p.kill()
     unit.p.communicate()
     assert p.returncode == 0, stderr
-    assert "recording ended: stopped (Ctrl-C)" in stdout
+    ended = [ln for ln in stdout.splitlines() if ln.startswith("recording ended")]
+    assert ended == ["recording ended: stopped (Ctrl-C)"], (ended, stderr[-500:])
     arrays, _ = matlog.load_recording(_log(out))
     assert len(arrays["time[ms]"]) > 500 and np.all(np.diff(arrays["time[ms]"]) == 10)
 
@@ -538,7 +539,7 @@ def test_ctrl_c_ends_a_recording_with_its_log(tmp_path):
 def test_q_on_the_dashboard_stops_a_recording(tmp_path):
     import pty
     import select
-    unit = Unit(tmp_path, duration=60, speed=5)
+    unit = Unit(tmp_path, duration=600, speed=5)     # longer than the test: the recording must end by the stop asked for, not the unit's end
     out = tmp_path / "rec"
     pid, fd = pty.fork()
     if pid == 0:
