@@ -519,8 +519,11 @@ def test_an_sd_card_style_capture_of_the_rs232_bytes_parses(demo_log, tmp_path):
 def test_ctrl_c_ends_a_recording_with_its_log(tmp_path):
     unit = Unit(tmp_path, duration=600, speed=5)     # longer than the test: the recording must end by the stop asked for, not the unit's end
     out = tmp_path / "rec"
+    # Ctrl-C as in a terminal: SIGINT at its default in the child even when this test runs where it is
+    # ignored (a job started with '&' by a non-interactive shell ignores it, and passes that on)
     p = subprocess.Popen([PY, "-m", "tools.cli", "record", "--port", unit.port, "--out", str(out), "--view", "plain"],
-                         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     cap = out / "capture.bin"
     t0 = time.monotonic()
     while time.monotonic() - t0 < 60 and (not cap.exists() or cap.stat().st_size < 100_000):
