@@ -158,14 +158,15 @@ def run(code, log_bytes=b"", timeout_s=3600.0, icount=True):
         if icount:
             cmd += ["-icount", "shift=0"]
         p = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=0)
+        buf = bytearray()               # QEMU's output read but not yet consumed
         try:
-            _read_until(p, b">>> ")
+            _read_until(p, buf, b">>> ")
             p.stdin.write(b"\x01")
-            _read_until(p, b"raw REPL; CTRL-B to exit\r\n>")
+            _read_until(p, buf, b"raw REPL; CTRL-B to exit\r\n>")
             p.stdin.write(code.encode() + b"\x04")
-            _read_until(p, b"OK")
-            out = _read_until(p, b"\x04")[:-1]
-            err = _read_until(p, b"\x04")[:-1]
+            _read_until(p, buf, b"OK")
+            out = _read_until(p, buf, b"\x04")[:-1]
+            err = _read_until(p, buf, b"\x04")[:-1]
         finally:
             p.kill()
             p.wait()
@@ -176,9 +177,9 @@ def run(code, log_bytes=b"", timeout_s=3600.0, icount=True):
     return out.decode().replace("\r\n", "\n").splitlines()
 
 
-def _read_until(p, token):
-    """Bytes up to and including ``token`` from QEMU's stdout (what came after stays for the next call)."""
-    buf = p.__dict__.setdefault("_pending", bytearray())
+def _read_until(p, buf, token):
+    """Bytes up to and including ``token`` from QEMU's stdout; ``buf`` holds what was read after it,
+    for the next call."""
     while True:
         k = buf.find(token)
         if k >= 0:

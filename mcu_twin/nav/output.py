@@ -32,11 +32,11 @@ class NavOutput:
         n = filt.nav
         v = self.vals
         g = d.gyr
-        # how far the output time is ahead of the filter: the newest sample's age on this unit's own
-        # clock (its receipt) plus its delay behind its JSD time stamp and the time frame's transit,
-        # plus any newer sample not yet
-        # filtered -- never the two units' clocks against each other (they start when each boots: a
-        # JN that booted 5 s before its JSD extrapolated 5 s of motion, found with ``tgins twin jn``)
+        # how far the output time is ahead of the filter: any newer sample not yet filtered, plus the
+        # newest sample's age on this unit's own clock (its receipt), its delay behind its JSD time
+        # stamp and the time frame's transit -- never the two units' clocks against each other (they
+        # start when each boots: a JN booted 5 s before its JSD extrapolated 5 s of motion, found
+        # with ``tgins twin jn``)
         dt = d.imu_time(epoch_ms) - n.t + IMU_DELAY_S + TIME_FRAME_DELAY_S + d.age_s(d.last_rx_us)
         lat, lon, h, r, p_, y = n.extrapolate(dt, (g[0] * DEG, g[1] * DEG, g[2] * DEG))
         v[0] = up.ms

@@ -46,7 +46,6 @@ class GpsAiding:
         if self.n:
             s = cep_m / 1.1774
             f, m = self.first, self.mean
-            m[0], m[1], m[2], m[3] = f[0], f[1], f[2], f[3]
             p = [f[0], f[1]]
             twofloat.add(p, self.sum[0] / self.n)
             m[0], m[1] = p[0], p[1]
