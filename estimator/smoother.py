@@ -9,9 +9,10 @@ The graph, one state per GPS epoch (5 Hz) from the first IMU sample to the last:
 * ``X(k)`` Pose3 (IMU body to navigation frame, position), ``V(k)`` velocity, joined by
   ``ImuFactor`` (preintegration between epochs; the gyro scale-factor and misalignment residuals
   as extra rate noise in proportion to the angle turned) with ``B(j)``, the IMU biases, one a
-  second (``SLOW_STEP_S``), walking between by the bias instability in time and the
-  accelerometers' thermal residual per measured kelvin -- as the EKF's process noise,
-  ``nav.process_noise`` (a bias per state, ``CombinedImuFactor``, gave the same RMSE 1.4x slower);
+  second (``SLOW_STEP_S``), walking between by the bias instability in time, the accelerometers'
+  moving with their measured temperature by the thermal slopes ``S(j)`` (constants, a chain) --
+  as the EKF's model, ``nav.process_noise`` and ``nav.covariance.thermal_shear`` (a bias per
+  state, ``CombinedImuFactor``, gave the same RMSE 1.4x slower);
 * the Earth: the navigation frame is the local north-east-down, position in metres along the
   route (``RouteFrame``); Earth rate as ``omegaCoriolis``, the transport rate taken off the gyro
   input, WGS-84 normal gravity at each interval's latitude and height;
@@ -41,13 +42,13 @@ import time
 
 import gtsam
 import numpy as np
-from gtsam.symbol_shorthand import B, D, E, M, N, V, X
+from gtsam.symbol_shorthand import B, D, E, M, N, S, V, X
 
 from mcu_twin.nav import earth
 from mcu_twin.nav.attitude import euler_from_dcm, heading_of
 from mcu_twin.nav.ekf import EkfParams
 from mcu_twin.nav.mag_cal import MagCalibration
-from mcu_twin.nav.process_noise import ThermalWalk
+from mcu_twin.nav.process_noise import TemperatureSteps
 
 DEG = math.pi / 180.0
 G0 = 9.80665
@@ -166,6 +167,29 @@ def _markov1(phi):
     return err
 
 
+def _thermal_bias_factor(dtemp, prior=False):
+    """The accelerometer bias moves with the temperature by the thermal slope: keys B(j-1), B(j),
+    S(j-1), error [b_a(j) - b_a(j-1) - dT s, b_g(j) - b_g(j-1)] (``dtemp`` [K] per axis); ``prior``:
+    keys B(0), S(0), error [b_a(0) + dtemp s, b_g(0)] (``dtemp`` = -(first temperature - reference))."""
+    ds = np.zeros((6, 3))
+    ds[:3, :] = -np.diag(dtemp)
+    def err(this, values, H):
+        k = this.keys()
+        if prior:
+            b, s = values.atConstantBias(k[0]).vector(), values.atVector(k[1])
+            if H is not None:
+                H[0] = np.eye(6)
+                H[1] = -ds
+            return b - ds @ s
+        a, b, s = values.atConstantBias(k[0]).vector(), values.atConstantBias(k[1]).vector(), values.atVector(k[2])
+        if H is not None:
+            H[0] = -np.eye(6)
+            H[1] = np.eye(6)
+            H[2] = ds
+        return b - a + ds @ s
+    return err
+
+
 def _nhc_factor(this, values, H):
     """The vehicle's velocity across and up is zero: keys X(k), V(k), N(k) (the mounting: pitch,
     yaw [rad]); v_b = R^T v, v_v = v_b - mu x v_b, mu = (0, pitch, yaw) (``nav.measurements.nhc``)."""
@@ -251,7 +275,9 @@ class Smoother:
     def _preintegrate(self, rec, frame, tk):
         """One ``PreintegratedImuMeasurements`` per state interval, the IMU samples split at the state
         times; and per slow step the biases' walk [variance: accelerometers 3, gyros 3] -- the bias
-        instability in time, the thermal residual per measured kelvin (as the EKF's process noise)."""
+        instability in time (as the EKF's process noise); the accelerometers' measured temperature
+        change per slow step [K] (3), and the first reading less the reference (``u0``, None for
+        an axis that sent none): the thermal slopes move the bias by them."""
         ti, gyr, acc = self._inputs(rec, frame)
         # the samples are point values at their times (FIR-smoothed): over [t(i-1), t(i)] the mean
         # is the trapezoid of the two, as the EKF's mechanisation takes it
@@ -259,11 +285,13 @@ class Smoother:
         acc = np.concatenate([acc[:1], 0.5 * (acc[1:] + acc[:-1])])
         turn = np.abs(gyr) * np.diff(ti, prepend=ti[0])[:, None]    # |angle| each sample turns [rad]
         p = self.p
-        thermal = ThermalWalk()
+        thermal = TemperatureSteps()
         tt = rec.temp
         it = 0
         pims = []
         walk = np.zeros((_slow(tk, tk[-1]) + 1, 6))
+        dtemp = np.zeros((len(walk), 3))
+        u0 = [None, None, None]
         i = int(np.searchsorted(ti, tk[0], side="right"))
         t_prev = tk[0]
         lat_k = np.interp(tk, frame.t, frame.lat)
@@ -273,7 +301,10 @@ class Smoother:
             j = int(np.searchsorted(ti, t_end, side="left"))      # samples i..j-1 end before t_end
             rot = turn[i:min(j + 1, len(ti))].sum(axis=0)
             while it < len(tt["t_rx"]) and tt["t_rx"][it] <= t_end:
-                thermal.temperature(int(tt["axis"][it]), float(tt["c"][it]))
+                a = int(tt["axis"][it])
+                thermal.temperature(a, float(tt["c"][it]))
+                if u0[a] is None:
+                    u0[a] = float(tt["c"][it]) - p.t_ref
                 it += 1
             T = max(t_end - t_prev, 1e-6)
             rh = rot[0] + rot[1]
@@ -282,8 +313,8 @@ class Smoother:
             w = walk[_slow(tk, t_prev)]
             for a in range(3):
                 if thermal.seen & (1 << a):
-                    w[a] += p.q_ba_bi * T + p.q_ba_temp[a] * thermal.moved[a]
-                    thermal.moved[a] = 0.0
+                    w[a] += p.q_ba_bi * T
+                    dtemp[_slow(tk, t_prev), a] += thermal.take(a)
                 else:
                     w[a] += p.q_ba[a] * T
                 w[3 + a] += p.q_bg * T
@@ -300,7 +331,7 @@ class Smoother:
                 pim.integrateMeasurement(acc[i], gyr[i], t_end - t)
             pims.append(pim)
             t_prev = t_end
-        return pims, walk
+        return pims, walk, dtemp, u0
 
     # ------------------------------------------------------------------ the graph
     def _build(self, rec, latency, guide=None, guess=None):
@@ -312,7 +343,7 @@ class Smoother:
         frame = RouteFrame(rec.gps["t_rx"] - latency, rec.gps["lat"], rec.gps["lon"], rec.gps["h"])
         tk, fix_idx = self._epochs(rec, latency)
         n = len(tk)
-        pims, walk = self._preintegrate(rec, frame, tk)
+        pims, walk, dtemp, u0 = self._preintegrate(rec, frame, tk)
         js = [_slow(tk, t) for t in tk]              # each state's slow step (biases, GPS error, latency, mounting)
         ns = js[-1] + 1
         t1 = time.perf_counter()
@@ -325,15 +356,33 @@ class Smoother:
         for k in range(n - 1):
             g.add(gtsam.ImuFactor(X(k), V(k), X(k + 1), V(k + 1), B(js[k]), pims[k]))
         # the biases one a second, walking between (a second's walk is ~1e-3 of their sigma)
+        # and with the accelerometers' temperature by the thermal slopes S(j) (a chain, as the
+        # latency's, its sigma's walk in 10 h: the EKF's)
+        thermal = all(u is not None for u in u0)
         for j in range(ns):
             v0.insert(B(j), init["bias"][j] if j < len(init["bias"]) else gtsam.imuBias.ConstantBias())
-            if j:
-                g.add(gtsam.BetweenFactorConstantBias(B(j - 1), B(j), gtsam.imuBias.ConstantBias(),
-                                                      gtsam.noiseModel.Diagonal.Sigmas(np.sqrt(walk[j - 1]) + 1e-12)))
+            if thermal:
+                v0.insert(S(j), np.array(guess["slope"][j]) if guess is not None else np.zeros(3))
+            if not j:
+                continue
+            bn = gtsam.noiseModel.Diagonal.Sigmas(np.sqrt(walk[j - 1]) + 1e-12)
+            if thermal and np.any(dtemp[j - 1]):
+                custom.append(gtsam.CustomFactor(bn, [B(j - 1), B(j), S(j - 1)], _thermal_bias_factor(dtemp[j - 1])))
+            else:
+                g.add(gtsam.BetweenFactorConstantBias(B(j - 1), B(j), gtsam.imuBias.ConstantBias(), bn))
+            if thermal:
+                g.add(gtsam.BetweenFactorVector(S(j - 1), S(j), np.zeros(3), gtsam.noiseModel.Diagonal.Sigmas(
+                    np.sqrt(np.array(p.sig_slope) ** 2 * p.q_slope_rel * SLOW_STEP_S) + 1e-12)))
         g.add(gtsam.PriorFactorPose3(X(0), init["pose"][0], gtsam.noiseModel.Diagonal.Sigmas(np.array(
             [INIT_ROLL_PITCH_SIGMA, INIT_ROLL_PITCH_SIGMA, INIT_YAW_SIGMA] + [INIT_POS_SIGMA_M] * 3))))
-        sb = np.concatenate([p.sig_ba0, [p.sig_bg0] * 3])
-        g.add(gtsam.PriorFactorConstantBias(B(0), gtsam.imuBias.ConstantBias(), gtsam.noiseModel.Diagonal.Sigmas(sb)))
+        if thermal:          # the bias at the start: turn-on + slope x (first temperature - reference)
+            g.add(gtsam.PriorFactorVector(S(0), np.zeros(3), gtsam.noiseModel.Diagonal.Sigmas(np.array(p.sig_slope) + 1e-12)))
+            sb = np.array([p.sig_ba_on] * 3 + [p.sig_bg0] * 3)
+            custom.append(gtsam.CustomFactor(gtsam.noiseModel.Diagonal.Sigmas(sb), [B(0), S(0)],
+                                             _thermal_bias_factor(-np.array(u0), prior=True)))
+        else:
+            sb = np.concatenate([p.sig_ba0, [p.sig_bg0] * 3])
+            g.add(gtsam.PriorFactorConstantBias(B(0), gtsam.imuBias.ConstantBias(), gtsam.noiseModel.Diagonal.Sigmas(sb)))
         # GPS position: the slow error per second, the fast one inflated for its correlation at the fix rate
         dt_fix = float(np.median(np.diff(tk[1:]))) if n > 2 else 0.2
         rho = math.exp(-dt_fix / p.gps_tc_fast)
@@ -527,6 +576,7 @@ class Smoother:
                 guess = {"values": res, "d": [res.atDouble(D(j)) for j in range(_count(res, D))],
                          "e": [res.atPoint3(E(j)) for j in range(_count(res, E))],
                          "mount": [res.atVector(N(k)) for k in range(_count(res, N))],
+                         "slope": [res.atVector(S(j)) for j in range(_count(res, S))],
                          "m": [res.atDouble(M(j)) for j in range(_count(res, M))]}
         self.latency_s = latency + float(np.mean([res.atDouble(D(j)) for j in range(_count(res, D))]))
         self.timing["solve_s"] = time.perf_counter() - t0
@@ -582,7 +632,8 @@ class Smoother:
         # 0.1 would re-eliminate back to them every relinearisation (300 s: 15 s instead of 3)
         th = gtsam.ISAM2ThresholdMap()
         for c, v in (("x", [RELIN_ROT] * 3 + [RELIN_FREE] * 3), ("v", [RELIN_FREE] * 3), ("b", [RELIN_FREE] * 6),
-                     ("e", [RELIN_FREE] * 3), ("n", [RELIN_FREE] * 2), ("m", [RELIN_FREE]), ("d", [RELIN_FREE])):
+                     ("e", [RELIN_FREE] * 3), ("n", [RELIN_FREE] * 2), ("m", [RELIN_FREE]), ("d", [RELIN_FREE]),
+                     ("s", [RELIN_FREE] * 3)):
             th.insert((c, np.array(v)))
         prm.setRelinearizeThreshold(th)
         isam = gtsam.ISAM2(prm)
@@ -637,7 +688,7 @@ def _count(values, sym):
 
 def _copy(dst, src, key):
     c = chr(gtsam.Symbol(key).chr())
-    get = {"x": src.atPose3, "v": src.atVector, "n": src.atVector, "b": src.atConstantBias,
+    get = {"x": src.atPose3, "v": src.atVector, "n": src.atVector, "s": src.atVector, "b": src.atConstantBias,
            "e": src.atPoint3}.get(c, src.atDouble)
     dst.insert(key, get(key))
 

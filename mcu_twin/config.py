@@ -20,7 +20,7 @@ DEFAULTS = {
              "axis_misalignment_deg": 0.05},
     "accel": {"vrw_mps_sqrt_h": 0.012671, "bias_instability_ug": 31.8, "turn_on_bias_ug": 150.0,
               "thermal_residual_ug": [237.0, 640.0, 2620.0], "warmup_s": 600.0,
-              "thermal_span_c": 15.0},
+              "thermal_span_c": 15.0, "thermal_ref_c": 39.85},
     "mag": {"heading_sigma_deg": 1.0, "heading_corr_s": 30.0, "bias_sigma_deg": 1.5, "bias_tc_s": 300.0, "latency_s": 0.010,
             # the iron calibration (``tgins calibrate mag``, nav/mag_cal.py): m = W (m_raw - b)
             "hard_iron_mgauss": [0.0, 0.0, 0.0],                                    # b [mGauss]
@@ -31,7 +31,7 @@ DEFAULTS = {
     "install": {"gps_antenna_m": [0.0, 0.0, 0.0], "imu_to_vehicle_deg": [0.0, 0.0, 0.0], "imu_to_vehicle_sigma_deg": 0.5},
     "filter": {"gate_sigma": 4.0, "zupt": 1, "zupt_sigma_mps": 0.02, "zupt_gyro_dps": 0.5, "zupt_acc_g": 0.01,
                "zupt_gps_speed_mps": 0.3, "nhc": 1, "nhc_lateral_mps": 0.1, "nhc_vertical_mps": 0.1,
-               "nhc_min_speed_mps": 3.0, "nhc_max_yaw_rate_dps": 5.0},
+               "nhc_min_speed_mps": 3.0, "nhc_max_yaw_rate_dps": 5.0, "nhc_corr_s": 0.0},
 }
 
 

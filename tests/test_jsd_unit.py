@@ -139,8 +139,9 @@ def test_slow_data_only_when_new(no_noise_run):
     _, rig, _ = no_noise_run
     slow = collections.Counter(v[1][0] for v in _frames(rig, cf.ID_SLOW))
     secs = 95.0 - 1.0
-    for tcode in (cf.SLOW_TEMP_X, cf.SLOW_TEMP_Y, cf.SLOW_TEMP_Z, cf.SLOW_STATUS):
-        assert abs(slow[tcode] - secs) <= 3                                     # 1 Hz
+    assert abs(slow[cf.SLOW_STATUS] - secs) <= 3                                # 1 Hz
+    for tcode in (cf.SLOW_TEMP_X, cf.SLOW_TEMP_Y, cf.SLOW_TEMP_Z):
+        assert abs(slow[tcode] - (10 + (secs - 10.0) / 10.0)) <= 1               # 1 Hz for 10 s, then every 10 s (docs/jsd.md)
     for tcode in (cf.SLOW_LAT, cf.SLOW_LON, cf.SLOW_ALT, cf.SLOW_GPS_TIME, cf.SLOW_SPEED):
         assert abs(slow[tcode] - 5 * (secs - 3)) <= 15                          # 5 Hz once the GPS is set up
     lat = [v[1][0] for v in _frames(rig, cf.ID_LAT_F64)]
@@ -342,7 +343,7 @@ def _drift_run(name, t_start_c, seconds=40.0):
     dec, push = rig.unit.dec, rig.unit.dec.push
 
     def record_push(x):
-        held.append(list(rig.unit.d_acc))
+        held.append(list(rig.unit.d_ext))          # the correction the tick used (extrapolated)
         return push(x)
     dec.push = record_push
     rig.run(seconds)
@@ -350,11 +351,12 @@ def _drift_run(name, t_start_c, seconds=40.0):
 
 
 @pytest.mark.parametrize("name,t_start_c", [("ideal", 25.0), ("ideal", 55.0), ("thermal", None)])
-def test_the_temperature_correction_leaves_only_the_1_hz_readings_lag(name, t_start_c):
+def test_the_temperature_correction_leaves_only_the_readings_lag(name, t_start_c):
     """Issue 16's defect: with the errors off, the CAN accelerations left the truth by 22-25 ug
     during the warm-up.  It is no model mismatch: the world drifts with the true temperature at
-    each conversion, the firmware removes the drift of its newest temperature reading, taken once
-    a second -- a sawtooth of up to 1 s of warming (the real unit has it too; docs/jsd.md sizes it).
+    each conversion, the firmware removes the drift of its newest temperature reading, then (issue
+    12) carried on at its rate -- a sawtooth of up to 1 s of warming before the second reading,
+    the extrapolation's error after (docs/jsd.md sizes it).
     Here: a cold start (25 degC), a hot one (55 degC) and the +-15 degC sweep.  Predicting that lag
     from the true temperature and the firmware's held correction leaves <= 1 ug; and the error stays
     within the bound the lag's physics gives: |dA'(T)| * max|dT/dt| * (1 s + the reading's age)."""

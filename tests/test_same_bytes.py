@@ -21,24 +21,29 @@ and its starting fix the mean of differences from the first fix -- the same nume
 so the float32 output bits moved (this run's horizontal RMSE 1.05225583 -> 1.05225588 m, the
 counts unchanged); the measurement unit's CAN output is as it was.  Then (issue 18, found with
 ``tgins twin jn``): the output extrapolates by the newest sample's age on the JN's own clock, not
-by the JN's uptime against the JSD's run time (two boots, two origins): 1.05226 -> 1.05292 m."""
+by the JN's uptime against the JSD's run time (two boots, two origins): 1.05226 -> 1.05292 m.
+Then (issue 12's consistency work, docs/ekf.md): the JSD reads the temperature every 10 s (the first
+ten a second apart) and carries dA on at its rate -- its CAN output changed for the first time since
+1077538, the ideal world's too; the JN's filter has the accelerometers' thermal slopes (25 states),
+keeps its magnetometer-error estimate, takes temperatures from power-up and the car's constraint as
+correlated: this 100 s run (10 s scored) yaw 0.126 -> 0.211 deg, horizontal 1.0529 -> 1.0540 m."""
 import hashlib
 import json
 
 from tools import cli
 
 # tgins demo --duration 100 --no-plots (seed 1, two processes)
-DEMO_CAPTURE = "f17a62b2727067dc170fd1dd7d2f0850d9b5e893d3a73d898e64a5cc64276303"
-DEMO_UART = "a5c19dd26a44c60263fbaace317836ed2c063f9c6747e94cadf8e02e9f4fb569"
+DEMO_CAPTURE = "29f154dff87222b936313771d16e65a3bf72361fe12d8bb19707d4e30c5be528"
+DEMO_UART = "035b768f0c39935a4325f5be9dcae1f83beda1c5d72bf69fd1cbfae396a1773f"
 DEMO_REPORT = {
-    "pos_h_rmse_m": 1.0529177562301675, "pos_v_rmse_m": 1.852725862045109, "vel_rmse_mps": 0.024337381074384507,
-    "roll_rmse_deg": 0.05242683358667193, "pitch_rmse_deg": 0.024645586588048086,
-    "yaw_rmse_deg": 0.1262144410699458, "pos_h_max_m": 1.2591024023837696, "nees_in_bounds_frac": 1.0,
+    "pos_h_rmse_m": 1.0539676393124595, "pos_v_rmse_m": 1.50177263638448, "vel_rmse_mps": 0.052336042961270195,
+    "roll_rmse_deg": 0.05268323888952203, "pitch_rmse_deg": 0.022166024597849953,
+    "yaw_rmse_deg": 0.21064072211657206, "pos_h_max_m": 1.2594200574368626, "nees_in_bounds_frac": 1.0,
     "data_messages": 3946, "gps_updates": 197, "heading_updates": 394, "speed_updates": 187, "zupt_updates": 0,
     "nhc_updates": 370, "rejected_updates": 0, "decoder_bad": 0, "capture_bytes": 576658,
     "status_messages": ["Waiting for data of sensors", "Start init 60 second", "EKF start"]}
-# tgins simulate --scenario ideal --no-noise --duration 30 --seed 5 --can-log can.log: as at 1077538
-SIM_CAN_LOG = "d43188e3b7d30f6deb8a504f2f197b219b168ce2ca540f29d30d0aa3062e567f"
+# tgins simulate --scenario ideal --no-noise --duration 30 --seed 5 --can-log can.log (issue 12: 1077538's until the temperature schedule)
+SIM_CAN_LOG = "ddbb114312d804636109a2866a7730643764c71d0f2fc8f27d05efa1cccf7c9d"
 
 
 def _sha(path):

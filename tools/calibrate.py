@@ -18,8 +18,8 @@ sweep, and those datasets from a run (SPEC 4.1, 4.2, thesis Tab. 7-9; DESIGN 4).
 * ``export`` also writes ``DIR/temperature.csv`` (``t_s,acc_x_V,acc_y_V,acc_z_V,temp_x_V,temp_y_V,
   temp_z_V``, 10 Hz block means): the acceleration channels' volts (the unit's output through the
   inverse of the SEM it ran with, ``--params``, default the thesis') and the temperature
-  channels' volts, the 1 Hz readings interpolated to each sample's time (a held reading is up to
-  1 s old: docs/jsd.md); the first 2 s (the FIR's start from zero) left out.  For a temperature calibration the unit runs without its temperature
+  channels' volts, the readings (every 10 s, the first ten 1 s apart) interpolated to each
+  sample's time (docs/jsd.md); the first 2 s (the FIR's start from zero) left out.  For a temperature calibration the unit runs without its temperature
   correction (``{"temperature": {"poly": [[0,0,0,0,0], ...]}}``).
 * ``mag DATA -o PARAMS.json``: hard and soft iron (``estimator.mag_fit``: an ellipsoid fit with
   |W (y - b)| = F, F the WMM field magnitude at ``--lat``/``--lon``/``--alt``/``--date``, or

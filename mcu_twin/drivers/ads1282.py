@@ -3,7 +3,7 @@
 The register map and reset values are the datasheet's (SBAS418, "Register
 Map"); the configuration is the thesis': pulse-SYNC, high-resolution mode,
 sinc filter only at 8 kSPS (DR = 000 in sinc mode), channel 1, PGA 1, and
-channel 2 once a second for the accelerometer's temperature output.
+channel 2 every 10 s for the accelerometer's temperature output.
 Output words are 32-bit two's complement, MSB first on the wire.
 """
 from array import array
@@ -83,8 +83,8 @@ MAX_TRIES = const(5)
 WATCHDOG_MS = const(32)
 WATCHDOG_US = const(WATCHDOG_MS * 1000)   # [us], what the 1 ms tick compares with
 SETTLE_US = const(8000)           # 64 DRS periods at 8 kHz
-TEMP_PERIOD_MS = const(1000)
-TEMP_PERIOD_US = const(TEMP_PERIOD_MS * 1000)
+TEMP_PERIOD_MS = const(10000)      # [ms] (thesis: 1000; docs/jsd.md)
+TEMP_FIRST = const(10)             # the first readings 1 s apart: the correction's rate is known early
 P_ACC = const(0)                  # reading channel 1
 P_TEMP_SETTLE = const(1)
 P_TEMP_READ = const(2)
@@ -102,11 +102,13 @@ class Ads1282Bank:
     written and verified by reading back.
     Times are ticks [us] (``compat.ticks_*``: they wrap).
     ``tick(now_us)`` is the 1 ms (TIM3) work: RDATA to every working ADC at
-    once; on each DRDY ``on_drdy(i)`` clocks out its word.  At start and once a second all
+    once; on each DRDY ``on_drdy(i)`` clocks out its word.  At start and every 10 s all
     working ADCs switch to channel 2, wait 64 DRS periods (8 ms: on the board
     the 8 kHz TIM5 counts them; here a deadline the 1 ms tick checks), read the
     temperature, switch back and wait again; acceleration reads pause
-    meanwhile (``acc_new`` stays clear, the last values hold).  If a working
+    meanwhile (``acc_new`` stays clear, the last values hold).  Every ``TEMP_PERIOD_MS`` (the first
+    ``TEMP_FIRST`` a second apart), not the thesis' second: each reading costs ~18 ms of accelerometer data, and on a car the engine's
+    vibration over the missing milliseconds does not average out (docs/jsd.md).  If a working
     ADC has not answered for ``WATCHDOG_MS``, every ADC and the SPI are
     re-initialised (``reinits``).
     Results: ``acc_count``/``temp_count`` (raw codes), ``acc_new``/``temp_new``
@@ -129,7 +131,9 @@ class Ads1282Bank:
         self.state = S_RESET_LOW
         self.phase = P_ACC
         self.deadline_us = 0
-        self.next_temp_us = 0
+        self.temp_wait_ms = 0             # ticks (1 ms) to the next temperature reading (a count, not
+                                          # ticks_us: 10 s may exceed half a wrapping clock's period)
+        self.n_temp = 0                   # temperature readings started
         self.now_us = 0
         self.reinits = 0
         self.reg_errors = 0
@@ -203,7 +207,7 @@ class Ads1282Bank:
             return
         self.state = S_RUN
         self.phase = P_ACC
-        self.next_temp_us = self.now_us          # the first temperature right away, then 1 Hz
+        self.temp_wait_ms = 0                    # the first temperature right away, then every 10 s
         for i in range(self.n):
             self.last_answer_us[i] = self.now_us
 
@@ -228,8 +232,10 @@ class Ads1282Bank:
                 self.reinit()
                 return
         ph = self.phase
-        if ph == P_ACC and ticks_diff(now_us, self.next_temp_us) >= 0:
-            self.next_temp_us = ticks_add(self.next_temp_us, TEMP_PERIOD_US)
+        self.temp_wait_ms -= 1
+        if ph == P_ACC and self.temp_wait_ms <= 0:
+            self.n_temp += 1
+            self.temp_wait_ms += 1000 if self.n_temp < TEMP_FIRST else TEMP_PERIOD_MS
             self._mux_all(CONFIG1_CH2)
             self.phase = P_TEMP_SETTLE
         elif ph == P_TEMP_SETTLE and ticks_diff(now_us, self.deadline_us) >= 0:

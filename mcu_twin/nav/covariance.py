@@ -1,10 +1,10 @@
 """The EKF's covariance maths as functions of plain float32 arrays (docs/ekf.md).
 
 Matrices are flat ``array('f')`` of n*n, row-major; nothing here allocates a matrix, so the
-same functions run on a board.  The error state of the navigation unit is 22 long
+same functions run on a board.  The error state of the navigation unit is 25 long
 (``mcu_twin.nav.ekf``): 15 navigation errors, 3 of the GPS receiver, 1 of the magnetometer, 2
-of the mounting, 1 of the GPS latency;
-only ``error_dynamics`` and ``transition_pattern`` know its blocks.
+of the mounting, 1 of the GPS latency, 3 of the accelerometers' thermal residual;
+only ``error_dynamics``, ``transition_pattern`` and ``thermal_shear`` know its blocks.
 """
 from mcu_twin.compat import const
 from mcu_twin.nav.mechanisation import IA, IBA, IBG, IP, IV
@@ -13,7 +13,8 @@ IE = const(15)     # the GPS receiver's correlated position error (after the 15 
 IM = const(18)     # the magnetometer's heading error (residual iron, mounting, declination model)
 IBM = const(19)    # the IMU-to-vehicle mounting: pitch, yaw (constants; the car's constraint observes them)
 IL = const(21)     # the GPS receiver's latency, fix epoch to its first NMEA byte (a constant; motion observes it)
-N = const(22)
+IT = const(22)     # the accelerometers' thermal residual: its slope per kelvin (constants; the bias moves by it)
+N = const(25)
 
 
 def _skew_into(m, r0, c0, v, s):
@@ -54,7 +55,8 @@ def error_dynamics(F, c_nb, f_n, w_in, w_cor, tc_e, tc_m):
 def alignment_correlations(P, c, sig_ba, g, mag_share, sig_m):
     """What a static alignment correlates, into P: the levelling takes the accelerometer bias for
     tilt (at rest phi_N = (C b)_E / g, phi_E = -(C b)_N / g, ``c`` = C_nb as rows, ``sig_ba`` the
-    bias sigmas per body axis [m/s^2]), and the magnetic yaw, ``mag_share`` of the heading,
+    bias sigmas per body axis [m/s^2]) -- and with it the part of the bias the thermal slope
+    makes (P[IBA, IT], set before) -- and the magnetic yaw, ``mag_share`` of the heading,
     carries the magnetometer's error (phi_D = -share e_mag, ``sig_m`` [rad])."""
     rows = ((IA, 1, 1.0), (IA + 1, 0, -1.0))
     for r, k, sg in rows:
@@ -62,6 +64,9 @@ def alignment_correlations(P, c, sig_ba, g, mag_share, sig_m):
             v = sg * c[k][j] * sig_ba[j] * sig_ba[j] / g
             P[r * N + IBA + j] = v
             P[(IBA + j) * N + r] = v
+            v = sg * c[k][j] * P[(IBA + j) * N + IT + j] / g
+            P[r * N + IT + j] = v
+            P[(IT + j) * N + r] = v
     for r, k, sg in rows:
         for r2, k2, sg2 in rows:
             s = 0.0
@@ -95,6 +100,17 @@ def transition_pattern():
                         nz[i][j] = True
                         break
     return [tuple(j for j in range(N) if nz[i][j]) for i in range(N)]
+
+
+def thermal_shear(P, i, d):
+    """Accelerometer ``i``'s temperature moved by ``d`` [K]: its bias error moves by the thermal
+    slope's error times d, db_a += d s -- P <- Phi P Phi^T with Phi = I + d e_(IBA+i) e_(IT+i)^T,
+    in place (one row and one column)."""
+    r, c = IBA + i, IT + i
+    for j in range(N):
+        P[r * N + j] += d * P[c * N + j]
+    for j in range(N):
+        P[j * N + r] += d * P[j * N + c]
 
 
 def propagate(P, F, A2, M, nzr, T):

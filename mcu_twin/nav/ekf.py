@@ -1,7 +1,7 @@
 """Error-state EKF of the navigation unit: equations in docs/ekf.md.
 
 The nominal state is a ``Mechanisation`` (``nav``, double where SPEC 2 needs it); the error state
-x = [dp, dv, phi, db_g, db_a, e_gps, e_mag, d_mount, d_latency] (22, NED, SI) and its covariance live in preallocated
+x = [dp, dv, phi, db_g, db_a, e_gps, e_mag, d_mount, d_latency, d_thermal] (25, NED, SI) and its covariance live in preallocated
 ``array('f')`` float32 buffers, worked by the functions of ``nav.covariance``.  Inputs are
 plain samples -- time, body rate [rad/s], specific force [m/s^2] -- so the filter is not welded
 to CAN frames (ROADMAP).  Every noise figure comes from the unit configuration
@@ -22,7 +22,7 @@ from array import array
 from mcu_twin.compat import const
 from mcu_twin.nav import covariance as cov, earth, measurements as meas, process_noise
 from mcu_twin.nav.attitude import quat_to_dcm
-from mcu_twin.nav.covariance import IBM, IE, IL, IM, N
+from mcu_twin.nav.covariance import IBM, IE, IL, IM, IT, N
 from mcu_twin.nav.mechanisation import IA, IP, IV, Mechanisation
 
 COV_STEPS = const(10)      # covariance propagation every 10 IMU samples
@@ -53,15 +53,19 @@ class EkfParams:
         self.q_bg = ((k_bi * k_bi + (g("rrw_deg_h_sqrt_h") / 60.0) ** 2)) * (DEG / 3600.0) ** 2
         k_ba = 0.664 * a("bias_instability_ug") * 1e-6 * G0 * math.sqrt(3.0 / 250.0)
         # the temperature model's residual: Tab. 7 gives its std over the calibration's span; taken
-        # as linear in temperature, it is sqrt(3) x that at the span's ends -- a cold start -- and
-        # falls from there to zero as the unit warms: a walk of that variance per span of
-        # temperature change (the unit measures its temperatures: ``temperature``), or, from a JSD
-        # that sends none, per warm-up time
+        # as linear in temperature, zero at the compensation's reference temperature, it is
+        # sqrt(3) x that at the span's ends -- a cold start -- and falls from there to zero as the
+        # unit warms: a slope per kelvin, one constant per accelerometer (error states IT; the
+        # unit measures its temperatures: ``temperature``), or, from a JSD that sends none, a walk
+        # of that variance per warm-up time
         th = [math.sqrt(3.0) * x * 1e-6 * G0 for x in a("thermal_residual_ug")]
         self.q_ba = [k_ba * k_ba + th[i] ** 2 / a("warmup_s") for i in range(3)]       # [(m/s^2)^2/s]
         self.q_ba_bi = k_ba * k_ba                                                    # [(m/s^2)^2/s]
-        self.q_ba_temp = [th[i] ** 2 / a("thermal_span_c") for i in range(3)]       # [(m/s^2)^2/K]
-        self.sig_ba0 = [math.sqrt((a("turn_on_bias_ug") * 1e-6 * G0) ** 2 + th[i] ** 2) for i in range(3)]
+        self.sig_slope = [th[i] / a("thermal_span_c") for i in range(3)]             # [m/s^2/K]
+        self.t_ref = a("thermal_ref_c")                                               # [degC]
+        self.q_slope_rel = 1.0 / 36000.0     # [1/s]: the slopes are constants but for a walk of their sigma in 10 h
+        self.sig_ba_on = a("turn_on_bias_ug") * 1e-6 * G0                             # [m/s^2]
+        self.sig_ba0 = [math.sqrt(self.sig_ba_on ** 2 + th[i] ** 2) for i in range(3)]   # no temperatures
         self.sig_bg0 = g("turn_on_bias_deg_h") * DEG / 3600.0
         # scale-factor and axis-misalignment residuals: attitude error variance per radian turned
         self.sf2 = (g("scale_factor_ppm") * 1e-6) ** 2
@@ -101,30 +105,23 @@ class Ekf:
     def __init__(self, params):
         self.p = params
         self.nav = Mechanisation()
-        self.P = array("f", [0.0] * (N * N))
-        self.F = array("f", [0.0] * (N * N))
-        self.A2 = array("f", [0.0] * (N * N))
-        self.M = array("f", [0.0] * (N * N))
-        self.x = array("f", [0.0] * N)
-        self.ph = array("f", [0.0] * N)
-        self.k = array("f", [0.0] * N)
+        self.P, self.F, self.A2, self.M = (array("f", [0.0] * (N * N)) for _ in range(4))
+        self.x, self.ph, self.k = (array("f", [0.0] * N) for _ in range(3))
         self.nzr = cov.transition_pattern()
-        self.e_gps = [0.0, 0.0, 0.0]
+        self.e_gps, self.e_mag = [0.0, 0.0, 0.0], 0.0     # the GPS position and magnetometer heading errors' estimates [m, rad]
         self.acc_T = 0.0                # the covariance interval so far [s], its steps, and the sums
         self.acc_n = 0                  # of C_nb (9) and f_n (3) over it
         self.acc = [0.0] * 12
-        self.gps_updates = 0
-        self.heading_updates = 0
-        self.speed_updates = 0
-        self.zupt_updates = 0
-        self.rejected = 0
-        self.nhc_updates = 0
+        self.gps_updates = self.heading_updates = self.speed_updates = 0
+        self.zupt_updates = self.nhc_updates = self.rejected = 0
         self.rejected_by = [0, 0, 0, 0, 0]      # gps, velocity, mag, zupt, nhc
         self.mount = [0.0, 0.0]                 # IMU-to-vehicle mounting estimate: pitch, yaw [rad]
         self.rot = [0.0, 0.0, 0.0]              # |body rotation| per axis over the covariance interval [rad]
         self.lever_n = [0.0, 0.0, 0.0]          # the antenna lever arm in NED now [m]
         self.gps_latency = params.gps_lat0      # the GPS latency estimate [s]
-        self.thermal = process_noise.ThermalWalk()
+        self.slope = [0.0, 0.0, 0.0]            # the accelerometers' thermal slope estimate [m/s^2/K]
+        self.sig_ba = [0.0, 0.0, 0.0]           # the accelerometer bias sigmas at the start [m/s^2]
+        self.thermal = process_noise.TemperatureSteps()
 
     # ------------------------------------------------------------------ start
     def init(self, t, lat, lon, h, roll, pitch, yaw, bg, sig_pos, sig_vel, sig_att, mag_share=1.0, sig_bg=None):
@@ -141,12 +138,15 @@ class Ekf:
         p = self.p
         for i in range(N * N):
             P[i] = 0.0
-        diag = (sig_pos, sig_vel, sig_att, p.sig_bg0 if sig_bg is None else sig_bg, p.sig_ba0, p.gps_sig_slow)
+        sb = self.sig_ba
+        process_noise.thermal_prior(P, p, self.thermal, sb, self.slope)
+        diag = (sig_pos, sig_vel, sig_att, p.sig_bg0 if sig_bg is None else sig_bg, sb, p.gps_sig_slow)
         for b in range(6):
             for i in range(3):
                 s = diag[b][i] if isinstance(diag[b], (tuple, list)) else diag[b]
                 P[(3 * b + i) * N + 3 * b + i] = s * s
-        cov.alignment_correlations(P, quat_to_dcm(self.nav.q), p.sig_ba0, G0, mag_share, p.mag_sig_b)
+        cov.alignment_correlations(P, quat_to_dcm(self.nav.q), sb, G0, mag_share, p.mag_sig_b)
+        self.e_mag = 0.0
         self.mount = [p.mount0[0], p.mount0[1]]
         P[IBM * N + IBM] = P[(IBM + 1) * N + IBM + 1] = p.sig_mount * p.sig_mount
         self.gps_latency = p.gps_lat0
@@ -181,7 +181,7 @@ class Ekf:
             self.propagate()
 
     def temperature(self, i, t_c):
-        """Accelerometer ``i``'s internal temperature [degC] (1 Hz): its thermal residual walks with it."""
+        """Accelerometer ``i``'s internal temperature [degC] (1 Hz): its bias moves with it by the thermal slope."""
         self.thermal.temperature(i, t_c)
 
     def propagate(self):
@@ -211,9 +211,12 @@ class Ekf:
         P = self.P
         cov.propagate(P, F, self.A2, self.M, self.nzr, T)
         phi_e = math.exp(-T / p.gps_tc_slow)
-        process_noise.add(P, p, T, self.rot, self.thermal, phi_e, math.exp(-T / p.mag_tc))
+        phi_m = math.exp(-T / p.mag_tc)
+        process_noise.add(P, p, T, self.rot, self.thermal, phi_e, phi_m)
+        process_noise.thermal_steps(P, self.thermal, nav.ba, self.slope)
         for i in range(3):
             self.e_gps[i] *= phi_e
+        self.e_mag *= phi_m
 
     def at_step(self):
         """The covariance was just propagated to now: the aiding fuses here (10 Hz), so no update
@@ -305,7 +308,7 @@ class Ekf:
         (``measurements.mag_heading``), its error state included."""
         self.flush()
         z0, h = meas.mag_heading(self.nav, m_b, declination)
-        ok = self._scalar(z0, (IA, IA + 1, IA + 2, IM), (h[0], h[1], h[2], 1.0), sigma * sigma, SRC_MAG)
+        ok = self._scalar(z0 - self.e_mag, (IA, IA + 1, IA + 2, IM), (h[0], h[1], h[2], 1.0), sigma * sigma, SRC_MAG)
         self._inject()
         if ok:
             self.heading_updates += 1
@@ -334,6 +337,9 @@ class Ekf:
         self.mount[0] += x[IBM]
         self.mount[1] += x[IBM + 1]
         self.gps_latency += x[IL]
+        self.e_mag += x[IM]
+        for i in range(3):
+            self.slope[i] += x[IT + i]
         for i in range(N):
             x[i] = 0.0
 

@@ -1,18 +1,22 @@
 """The EKF's process noise: what each error source adds to the covariance per step (docs/ekf.md).
 
 ``add`` puts one covariance step's noise into P (flat float32, ``nav.covariance`` layout) from the
-filter's parameters (``nav.ekf.EkfParams``); ``ThermalWalk`` counts the accelerometers' measured
-temperature changes, which drive their thermal residual's walk.  Nothing here allocates.
+filter's parameters (``nav.ekf.EkfParams``); ``TemperatureSteps`` counts the accelerometers'
+measured temperature changes, which move their bias by the thermal residual's slope
+(``nav.covariance.thermal_shear``).  Nothing here allocates.
 """
-from mcu_twin.nav.covariance import IE, IL, IM, N
+import math
+
+from mcu_twin.nav.covariance import IE, IL, IM, IT, N, thermal_shear
 from mcu_twin.nav.mechanisation import IA, IBA, IBG, IV
 
 TEMP_STEP_C = 0.05         # [K] the smallest temperature change the thermal walk counts
 
 
-class ThermalWalk:
-    """Per accelerometer: the |temperature change| [K] since it was last taken.  A change below
-    ``TEMP_STEP_C`` is held until it adds up, so the reading's noise does not walk the bias."""
+class TemperatureSteps:
+    """Per accelerometer: the temperature change [K, signed] since it was last taken, and the
+    temperature now (``ref``).  A change below ``TEMP_STEP_C`` is held until it adds up, so the
+    reading's noise does not move the bias."""
 
     def __init__(self):
         self.ref = [0.0, 0.0, 0.0]         # the temperature last counted [degC]
@@ -25,10 +29,16 @@ class ThermalWalk:
             self.seen |= bit
             self.ref[i] = t_c
             return
-        d = abs(t_c - self.ref[i])
-        if d >= TEMP_STEP_C:
+        d = t_c - self.ref[i]
+        if d >= TEMP_STEP_C or d <= -TEMP_STEP_C:
             self.moved[i] += d
             self.ref[i] = t_c
+
+    def take(self, i):
+        """Accelerometer ``i``'s change since the last ``take`` [K]; zero from then."""
+        d = self.moved[i]
+        self.moved[i] = 0.0
+        return d
 
 
 def add(P, p, T, rot, thermal, phi_e, phi_m):
@@ -37,9 +47,10 @@ def add(P, p, T, rot, thermal, phi_e, phi_m):
     misalignment residuals -- an attitude error that grows with the angle turned (``rot``: |body
     rotation| per axis over the step [rad], reset here), scale factor on the axis turned about,
     misalignment on the others (a car's yaw turn leaks into roll and pitch): for the level car,
-    body x, y ~ the horizontal errors, body z ~ the down one.  The accelerometers' thermal residual
-    walks with ``thermal``'s temperature changes (reset here), or with time from a JSD that sends
-    no temperatures."""
+    body x, y ~ the horizontal errors, body z ~ the down one.  The accelerometers' bias walks by
+    its instability; with no temperatures from the JSD (``thermal``: none seen) by the thermal
+    residual too, over the warm-up time (with them, the slope states carry it: the caller's
+    ``thermal_shear``)."""
     rh = rot[0] + rot[1]
     q_h = p.sf2 * rh + p.mis2 * (rot[2] + rh)
     q_v = p.sf2 * rot[2] + p.mis2 * rh
@@ -49,11 +60,41 @@ def add(P, p, T, rot, thermal, phi_e, phi_m):
         P[(IA + i) * N + IA + i] += p.q_g * T + (q_v if i == 2 else q_h)
         P[(IBG + i) * N + IBG + i] += p.q_bg * T
         if thermal.seen & (1 << i):
-            P[(IBA + i) * N + IBA + i] += p.q_ba_bi * T + p.q_ba_temp[i] * thermal.moved[i]
-            thermal.moved[i] = 0.0
+            P[(IBA + i) * N + IBA + i] += p.q_ba_bi * T
         else:
             P[(IBA + i) * N + IBA + i] += p.q_ba[i] * T
         s = p.gps_sig_slow[i]
         P[(IE + i) * N + IE + i] += s * s * (1.0 - phi_e * phi_e)
+        s = p.sig_slope[i]
+        P[(IT + i) * N + IT + i] += s * s * p.q_slope_rel * T
     P[IM * N + IM] += p.mag_sig_b * p.mag_sig_b * (1.0 - phi_m * phi_m)
     P[IL * N + IL] += p.q_lat * T
+
+
+def thermal_prior(P, p, thermal, sig_ba, slope):
+    """The accelerometer biases' start (``Ekf.init``): turn-on + the thermal slope times the
+    distance from the reference temperature -- ``sig_ba`` per axis [m/s^2], and its covariance
+    with the slope into P; without a temperature yet, the cold-start sigma.  ``slope``: the
+    estimates, reset."""
+    for i in range(3):
+        slope[i] = 0.0
+        ss = p.sig_slope[i]
+        P[(IT + i) * N + IT + i] = ss * ss
+        thermal.take(i)                        # the alignment's bias is that of the temperature now
+        if thermal.seen & (1 << i):
+            u = thermal.ref[i] - p.t_ref
+            sig_ba[i] = math.sqrt(p.sig_ba_on * p.sig_ba_on + ss * ss * u * u)
+            P[(IBA + i) * N + IT + i] = P[(IT + i) * N + IBA + i] = ss * ss * u
+        else:
+            sig_ba[i] = p.sig_ba0[i]
+
+
+def thermal_steps(P, thermal, ba, slope):
+    """The temperature changes since the last step: each accelerometer's bias (``ba``, the
+    nominal [m/s^2]) and its error follow by the slope (``nav.covariance.thermal_shear``)."""
+    for i in range(3):
+        if thermal.seen & (1 << i):
+            d = thermal.take(i)
+            if d != 0.0:
+                thermal_shear(P, i, d)
+                ba[i] += slope[i] * d

@@ -130,6 +130,12 @@ class Jn:
             self.state = self.lost_from
             self.host.send_status(self.start_status if self.state == ST_RUN else sf.STATUS_INIT)
             st = self.state
+        f = self.filter
+        if d.temp_new:                   # from the start: the alignment's bias is that of its temperature
+            for i in range(3):
+                if d.temp_new & (1 << i):
+                    f.temperature(i, d.temp_c[i])
+            d.temp_new = 0
         if st == ST_INIT:
             self.align.add(d.acc, d.gyr, self.mag_cal.correct(d.mag) if d.have_mag else None)
             self.gps.add_initial(d)
@@ -137,15 +143,9 @@ class Jn:
                 self._start_filter(t)
             return
         g, a = d.gyr, d.acc
-        f = self.filter
         f.predict(t, (g[0] * DEG, g[1] * DEG, g[2] * DEG), (a[0] * G0, a[1] * G0, a[2] * G0))
         bg = f.nav.bg
         w = (g[0] * DEG - bg[0], g[1] * DEG - bg[1], g[2] * DEG - bg[2])
-        if d.temp_new:
-            for i in range(3):
-                if d.temp_new & (1 << i):
-                    f.temperature(i, d.temp_c[i])
-            d.temp_new = 0
         self.gps.fuse(f, d, t, w)
         self.mag.fuse(f, d, t, self.mag_cal)
         self.zupt.fuse(f, self.gps, d, t, w)

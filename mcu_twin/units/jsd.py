@@ -13,10 +13,17 @@ the main loop and does the work.
   same 1 ms period).
 * Every tick: the ADC work (RDATA, temperature schedule, watchdog); the
   newest sample of each sensor is corrected -- accelerometer: count * LSB minus
-  the temperature deviation dA(tau) [V] (tempcomp, SPEC 4.1), divided by
+  the temperature deviation dA(tau) [V] (tempcomp, SPEC 4.1; from each reading,
+  carried on between readings at its rate since the one before), divided by
   Ra*Iz (= HSCA_Z per count), then the SEM; gyro: the SEM -- and pushed into
   the polyphase FIR.  The accelerometer words are those read on the previous
-  tick's DRDY (1 ms + <= 125 us old).
+  tick's DRDY (1 ms + <= 125 us old).  While the ADCs read their temperature
+  (~18 ms: two 8 ms settlings and the read) no accelerometer word comes and the
+  last ones hold; the thesis reads it every second, this unit every 10 s: on a
+  car the engine's vibration over the held milliseconds does not average out --
+  a 12 Hz 0.3 m/s^2 line locked to a 1 s schedule put -332 ug into the
+  vertical, the realistic world's wandering lines a bias wandering over
+  minutes (docs/jsd.md) -- and the temperature moves over minutes.
 * Every 10th tick: the decimated sample goes out as CAN frames 0x14B-0x151
   (SPEC 5.1, ``link.can_tx``), slow data on 0x14E one TYPE per cycle and only when new, and
   our lossless 0x152/0x153 latitude/longitude when a fix is new, our
@@ -38,9 +45,11 @@ from mcu_twin.drivers import ads1282, dsp3100, hmr2300, neo6, nmea
 from mcu_twin.drivers.ads1282 import LSB_V, V_PER_G
 from mcu_twin.dsp import fir, sem, tempcomp
 from mcu_twin.link import can_frames as cf
-from mcu_twin.compat import ticks_diff
+from mcu_twin.compat import const, ticks_diff
 from mcu_twin.link.can_tx import K_STATUS, JsdCanTx
 from mcu_twin.uptime import Uptime
+
+BASE_MS = const(9500)      # [ms] the temperature correction's rate over at least this (the readings: 10 s)
 
 
 class Jsd:
@@ -66,6 +75,12 @@ class Jsd:
         self.u3 = array("f", [0.0] * 3)
         self.tau = array("f", [0.0] * 3)
         self.d_acc = [0.0, 0.0, 0.0]      # dA(tau) per axis [V], double as computed (SPEC 4.1)
+        self.d_rate = [0.0, 0.0, 0.0]     # its rate since the base reading [V/ms]
+        self.d_at = [0, 0, 0]             # the tick of the last reading [ms]
+        self.d_base = [0.0, 0.0, 0.0]     # the base reading's dA [V], at least ~10 s before (or the first)
+        self.d_base_at = [0, 0, 0]        # [ms]
+        self.d_ext = [0.0, 0.0, 0.0]      # dA now [V]: the last reading's, extrapolated
+        self.d_seen = 0                   # bit i: one reading of axis i taken
         self.temp_c = array("f", [0.0] * 3)
         self.tx = JsdCanTx(ports.can, imu_only)
         self.booted = False
@@ -138,13 +153,30 @@ class Jsd:
             for i in range(3):
                 if (adc.temp_new >> i) & 1:
                     self.tau[i] = adc.temp_count[i] * ads1282.LSB_V
-                    # dA(tau) [V] changes only with the temperature (1 Hz): once per reading, not per tick
-                    self.d_acc[i] = tempcomp.delta_a(self.temp_d[i], self.tau[i] - self.tau_ref)
+                    # dA(tau) [V] from each reading, and its rate since a reading ~10 s before
+                    # (the first readings: since the first): between readings it goes on at that
+                    # rate (the temperature moves over minutes; a 1 s base would make the
+                    # reading's noise a rate)
+                    d = tempcomp.delta_a(self.temp_d[i], self.tau[i] - self.tau_ref)
+                    now_ms = self.ticks
+                    if self.d_seen & (1 << i):
+                        dt_ms = now_ms - self.d_base_at[i]
+                        self.d_rate[i] = (d - self.d_base[i]) / dt_ms
+                        if dt_ms >= BASE_MS:
+                            self.d_base[i] = d
+                            self.d_base_at[i] = now_ms
+                    else:
+                        self.d_seen |= 1 << i
+                        self.d_base[i] = d
+                        self.d_base_at[i] = now_ms
+                    self.d_acc[i] = d
+                    self.d_at[i] = now_ms
                     self.temp_c[i] = adc.temp_count[i] * ads1282.HSCA_T - ads1282.KELVIN_OFFSET
                     self.tx.slow(i, self.temp_c[i])
-            self.tx.slow(K_STATUS, self.status())
             self.temp_have |= adc.temp_new
             adc.temp_new = 0
+        if self.ticks % 1000 == 1:              # the status once a second (the temperatures: every 10 s)
+            self.tx.slow(K_STATUS, self.status())
         if self.gps is not None and self.gps.nmea.new:
             self._gps_update()
         working = 0b111 & ~adc.failed
@@ -154,7 +186,9 @@ class Jsd:
             return
         x = self.x
         y3 = self.y3
-        d_acc = self.d_acc
+        d_acc = self.d_ext
+        for i in range(3):
+            d_acc[i] = self.d_acc[i] + self.d_rate[i] * (self.ticks - self.d_at[i])
         count = adc.acc_count
         y3[0] = (count[0] * LSB_V - d_acc[0]) / V_PER_G
         y3[1] = (count[1] * LSB_V - d_acc[1]) / V_PER_G
