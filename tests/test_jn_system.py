@@ -285,8 +285,8 @@ def test_the_realistic_default_drive_meets_the_issue_12_bars(tmp_path):
     """The default drive (the realistic world, 1779 s, seed 5: one unit; seeds 1-5 in
     benchmarks/accuracy_drive.py): the navigation beats the magnetometer's heading and the raw
     GPS fixes, the tunnel costs at most 5 m -- issue 12's bars.  Its NEES bar (>= 0.9 of epochs in
-    the band) is NOT met on every seed (README: seeds 1, 2, 5 miss it, cautious); here a floor
-    under this seed's 0.90 guards against a regression, not the bar."""
+    the band) is NOT met on every seed (README: seeds 1 and 2 miss it, cautious); here a floor
+    under this seed's 0.92 guards against a regression, not the bar."""
     from tools import demo
     rep = demo.run(scenarios.get("drive"), scenarios.get("drive").default_duration_s, 5, str(tmp_path),
                    progress=False, plot=False)
