@@ -181,7 +181,7 @@ class Ekf:
             self.propagate()
 
     def temperature(self, i, t_c):
-        """Accelerometer ``i``'s internal temperature [degC] (1 Hz): its bias moves with it by the thermal slope."""
+        """Accelerometer ``i``'s internal temperature [degC] (the JSD's readings, every 10 s): its bias moves with it by the thermal slope."""
         self.thermal.temperature(i, t_c)
 
     def propagate(self):

@@ -10,7 +10,7 @@ import math
 from mcu_twin.nav.covariance import IE, IL, IM, IT, N, thermal_shear
 from mcu_twin.nav.mechanisation import IA, IBA, IBG, IV
 
-TEMP_STEP_C = 0.05         # [K] the smallest temperature change the thermal walk counts
+TEMP_STEP_C = 0.05         # [K] the smallest temperature change that moves the bias
 
 
 class TemperatureSteps:
@@ -93,8 +93,7 @@ def thermal_steps(P, thermal, ba, slope):
     """The temperature changes since the last step: each accelerometer's bias (``ba``, the
     nominal [m/s^2]) and its error follow by the slope (``nav.covariance.thermal_shear``)."""
     for i in range(3):
-        if thermal.seen & (1 << i):
-            d = thermal.take(i)
-            if d != 0.0:
-                thermal_shear(P, i, d)
-                ba[i] += slope[i] * d
+        d = thermal.take(i)                    # (no change counts before an axis's first reading)
+        if d != 0.0:
+            thermal_shear(P, i, d)
+            ba[i] += slope[i] * d

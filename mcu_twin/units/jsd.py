@@ -80,7 +80,6 @@ class Jsd:
         self.d_base = [0.0, 0.0, 0.0]     # the base reading's dA [V], at least ~10 s before (or the first)
         self.d_base_at = [0, 0, 0]        # [ms]
         self.d_ext = [0.0, 0.0, 0.0]      # dA now [V]: the last reading's, extrapolated
-        self.d_seen = 0                   # bit i: one reading of axis i taken
         self.temp_c = array("f", [0.0] * 3)
         self.tx = JsdCanTx(ports.can, imu_only)
         self.booted = False
@@ -159,14 +158,13 @@ class Jsd:
                     # reading's noise a rate)
                     d = tempcomp.delta_a(self.temp_d[i], self.tau[i] - self.tau_ref)
                     now_ms = self.ticks
-                    if self.d_seen & (1 << i):
+                    if self.temp_have & (1 << i):     # a reading before this one
                         dt_ms = now_ms - self.d_base_at[i]
                         self.d_rate[i] = (d - self.d_base[i]) / dt_ms
                         if dt_ms >= BASE_MS:
                             self.d_base[i] = d
                             self.d_base_at[i] = now_ms
                     else:
-                        self.d_seen |= 1 << i
                         self.d_base[i] = d
                         self.d_base_at[i] = now_ms
                     self.d_acc[i] = d
