@@ -74,7 +74,7 @@ def test_allan_of_the_units_can_output(static_can_log, tmp_path):
     six channels within 10 % of the raw sensors' through the unit's SEM (the world's errors are
     the raw sensor's, SPEC 4.2: the firmware's scale factors shrink them) -- the accelerometers'
     with the firmware's temperature reading: every 10 s (the first ten a second apart) the ADCs
-    switch to the temperature channel (8 ms settling each way, ``ads1282.SETTLE_US``) and the last
+    switch to the temperature channel (8 ms settling + a tick each way, ``ads1282.SETTLE_WAIT_US``) and the last
     acceleration sample is held for those h = 18 ticks, one noise sample counted h times: the
     variance grows by h (h - 1) samples' worth per reading, the VRW by sqrt(1 + h (h - 1) /
     TEMP_PERIOD_MS) = 1.015 (1.14 at the thesis' 1 s).  JSON, plot."""
@@ -83,7 +83,7 @@ def test_allan_of_the_units_can_output(static_can_log, tmp_path):
     res = json.load(open(tmp_path / "allan.json"))
     assert os.path.getsize(tmp_path / "allan.png") > 10_000
     sc = scenarios.get("static")
-    h = 2 * ads1282.SETTLE_US // 1000 + 2                      # ticks without a new acceleration
+    h = 2 * ads1282.SETTLE_WAIT_US // 1000 + 2                      # ticks without a new acceleration
     hold = math.sqrt(1.0 + h * (h - 1) / (ads1282.TEMP_PERIOD_MS * 1.0))
     n_raw = {"GYR": sc.gyro.arw_deg_sqrt_h / 60.0, "ACC": sc.accel.vrw_mps_sqrt_h / 60.0 / sensors.G0 * hold}
     for kind, params in (("GYR", sem.THESIS_GYRO), ("ACC", sem.THESIS_ACC)):

@@ -26,24 +26,29 @@ Then (issue 12's consistency work, docs/ekf.md): the JSD reads the temperature e
 ten a second apart) and carries dA on at its rate -- its CAN output changed for the first time since
 1077538, the ideal world's too; the JN's filter has the accelerometers' thermal slopes (25 states),
 keeps its magnetometer-error estimate, takes temperatures from power-up and the car's constraint as
-correlated: this 100 s run (10 s scored) yaw 0.126 -> 0.211 deg, horizontal 1.0529 -> 1.0540 m."""
+correlated: this 100 s run (10 s scored) yaw 0.126 -> 0.211 deg, horizontal 1.0529 -> 1.0540 m.
+Then (issue 18, found with ``tgins twin jsd --world``): the JSD waits one tick more than the ADC's
+8 ms settling after each mux switch (``ads1282.SETTLE_WAIT_US``) -- with no margin a read served
+sooner after its tick than the switch took the 63rd conversion, a temperature ~4 K off -- so each
+temperature reading pauses the accelerations 2 ms longer: the CAN output changed (the ideal
+world's too); this run's yaw 0.211 -> 0.196 deg, horizontal 1.0540 -> 1.0517 m."""
 import hashlib
 import json
 
 from tools import cli
 
 # tgins demo --duration 100 --no-plots (seed 1, two processes)
-DEMO_CAPTURE = "29f154dff87222b936313771d16e65a3bf72361fe12d8bb19707d4e30c5be528"
-DEMO_UART = "035b768f0c39935a4325f5be9dcae1f83beda1c5d72bf69fd1cbfae396a1773f"
+DEMO_CAPTURE = "519084b7fecfa0d1c9ef95bc00bfb0b76822b6408e790cfe5ee9d91d8cda119d"
+DEMO_UART = "59740ac3d25df0d90880b2f90aa35e422a5e733c7fc14a55985a47849bbd5a86"
 DEMO_REPORT = {
-    "pos_h_rmse_m": 1.0539676393124595, "pos_v_rmse_m": 1.50177263638448, "vel_rmse_mps": 0.052336042961270195,
-    "roll_rmse_deg": 0.05268323888952203, "pitch_rmse_deg": 0.022166024597849953,
-    "yaw_rmse_deg": 0.21064072211657206, "pos_h_max_m": 1.2594200574368626, "nees_in_bounds_frac": 1.0,
+    "pos_h_rmse_m": 1.0517213860920964, "pos_v_rmse_m": 1.491785956162609, "vel_rmse_mps": 0.05117981763258845,
+    "roll_rmse_deg": 0.05195953700808443, "pitch_rmse_deg": 0.0221761322026918,
+    "yaw_rmse_deg": 0.19627705209561783, "pos_h_max_m": 1.2562798651783216, "nees_in_bounds_frac": 1.0,
     "data_messages": 3946, "gps_updates": 197, "heading_updates": 394, "speed_updates": 187, "zupt_updates": 0,
     "nhc_updates": 370, "rejected_updates": 0, "decoder_bad": 0, "capture_bytes": 576658,
     "status_messages": ["Waiting for data of sensors", "Start init 60 second", "EKF start"]}
-# tgins simulate --scenario ideal --no-noise --duration 30 --seed 5 --can-log can.log (issue 12: 1077538's until the temperature schedule)
-SIM_CAN_LOG = "ddbb114312d804636109a2866a7730643764c71d0f2fc8f27d05efa1cccf7c9d"
+# tgins simulate --scenario ideal --no-noise --duration 30 --seed 5 --can-log can.log (1077538's until issue 12's temperature schedule; issue 18's settling margin)
+SIM_CAN_LOG = "2b9f4c5c6f04a1b5b101d034d8097a6e736d264f78771b70ac141fd2b723627d"
 
 
 def _sha(path):

@@ -14,20 +14,14 @@ import tty
 import numpy as np
 import pytest
 
-from tools import cli, recorder
+from tools import cli, hil_chain, recorder
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 PY = sys.executable
 GROUP = "239.74.163.2"
 SPEED = 2.0
-NETNS = "ip link set lo up && ip link set lo multicast on && ip route add 239.0.0.0/8 dev lo"
-
-
-def _netns_ok():
-    try:
-        return subprocess.run(["unshare", "-n", "sh", "-c", NETNS], capture_output=True, timeout=10).returncode == 0
-    except (OSError, subprocess.TimeoutExpired):
-        return False
+NETNS = hil_chain.NETNS
+_netns_ok = hil_chain.netns_ok
 
 
 @pytest.fixture(scope="module")

@@ -45,6 +45,17 @@ def _parse_set(items, scenario):
             raise CliError(f"--set {item}: {e.args[0]}")
 
 
+def _params(paths):
+    """The JSD firmware's parameters from --params files (``twin_params``), or None."""
+    if not paths:
+        return None
+    from tools import twin_params
+    try:
+        return twin_params.load_all(paths)
+    except ValueError as e:
+        raise CliError(str(e))
+
+
 def _out_dir(path):
     try:
         os.makedirs(path, exist_ok=True)
@@ -97,13 +108,8 @@ def cmd_simulate(a):
             raise CliError(f"--can-log: unknown log format {suffix!r} (python-can writes "
                            f"{', '.join(sorted(MESSAGE_WRITERS))})")
         _out_dir(os.path.dirname(os.path.abspath(a.can_log)))
-    unit_kwargs = None
+    unit_kwargs = _params(a.params)
     if a.params:
-        from tools import twin_params
-        try:
-            unit_kwargs = twin_params.load_all(a.params)
-        except ValueError as e:
-            raise CliError(str(e))
         runtime = runtime or "cpython"
     _m4_ready(runtime)
     bus = None
@@ -479,20 +485,40 @@ def _calibrate_mag(a, calibrate):
     return 0
 
 
+def _can_bus(a):
+    """The python-can bus of --can-interface/--can-channel/--can-bitrate, or one line."""
+    import can
+    kw = {"bitrate": a.can_bitrate} if a.can_bitrate else {}
+    for item in a.can_option or []:
+        key, sep, raw = item.partition("=")
+        if not sep or not key.strip():
+            raise CliError(f"--can-option needs KEY=VALUE, got {item!r}")
+        try:
+            kw[key.strip()] = json.loads(raw)
+        except json.JSONDecodeError:
+            kw[key.strip()] = raw
+    try:
+        return can.Bus(interface=a.can_interface, channel=a.can_channel, **kw)
+    except Exception as e:          # python-can raises many kinds for a missing interface or channel
+        raise CliError(f"cannot open CAN interface {a.can_interface!r} channel {a.can_channel!r}: {e}")
+
+
 def cmd_twin(a):
-    """``tgins twin jn``: the navigation unit on real ports in wall-clock time (issue 18)."""
+    """``tgins twin jn|jsd``: a unit on real ports in wall-clock time (issue 18)."""
     if a.speed <= 0 or (a.duration is not None and a.duration <= 0) or a.baud <= 0:
         raise CliError("--speed, --duration and --baud must be positive")
+    if a.unit == "jsd":
+        return _twin_jsd(a)
+    if not a.vcp:
+        raise CliError("twin jn needs --vcp PORT (the unit's USB VCP)")
     cfg = _unit_config(a.unit_config)
     pub = _publisher(a)
-    import can
     from tools.serial_port import PortError, open_port
     try:
-        bus = can.Bus(interface=a.can_interface, channel=a.can_channel,
-                      **({"bitrate": a.can_bitrate} if a.can_bitrate else {}))
-    except Exception as e:          # python-can raises many kinds for a missing interface or channel
+        bus = _can_bus(a)
+    except CliError:
         _close(pub)
-        raise CliError(f"cannot open CAN interface {a.can_interface!r} channel {a.can_channel!r}: {e}")
+        raise
     ports = []
     try:
         for url in [a.vcp] + ([a.uart] if a.uart else []):
@@ -510,6 +536,9 @@ def cmd_twin(a):
         taps.append(lambda data: rec.feed(data, twin.clock.seconds()))
     twin = JnTwin(bus, ports[0], ports[1] if len(ports) > 1 else None, cfg, a.speed,
                   {"layout": a.layout, "mode": a.mode}, taps)
+    if a.clock_out:                          # the unit's power-up on the host's monotonic clock (tgins hil)
+        with open(a.clock_out, "w") as f:
+            json.dump({"t0_monotonic": twin.clock.t0, "speed": a.speed}, f)
     stop = _stop_flag()
     last = [0.0]
 
@@ -526,12 +555,104 @@ def cmd_twin(a):
     except KeyboardInterrupt:
         pass
     finally:
+        twin.drain()
         bus.shutdown()
         _close(pub, *ports)
     c = twin.counters()
+    if a.clock_out:                          # and at the end what it took and sent
+        with open(a.clock_out, "w") as f:
+            json.dump({"t0_monotonic": twin.clock.t0, "speed": a.speed, "counters": c}, f)
     _mavlink_summary(pub)
     print(f"twin jn stopped at {twin.clock.seconds():.1f} s: {c['can_frames']} CAN frames in, {c['vcp_bytes']} VCP bytes "
           f"out, {c['host_bytes']} host bytes in, {c['gps_updates']} GPS updates")
+    return 0
+
+
+def _twin_jsd(a):
+    """``tgins twin jsd --world``: the measurement unit on a CAN bus, its sensors the world's (ptys)."""
+    if not a.world:
+        raise CliError("twin jsd needs --world: its ADCs sit on SPI, which a host has not -- the world process "
+                       "drives them and its sensors' serial lines")
+    sc, duration = _scenario_args(a)
+    out = _out_dir(a.out)
+    unit_kwargs = _params(a.params)
+    from tools import hil_chain
+    bus = _can_bus(a)
+    try:
+        c = hil_chain.run_jsd_twin(sc, a.seed, not a.no_noise, bus, duration, a.speed, out, unit_kwargs,
+                                   stop=_stop_flag(), can_log=a.can_log)
+    except hil_chain.ChainError as e:
+        raise CliError(str(e))
+    finally:
+        bus.shutdown()
+    print(f"twin jsd stopped: {c['can_frames']} CAN frames out ({c['can_errors']} errors), {c['cycles']} cycles, "
+          f"gyro frames {'/'.join(map(str, c['gyro_good']))}, {c['sensor_bytes']} sensor bytes; wrote {out}/truth.mat")
+    return 0
+
+
+def cmd_hil(a):
+    """``tgins hil``: world -> twin jsd -> CAN -> twin jn -> pty -> record, each its own process."""
+    sc, duration = _scenario_args(a)
+    if a.speed <= 0:
+        raise CliError("--speed must be positive")
+    out = _out_dir(a.out)
+    faults = None
+    if a.bus_faults:
+        from hil.rigs import can_bridge
+        try:
+            faults = can_bridge.fault_args(a.bus_faults)
+        except ValueError as e:
+            raise CliError(f"--bus-faults: {e}")
+    cfg = a.unit_config
+    if cfg is not None:
+        _unit_config(cfg)                       # told now if it is bad
+    from tools import hil_chain
+    from tools.progress import Progress
+    bar = Progress(duration, "hil " + sc.name)
+    bar.enabled = not a.quiet
+    try:
+        rep = hil_chain.run_hil(sc, a.seed, duration, a.speed, out, a.set or (), faults, not a.no_netns, cfg,
+                                progress=bar.update, plot=not a.no_plots)
+    except hil_chain.ChainError as e:
+        raise CliError(str(e)) from None
+    finally:
+        bar.close()
+    from tools.demo import print_summary_hil
+    print_summary_hil(rep, sys.stdout)
+    print(f"wrote {out}/report.json, {rep['log']}, truth.mat, capture.bin" + ("" if a.no_plots else ", plots"))
+    return 0
+
+
+def cmd_montecarlo(a):
+    """``tgins montecarlo``: many seeds and scenarios as Dask tasks, the statistics over them (issue 19)."""
+    if a.runs < 1 or a.workers < 1 or a.seed_start < 0:
+        raise CliError("--runs and --workers must be >= 1, --seed-start >= 0")
+    if a.duration is not None and not (90.0 < a.duration <= 7 * 86400):
+        raise CliError("--duration must be > 90 s (the filter is scored from 90 s) and at most a week")
+    sets = {}
+    if a.set:
+        from hil.world import scenarios
+        for name in a.scenario or ["drive"]:
+            try:
+                probe = scenarios.get(name)
+            except KeyError as e:
+                raise CliError(str(e).strip("'\""))
+            _parse_set(a.set, probe)             # told now if a key or value is bad
+        for item in a.set:
+            key, raw = item.split("=", 1)
+            try:
+                sets[key.strip()] = json.loads(raw)
+            except json.JSONDecodeError:
+                sets[key.strip()] = raw
+    out = _out_dir(a.out)
+    from tools import montecarlo
+    try:
+        ran, summ = montecarlo.campaign(out, a.runs, a.scenario or ["drive"], a.duration, a.smoother, a.grade, sets,
+                                        a.scheduler, a.workers, a.resume, a.seed_start, progress=not a.quiet)
+    except montecarlo.CampaignError as e:
+        raise CliError(str(e)) from None
+    montecarlo.print_summary(summ, ran, sys.stdout)
+    print(f"wrote {out}/runs.csv, {out}/summary.json, plots")
     return 0
 
 
@@ -664,12 +785,15 @@ def build_parser():
     al.add_argument("--no-plots", action="store_true")
     al.set_defaults(func=cmd_allan)
     tw = sub.add_parser("twin", help="a firmware unit on real ports in wall-clock time (HIL)")
-    tw.add_argument("unit", choices=["jn"], help="jn: the navigation unit (CAN in, serial out)")
+    tw.add_argument("unit", choices=["jn", "jsd"], help="jn: the navigation unit (CAN in, serial out); jsd: the "
+                                                         "measurement unit (sensors in, CAN out), with --world")
     tw.add_argument("--can-interface", required=True, metavar="NAME",
                     help="python-can interface (socketcan, pcan, slcan, serial, udp_multicast, ...)")
     tw.add_argument("--can-channel", default=None, metavar="CH", help="its channel (can0, /dev/ttyACM0, 239.0.0.1, ...)")
     tw.add_argument("--can-bitrate", type=int, default=None, help="bitrate where the interface takes one (1000000)")
-    tw.add_argument("--vcp", required=True, metavar="PORT", help="the unit's USB VCP: a serial port or pyserial URL")
+    tw.add_argument("--can-option", action="append", metavar="KEY=VALUE",
+                    help="another python-can bus argument (JSON value), e.g. port=43114 for udp_multicast")
+    tw.add_argument("--vcp", default=None, metavar="PORT", help="jn: the unit's USB VCP: a serial port or pyserial URL")
     tw.add_argument("--uart", default=None, metavar="PORT", help="the unit's RS-232 port (default: not connected)")
     tw.add_argument("--baud", type=int, default=115200)
     tw.add_argument("--layout", default="extended", choices=["extended", "thesis"], help="the VCP's layout")
@@ -680,7 +804,52 @@ def build_parser():
     tw.add_argument("--duration", type=float, default=None, help="stop after this much unit time [s] (default: "
                                                                  "Ctrl-C or SIGTERM)")
     _mavlink_args(tw)
+    tw.add_argument("--clock-out", default=None, metavar="FILE",
+                    help="jn: write its power-up instant on the host's monotonic clock here (JSON; its time stamps "
+                         "are its uptime), at the end with its counters")
+    tw.add_argument("--world", action="store_true", help="jsd: its sensors from the simulated world in another "
+                                                         "process, in wall-clock time (ptys for the UART sensors)")
+    tw.add_argument("--scenario", default="drive", help="jsd --world: one of: " + ", ".join(scenarios.SCENARIOS))
+    tw.add_argument("--seed", type=int, default=1, help="jsd --world: the unit and the day")
+    tw.add_argument("--set", action="append", metavar="KEY=VALUE", help="jsd --world: override a scenario parameter")
+    tw.add_argument("--no-noise", action="store_true", help="jsd --world: random errors off")
+    tw.add_argument("--params", action="append", metavar="PARAMS.json", help="jsd: firmware parameters (SEM, ...)")
+    tw.add_argument("--can-log", default=None, metavar="FILE", help="jsd: also log the CAN frames it sends")
+    tw.add_argument("--out", default="out/twin", help="jsd --world: where truth.mat and world.json go (default out/twin)")
     tw.set_defaults(func=cmd_twin)
+    h = sub.add_parser("hil", help="the units as processes on real ports: world -> twin jsd -> CAN -> twin jn -> "
+                                   "pty -> record, scored as the demo is")
+    h.add_argument("--scenario", default="drive", help="one of: " + ", ".join(scenarios.SCENARIOS))
+    h.add_argument("--duration", type=float, default=None, help="unit seconds (default: the scenario's)")
+    h.add_argument("--speed", type=float, default=1.0, help="times real time (default 1)")
+    h.add_argument("--seed", type=int, default=1)
+    h.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario parameter (JSON value)")
+    h.add_argument("--unit-config", default=None, metavar="UNIT.json", help="the JN's (default: config/unit.json)")
+    h.add_argument("--bus-faults", default=None, metavar="SPEC",
+                   help="a CAN bridge process between the units: e.g. drop=0.01,delay_ms=3,delay_p=0.05,"
+                        "reorder=0.01,burst_s=2,burst_every_s=60 (docs/hil.md)")
+    h.add_argument("--no-netns", action="store_true", help="use the host's network (its loopback must route "
+                                                           "239.0.0.0/8) instead of a private namespace")
+    h.add_argument("--out", default="out/hil", help="output directory (default out/hil)")
+    h.add_argument("--no-plots", action="store_true")
+    h.add_argument("--quiet", action="store_true", help="no progress bar")
+    h.set_defaults(func=cmd_hil)
+    mc = sub.add_parser("montecarlo", help="many seeds and scenarios as Dask tasks: RMSE distributions, ensemble "
+                                           "NEES, EKF/smoother ratios, failures")
+    mc.add_argument("--runs", type=int, required=True, help="runs (seeds) per scenario")
+    mc.add_argument("--scenario", action="append", metavar="S", help="a scenario (repeatable; default drive)")
+    mc.add_argument("--grade", default="tactical", help="the sensor grade (unit configuration + world): tactical")
+    mc.add_argument("--duration", type=float, default=None, help="unit seconds per run (default: the scenario's)")
+    mc.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario parameter in every run")
+    mc.add_argument("--smoother", action="store_true", help="also the GTSAM smoother over each run (tgins bench)")
+    mc.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask scheduler (tcp://host:8786); "
+                                                                         "default: a LocalCluster on this machine")
+    mc.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
+    mc.add_argument("--seed-start", type=int, default=1, help="the first seed (default 1)")
+    mc.add_argument("--resume", action="store_true", help="run only the runs DIR/runs.csv does not have")
+    mc.add_argument("--out", required=True, help="output directory")
+    mc.add_argument("--quiet", action="store_true", help="no progress bar")
+    mc.set_defaults(func=cmd_montecarlo)
     pp = sub.add_parser("ports", help="list serial ports")
     pp.set_defaults(func=cmd_ports)
     r = sub.add_parser("record", help="live session with a unit: GET info, decode, live view, capture, .mat on stop")

@@ -9,7 +9,8 @@ deterministic clock.  Writes into DIR:
 * ``can.csv``: the JSD's CAN stream as a bus logger on it records it (python-can's CSV, whose
   float stamps keep the ns; ``tgins bench`` replays it into the JN twin, byte-exact, and feeds
   it to the smoother);
-* ``truth.mat``, ``report.json`` (DESIGN.md 4 keys + counters), plots
+* ``truth.mat``, ``report.json`` (DESIGN.md 4 keys + counters), ``nees.npz`` (the EKF's NEES per
+  epoch, for ensembles over runs), plots
   ``track.png``, ``errors.png`` (with the filter's 3-sigma), ``headings.png``.
 The world ends at the unit's ports; the host end is ``tools.recorder`` (the same code a
 recording from a real port uses).  With ``mcu_runtime="micropython"`` both units also run inside
@@ -22,6 +23,8 @@ import json
 import os
 import time
 
+import numpy as np
+
 from estimator import metrics
 from hil.rigs.system import SystemRig
 from hil.world.truth import TruthRecorder
@@ -32,6 +35,7 @@ from tools.recorder import CaptureFile, Recorder
 # the JSD's CAN stream, in the output directory: python-can's CSV keeps the stamps' float seconds
 # (ns here; candump's .log and .asc round to the us, and the JN's receipt ticks then move by one)
 CAN_LOG = "can.csv"
+NEES_FILE = "nees.npz"      # the EKF's NEES per epoch (t >= 90 s): t [s], nees, dof
 
 
 def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runtime="cpython", plot=True,
@@ -77,9 +81,13 @@ def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runt
         if "gps_raw_h_rmse_m" in rep:
             rep["pos_h_over_gps_raw"] = rep["pos_h_rmse_m"] / rep["gps_raw_h_rmse_m"]
     if rig.probe.samples:
-        vals, frac, _ = metrics.nees(rig.probe.arrays(), t)
+        est = rig.probe.arrays()
+        vals, frac, _ = metrics.nees(est, t)
         rep["nees_in_bounds_frac"] = frac
         rep["nees_mean"] = float(vals.mean()) if len(vals) else float("nan")
+        # per epoch, for an ensemble over runs (tgins montecarlo)
+        np.savez(os.path.join(out_dir, NEES_FILE), t=np.asarray(est["t"])[np.asarray(est["t"]) >= metrics.T_FROM],
+                 nees=vals, dof=9)
     c = rig.unit_counters()
     rep.update({"mode": mode, "seed": seed, "scenario": scenario.name, "data_messages": rec.n_records,
                 "status_messages": rec.status_messages(),
@@ -118,6 +126,17 @@ def print_summary(rep, stream):
         rep["scenario"], rep["seed"], rep["duration_s"], rep["realtime_factor"],
         "%d modules compiled" % n if n else "pure Python; 'tgins compile' makes it ~1.4x faster", rep["mode"]))
     stream.write("status: %s\n" % " -> ".join(rep["status_messages"]))
+    print_metrics(rep, stream)
+    stream.write("%d data messages, %d GPS / %d velocity / %d heading / %d standstill / %d car-constraint updates, "
+                 "%d rejected (%s)\n" % (
+        rep["data_messages"], rep["gps_updates"], rep["speed_updates"], rep["heading_updates"], rep["zupt_updates"],
+        rep["nhc_updates"],
+        rep["rejected_updates"], ", ".join("%s %d" % kv for kv in rep["rejected_by_source"].items())))
+    _print_mcu_runtimes(rep, stream)
+
+
+def print_metrics(rep, stream):
+    """The scored metrics of a report (demo, hil) with their goals."""
     rows = [("horizontal position RMSE", "pos_h_rmse_m", "m", None), ("vertical position RMSE", "pos_v_rmse_m", "m", None),
             ("velocity RMSE", "vel_rmse_mps", "m/s", None), ("roll RMSE", "roll_rmse_deg", "deg", 0.05),
             ("pitch RMSE", "pitch_rmse_deg", "deg", 0.05), ("yaw RMSE", "yaw_rmse_deg", "deg", 0.3),
@@ -135,11 +154,9 @@ def print_summary(rep, stream):
         if key in rep:
             g = "" if goal is None else ((">= " if key.startswith("nees") else "<= ") + str(goal))
             stream.write("%-26s %10.4f %-4s %s\n" % (label, rep[key], unit, g))
-    stream.write("%d data messages, %d GPS / %d velocity / %d heading / %d standstill / %d car-constraint updates, "
-                 "%d rejected (%s)\n" % (
-        rep["data_messages"], rep["gps_updates"], rep["speed_updates"], rep["heading_updates"], rep["zupt_updates"],
-        rep["nhc_updates"],
-        rep["rejected_updates"], ", ".join("%s %d" % kv for kv in rep["rejected_by_source"].items())))
+
+
+def _print_mcu_runtimes(rep, stream):
     m4 = rep.get("m4_float32")
     if m4:
         from tools.simulate import print_budget
@@ -157,3 +174,20 @@ def print_summary(rep, stream):
                      "rounding (max relative difference %.2g) (%.1f s)\n" % (
                          m["jsd_identical_frames"], m["jsd_can_frames"], m["jn_identical_messages"], m["jn_messages"],
                          m["jn_max_rel_diff"], m["wall_s"]))
+
+
+def print_summary_hil(rep, stream):
+    """``tgins hil``'s report: the demo's metrics, the chain's timing."""
+    stream.write("hil: scenario %s  seed %d  %.0f s at %gx real time (%.0f s wall), four processes\n" % (
+        rep["scenario"], rep["seed"], rep["duration_s"], rep["speed"], rep["wall_s"]))
+    stream.write("status: %s\n" % " -> ".join(rep["status_messages"]))
+    print_metrics(rep, stream)
+    t = rep.get("timing") or {}
+    if t:
+        stream.write("%d data messages; output period %.2f ms mean, %.2f ms p99; latency behind the world %.2f ms "
+                     "mean, %.2f ms p99 (wall); %d gaps in the time stamps\n" % (
+                         t["messages"], t["arrival_period_ms"]["mean"], t["arrival_period_ms"]["p99"],
+                         t["latency_ms"]["mean"], t["latency_ms"]["p99"], t["stamp_gaps"]))
+    for name in ("jsd", "bridge", "jn"):
+        if name + "_summary" in rep:
+            stream.write("  %s\n" % rep[name + "_summary"])

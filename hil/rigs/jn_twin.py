@@ -7,7 +7,8 @@ serial adapter, a pty for ``tgins record`` on the same machine), its 100 Hz SysT
 counter from the host clock (``speed`` times real time for a stream played faster).  The main loop
 polls the ports and runs the firmware's main loop each pass, sleeping ``IDLE_S`` when nothing came;
 a pass takes at most one JSD cycle off the bus (up to its time frame 0x14F), as the real unit's
-main loop serves each cycle before the next one arrives 10 ms later.  The host must keep up: at
+main loop serves each cycle before the next one arrives 10 ms later; SysTicks that fell due
+while the host was busy run one per cycle taken off the bus, in order.  The host must keep up: at
 ``speed`` x the JSD's 1300 frames a second and the filter's 100 Hz are ``speed`` times as many
 (a 2-core machine keeps up at 2x with the player and a ground station beside it, not at 5x).
 """
@@ -45,20 +46,39 @@ class JnTwin:
         """Run until ``duration_s`` of unit time [s] (None: until ``stop()``) or ``stop()``."""
         p, unit, clock = self.ports, self.unit, self.clock
         unit.start()
+        late = [0]
+
+        def at_tick(due_us, cb):
+            # a host that fell behind runs its late SysTicks in a row: each after the JSD cycle
+            # that had come by then (the pass's own cycle for the first), as the chip, whose ticks
+            # and the JSD's cycles keep step, would have -- not all after one cycle
+            if late[0]:
+                p.can.poll(until_id=cf.ID_TIME)
+            late[0] += 1
+            cb(p.systick)
+            unit.service(due_us)
         while not stop() and (duration_s is None or clock.seconds() < duration_s):
             got = p.can.poll(until_id=cf.ID_TIME)          # one JSD cycle a pass at most
             p.vcp.poll()
             p.uart.poll()
             now = clock.ticks_us()
-            p.systick.poll(now)
+            late[0] = 0
+            p.systick.poll(now, at_tick)
             unit.service(now)
             self.passes += 1
             if not got:
                 time.sleep(IDLE_S)
 
+    def drain(self, timeout_s=1.0):
+        """The bytes still in the ports' transmit FIFOs out (at the end of a run)."""
+        for port in (self.ports.vcp, self.ports.uart):
+            if hasattr(port, "drain"):
+                port.drain(timeout_s)
+
     def counters(self):
         f = self.unit.filter
         return {"can_frames": self.ports.can.rx_frames, "vcp_bytes": self.ports.vcp.tx_bytes,
+                "vcp_lost": getattr(self.ports.vcp, "tx_lost", 0),
                 "host_bytes": self.ports.vcp.rx_bytes + self.ports.uart.rx_bytes, "passes": self.passes,
                 "gps_updates": getattr(f, "gps_updates", 0), "state": self.unit.state}
 

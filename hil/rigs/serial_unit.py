@@ -16,12 +16,11 @@ Faults a real unit and cable show, for the recorder's tests:
 path on its first line (``PORT /dev/pts/N``) and runs until the duration or ``stop_s``.
 """
 import argparse
-import errno
-import os
 import random
 import sys
 import time
-import tty
+
+from hil.rigs.pty_end import PtyEnd
 
 STEP_S = 0.05               # [s] simulated between looks at the port
 LINGER_S = 0.5              # [s] of wall time the port stays open after the run's end (not after ``stop_s``)
@@ -31,10 +30,8 @@ class SerialUnit:
     def __init__(self, scenario, seed=1, speed=1.0, port_kind="vcp", deaf_s=0.0, junk_every_s=None, stop_s=None,
                  tap=None, unit_config=None, jn_kwargs=None):
         from hil.rigs.system import SystemRig
-        self.master, self.slave = os.openpty()
-        tty.setraw(self.slave)                # no echo, no CR/LF translation: the line carries bytes
-        os.set_blocking(self.master, False)
-        self.port = os.ttyname(self.slave)
+        self.line = PtyEnd()
+        self.port = self.line.path
         kw = {"layout": "extended" if port_kind == "vcp" else "thesis"}
         kw.update(jn_kwargs or {})
         self.rig = SystemRig(scenario, seed, jn_kwargs=kw, jsd_kwargs={"keep_can": False}, unit_config=unit_config)
@@ -69,12 +66,9 @@ class SerialUnit:
             self.close()
 
     def _host_bytes(self, wall_s):
-        try:
-            data = os.read(self.master, 4096)
-        except OSError as e:
-            if e.errno in (errno.EAGAIN, errno.EIO):
-                return
-            raise
+        data = self.line.read(4096)
+        if not data:
+            return
         self.host_bytes += len(data)
         if wall_s < self.deaf_s:
             self.ignored += len(data)
@@ -88,26 +82,15 @@ class SerialUnit:
         self.out.clear()
         if self.tap:
             self.tap.write(data)
-        k = 0
-        while k < len(data):
-            try:
-                k += os.write(self.master, data[k:])
-            except OSError as e:
-                if e.errno == errno.EAGAIN:     # the line's buffer is full (nobody reads): the rest is lost
-                    self.lost += len(data) - k
-                    break
-                raise
+        k = self.line.write(data)           # the line's buffer full (nobody reads): the rest is lost
+        self.lost += len(data) - k
         self.sent += k
 
     def close(self):
         if self.tap:
             self.tap.close()
             self.tap = None
-        for fd in (self.master, self.slave):
-            try:
-                os.close(fd)
-            except OSError:
-                pass
+        self.line.close()
         self.rig.close()
 
 

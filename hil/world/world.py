@@ -43,12 +43,7 @@ class World:
         f = sc.faults
         self.gyros = [Dsp3100(i, sc.gyro, seed, noise, f.gyro_checksum_error_rate) for i in range(3)]
         self.gyro_lines = [UartLine(self.clock, dsp_proto.BAUD, dsp_proto.BITS_PER_CHAR, f"gyro{i}") for i in range(3)]
-        self.adcs = [Ads1282(i, sc.accel, sc.thermal, seed, noise, dead=(f.dead_adc == i),
-                             stops_at_s=f.adc_stops_at_s if f.adc_stops_axis == i else None, clock=self.clock)
-                     for i in range(3)]
-        drdy = SameInstant(self.clock)                  # one conversion clock: simultaneous DRDY edges
-        for adc in self.adcs:
-            adc.events = drdy
+        self.adcs = adc_board(sc, seed, noise, self.clock)
         site = (sc.lat0_deg, sc.lon0_deg, sc.h0_m, sc.gps.start_utc)
         self.mag_model = sensors.MagModel(sc.mag, sensors.rng_for(seed, "mag"), noise, sensors.rng_for(seed, "mag-unit"),
                                           site, sc.thermal, run_s, sc.gps.urban)
@@ -126,6 +121,14 @@ class World:
     def consume(self, inputs):
         """The event half of ``run``: hand a chunk's device output to the lines and ADCs, run the
         clock through the chunk, call the observers."""
+        self.load(inputs)
+        self.clock.run_until(inputs.t_run)
+        for ob in self.observers:
+            ob(self, self.chunk)
+
+    def load(self, inputs):
+        """A chunk's device output onto the lines and into the ADCs, its truth for the devices that
+        sample it -- ``consume`` without running the clock (``hil.rigs.world_feed`` runs it paced)."""
         chunk = self.chunk = inputs.chunk
         self._nodes = (float(chunk.t[0]), float(chunk.dt), len(chunk.t) - 1)
         for i, (t_ns, blob, plan) in enumerate(inputs.gyro):
@@ -138,9 +141,6 @@ class World:
             a.absorb(block)
         if self.adc_recorders:
             self._record_adc(chunk)
-        self.clock.run_until(inputs.t_run)
-        for ob in self.observers:
-            ob(self, chunk)
 
     def _record_adc(self, chunk):
         """World alone: every 8th conversion of channel 1 (1 kHz) and one channel-2 conversion a second."""
@@ -163,6 +163,20 @@ class World:
             rec.write_many(adc.phase_ns + ns * CONV_NS, words, np.full(len(ns), 4), ch)
 
 
+def adc_board(scenario, seed, noise, clock):
+    """The three ADS1282s of a unit (its accelerometer triad's errors drawn from ``seed``), on one
+    conversion clock: simultaneous DRDY edges.  A host twin of the JSD builds the same board on its
+    own clock and absorbs the conversions the world process computes (``hil.rigs.jsd_twin``)."""
+    f = scenario.faults
+    adcs = [Ads1282(i, scenario.accel, scenario.thermal, seed, noise, dead=(f.dead_adc == i),
+                    stops_at_s=f.adc_stops_at_s if f.adc_stops_axis == i else None, clock=clock)
+            for i in range(3)]
+    drdy = SameInstant(clock)
+    for adc in adcs:
+        adc.events = drdy
+    return adcs
+
+
 class ChunkInputs:
     """What ``World.produce`` hands to ``World.consume`` for one chunk (picklable): the truth
     ``chunk``, per gyro ``(t_ns, frame bytes, line plan or None)``, per ADC its conversion block,
@@ -180,6 +194,10 @@ class ChunkInputs:
         c = self.chunk
         truth = TruthChunk(c.k0, c.dt, c.t, c.lat, c.lon, c.h, c.vel_n, None, None, None, c.c_nb,
                            c.w_ib_b if self.gps_lever else None, None, None, None)
-        adc = [None if b is None else (b[0], b[1].astype(np.int32), b[2].astype(np.int32), None)
-               for b in self.adc]
-        return ChunkInputs(truth, self.gyro, adc, self.t_run)
+        return ChunkInputs(truth, self.gyro, compact_adc(self.adc), self.t_run)
+
+
+def compact_adc(blocks):
+    """ADC conversion blocks (``Ads1282.signal``'s) as another process needs them: the codes as
+    int32 (their range), without the raw readings."""
+    return [None if b is None else (b[0], b[1].astype(np.int32), b[2].astype(np.int32), None) for b in blocks]

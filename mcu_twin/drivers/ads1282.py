@@ -83,6 +83,10 @@ MAX_TRIES = const(5)
 WATCHDOG_MS = const(32)
 WATCHDOG_US = const(WATCHDOG_MS * 1000)   # [us], what the 1 ms tick compares with
 SETTLE_US = const(8000)           # 64 DRS periods at 8 kHz
+# one tick more than the settling: the switch and the read are each done in a main-loop pass some
+# time after their tick; a read served sooner after its tick than the switch was would otherwise
+# take the 63rd conversion, 1/64 of it the old input (a temperature ~4 K off: found in HIL, issue 18)
+SETTLE_WAIT_US = const(SETTLE_US + 1000)
 TEMP_PERIOD_MS = const(10000)      # [ms] (thesis: 1000; docs/jsd.md)
 TEMP_FIRST = const(10)             # the first readings 1 s apart: the correction's rate is known early
 P_ACC = const(0)                  # reading channel 1
@@ -107,7 +111,7 @@ class Ads1282Bank:
     the 8 kHz TIM5 counts them; here a deadline the 1 ms tick checks), read the
     temperature, switch back and wait again; acceleration reads pause
     meanwhile (``acc_new`` stays clear, the last values hold).  Every ``TEMP_PERIOD_MS`` (the first
-    ``TEMP_FIRST`` a second apart), not the thesis' second: each reading costs ~18 ms of accelerometer data, and on a car the engine's
+    ``TEMP_FIRST`` a second apart), not the thesis' second: each reading costs ~20 ms of accelerometer data, and on a car the engine's
     vibration over the missing milliseconds does not average out (docs/jsd.md).  If a working
     ADC has not answered for ``WATCHDOG_MS``, every ADC and the SPI are
     re-initialised (``reinits``).
@@ -253,7 +257,7 @@ class Ads1282Bank:
         for i in range(self.n):
             if self._working(i):
                 self._wreg(i, REG_CONFIG0, CONFIG0_RUN, config1)
-        self.deadline_us = ticks_add(self.now_us, SETTLE_US)
+        self.deadline_us = ticks_add(self.now_us, SETTLE_WAIT_US)
         for i in range(self.n):                   # switching is not silence: restart the watchdog
             self.last_answer_us[i] = self.deadline_us
 

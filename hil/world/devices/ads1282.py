@@ -71,6 +71,9 @@ class Ads1282:
         self._read = (array("q"), array("q"))
         self.raw_g = np.zeros(0)
         self.drdy_cb = None
+        # conversions of the last block kept when the next comes [conversions]: in the world a block
+        # comes when its chunk begins; a twin in another process gets it up to a chunk early
+        self.keep = 2 * GROUP * 8
         self.power_up()
 
     # ---------------------------------------------------------------- signal
@@ -115,8 +118,8 @@ class Ads1282:
         if block is None:
             return
         first, c1, c2, y = block
-        # keep the last block too: a read may refer to a conversion just before the boundary
-        k = min(len(self.ch[0]), 2 * GROUP * 8)
+        # keep the last block's end too: a read may refer to a conversion before the boundary
+        k = min(len(self.ch[0]), self.keep)
         self.n0 = first - k
         self.ch = (np.concatenate([self.ch[0][len(self.ch[0]) - k:], c1]),
                    np.concatenate([self.ch[1][len(self.ch[1]) - k:], c2]))
