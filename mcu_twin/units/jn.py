@@ -59,6 +59,8 @@ class Jn:
         self.up = Uptime(power_up_us)
         self.epoch_ms = 0
         self.init_s = init_s
+        self.init_ms_needed = int(init_s * 1000.0 + 0.5)   # [ms]
+        self.init_ms = 0                # JSD run time of the first sample [ms]
         self.lost_ms = lost_ms
         if mode == "ekf":
             self.filter = Ekf(EkfParams(config))
@@ -123,6 +125,7 @@ class Jn:
         if st == ST_WAITING:
             self.state = ST_INIT
             self.init_t0 = t
+            self.init_ms = d.jsd_ms
             self.host.send_info()
             self.host.send_status(sf.STATUS_INIT)
             return
@@ -139,7 +142,9 @@ class Jn:
         if st == ST_INIT:
             self.align.add(d.acc, d.gyr, self.mag_cal.correct(d.mag) if d.have_mag else None)
             self.gps.add_initial(d)
-            if t - self.init_t0 >= self.init_s:
+            # in the JSD's integer milliseconds: a float32 difference of two times on the 10 ms grid
+            # falls either side of init_s (the board started a tick after CPython, issue 18)
+            if d.jsd_ms - self.init_ms >= self.init_ms_needed:
                 self._start_filter(t)
             return
         g, a = d.gyr, d.acc
