@@ -21,9 +21,17 @@ DURATION = "100"            # [s]: the filter starts at 60 s and is scored from 
 
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory):
+    import fcntl
+    import tempfile
+    lock = open(os.path.join(tempfile.gettempdir(), "tgins-tests-processes.lock"), "w")   # as cpu_for_processes
+    fcntl.flock(lock, fcntl.LOCK_EX)
     out = tmp_path_factory.mktemp("mc")
-    assert cli.main(["montecarlo", "--runs", "4", "--duration", DURATION, "--smoother", "--workers", "2",
-                     "--out", str(out), "--quiet"]) == 0
+    try:
+        assert cli.main(["montecarlo", "--runs", "4", "--duration", DURATION, "--smoother", "--workers", "2",
+                         "--out", str(out), "--quiet"]) == 0
+    finally:
+        fcntl.flock(lock, fcntl.LOCK_UN)
+        lock.close()
     return out
 
 
@@ -78,7 +86,7 @@ def test_a_failed_run_is_recorded_with_its_reason(tmp_path):
     assert s["failed"] == [{"scenario": "drive", "seed": 1, "status": "failed", "reason": row["reason"]}], s
 
 
-def test_killed_and_resumed_no_run_lost_none_twice(tmp_path):
+def test_killed_and_resumed_no_run_lost_none_twice(tmp_path, cpu_for_processes):
     out = str(tmp_path / "mc")
     cmd = [sys.executable, "-m", "tools.cli", "montecarlo", "--runs", "6", "--duration", "95", "--workers", "2",
            "--out", out, "--quiet"]
@@ -109,3 +117,28 @@ def test_bad_campaign_input_is_one_line(tmp_path, capsys, campaign):
         assert len(err) == 1 and what in err[0], (args, err)
     assert cli.main(["montecarlo", "--runs", "2", "--out", str(campaign)]) == 2     # results there: --resume
     assert "--resume" in capsys.readouterr().err
+
+
+def test_on_a_cluster_started_by_hand(tmp_path, cpu_for_processes):
+    """``--scheduler``: a scheduler and a worker started as docs/montecarlo.md says (here on
+    127.0.0.1), the run on that worker equal to the same seed on the LocalCluster."""
+    port = 28786 + os.getpid() % 1000
+    addr = "tcp://127.0.0.1:%d" % port
+    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                               "--port", str(port), "--dashboard-address", ":0"], cwd=ROOT,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", addr, "--nworkers", "1",
+                                       "--nthreads", "1", "--no-dashboard"], cwd=ROOT,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        out = tmp_path / "mc"
+        assert cli.main(["montecarlo", "--runs", "1", "--seed-start", "2", "--duration", "95", "--scheduler", addr,
+                         "--out", str(out), "--quiet"]) == 0
+    finally:
+        for p in procs[::-1]:
+            p.terminate()
+            p.wait(20)
+    row = montecarlo.read_rows(str(out))[0]
+    assert row["status"] == "ok" and row["seed"] == "2", row
+    local, _, _ = montecarlo.run_one({"scenario": "drive", "seed": 2, "duration_s": 95.0})
+    assert all(float(row[k]) == local[k] for k in montecarlo.METRICS if k in local), (row, local)

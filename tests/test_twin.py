@@ -32,7 +32,7 @@ def can_log(tmp_path_factory):
     return out
 
 
-def test_twin_jn_across_processes_with_mavlink(can_log, tmp_path):
+def test_twin_jn_across_processes_with_mavlink(can_log, tmp_path, cpu_for_processes):
     if not _netns_ok():
         pytest.skip("no private network namespace here (unshare -n needs CAP_SYS_ADMIN): udp_multicast cannot "
                     "cross processes on this machine's loopback without it")

@@ -239,14 +239,17 @@ def run_hil(scenario, seed, duration_s, speed, out_dir, sets=(), bus_faults=None
         if chain.poll() is None:
             chain.kill()
     tap_rec.close()
+    cable_counts = {"carried": cable.b.sent, "lost": cable.b.lost, "from_host": cable.b.received}
     texts = {n: (open(p).read() if os.path.exists(p) else "") for n, p in logs.items()}
     if chain.returncode != 0:
         last = [ln for ln in texts["jsd"].splitlines() + texts["jn"].splitlines() if ln.strip()]
         raise ChainError("the chain failed (exit %d): %s" % (chain.returncode, last[-1] if last else "no word"))
-    return _report(scenario, seed, duration_s, speed, out_dir, texts, timing, time.monotonic() - t_start, plot)
+    rep = _report(scenario, seed, duration_s, speed, out_dir, texts, timing, time.monotonic() - t_start, plot,
+                  cable_counts)
+    return rep
 
 
-def _report(scenario, seed, duration_s, speed, out_dir, texts, timing, wall_s, plot):
+def _report(scenario, seed, duration_s, speed, out_dir, texts, timing, wall_s, plot, cable_counts):
     from estimator import metrics
     from tools import matlog
     logs = sorted(glob.glob(os.path.join(out_dir, "log_*.mat")))
@@ -280,6 +283,7 @@ def _report(scenario, seed, duration_s, speed, out_dir, texts, timing, wall_s, p
     with open(os.path.join(out_dir, "twin_jsd.json")) as f:
         rep["jsd"] = json.load(f)
     rep["jn"] = jn_clock.get("counters", {})
+    rep["cable"] = cable_counts             # the null-modem's unit -> host bytes: carried, lost (nobody read)
     if os.path.exists(os.path.join(out_dir, "bridge.json")) and texts["bridge"]:
         with open(os.path.join(out_dir, "bridge.json")) as f:
             rep["bridge"] = json.load(f)

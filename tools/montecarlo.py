@@ -186,7 +186,7 @@ def _execute(specs, out_dir, scheduler, workers, progress, stream):
     cluster = None
     if scheduler:
         try:
-            client = Client(scheduler, timeout="10s")
+            client = Client(scheduler, timeout="30s")
         except (OSError, TimeoutError) as e:
             raise CampaignError("cannot reach the Dask scheduler at %s: %s" % (scheduler, e))
     else:
