@@ -30,19 +30,31 @@ class Parser(argparse.ArgumentParser):
 MIN_DURATION_S = 0.1          # [s]: the world's first truth sample is at 10 ms, its first chunk shorter than 2 s
 
 
-def _parse_set(items, scenario):
+def _key_values(items, flag):
+    """``KEY=VALUE`` arguments as (item, key, value): the value JSON where it parses, else the text."""
+    out = []
     for item in items or []:
-        if "=" not in item:
-            raise CliError(f"--set needs KEY=VALUE, got {item!r}")
-        key, raw = item.split("=", 1)
+        key, sep, raw = item.partition("=")
+        if not sep:
+            raise CliError(f"{flag} needs KEY=VALUE, got {item!r}")
         try:
             value = json.loads(raw)
         except json.JSONDecodeError:
             value = raw
+        out.append((item, key.strip(), value))
+    return out
+
+
+def _parse_set(items, scenario):
+    """Apply --set overrides to ``scenario``; returns them as a dict."""
+    sets = {}
+    for item, key, value in _key_values(items, "--set"):
         try:
-            scenario.override(key.strip(), value)
+            scenario.override(key, value)
         except (KeyError, ValueError) as e:
             raise CliError(f"--set {item}: {e.args[0]}")
+        sets[key] = value
+    return sets
 
 
 def _params(paths):
@@ -489,14 +501,10 @@ def _can_bus(a):
     """The python-can bus of --can-interface/--can-channel/--can-bitrate, or one line."""
     import can
     kw = {"bitrate": a.can_bitrate} if a.can_bitrate else {}
-    for item in a.can_option or []:
-        key, sep, raw = item.partition("=")
-        if not sep or not key.strip():
+    for item, key, value in _key_values(a.can_option, "--can-option"):
+        if not key:
             raise CliError(f"--can-option needs KEY=VALUE, got {item!r}")
-        try:
-            kw[key.strip()] = json.loads(raw)
-        except json.JSONDecodeError:
-            kw[key.strip()] = raw
+        kw[key] = value
     try:
         return can.Bus(interface=a.can_interface, channel=a.can_channel, **kw)
     except Exception as e:          # python-can raises many kinds for a missing interface or channel
@@ -637,13 +645,7 @@ def cmd_montecarlo(a):
                 probe = scenarios.get(name)
             except KeyError as e:
                 raise CliError(str(e).strip("'\""))
-            _parse_set(a.set, probe)             # told now if a key or value is bad
-        for item in a.set:
-            key, raw = item.split("=", 1)
-            try:
-                sets[key.strip()] = json.loads(raw)
-            except json.JSONDecodeError:
-                sets[key.strip()] = raw
+            sets = _parse_set(a.set, probe)      # told now if a key or value is bad
     out = _out_dir(a.out)
     from tools import montecarlo
     try:

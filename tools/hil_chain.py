@@ -190,10 +190,10 @@ def run_hil(scenario, seed, duration_s, speed, out_dir, sets=(), bus_faults=None
               *bus_faults] if bus_faults else None
     logs = {n: os.path.join(out_dir, n + ".txt") for n in ("jsd", "jn", "bridge", "record")}
     q = lambda c: " ".join(shlex.quote(x) for x in c)          # noqa: E731
-    script = ("%s & JN=$!; %s%ssleep 1; %s > %s 2>&1; RC=$?; sleep %g; %skill -TERM $JN 2>/dev/null; wait $JN; "
+    script = ("%s & JN=$!; %ssleep 1; %s > %s 2>&1; RC=$?; sleep %g; %skill -TERM $JN 2>/dev/null; wait $JN; "
               "JNRC=$?; [ $RC -ne 0 ] && exit $RC; exit $JNRC") % (
         q(jn) + " > " + shlex.quote(logs["jn"]) + " 2>&1",
-        (q(bridge) + " > " + shlex.quote(logs["bridge"]) + " 2>&1 & BR=$!; ") if bridge else "", "",
+        (q(bridge) + " > " + shlex.quote(logs["bridge"]) + " 2>&1 & BR=$!; ") if bridge else "",
         q(jsd), shlex.quote(logs["jsd"]), LINGER_S, "kill -TERM $BR; " if bridge else "")
     cmd = ["unshare", "-n", "sh", "-c", NETNS + " && " + script] if netns else ["sh", "-c", script]
     root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
