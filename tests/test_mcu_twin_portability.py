@@ -6,7 +6,8 @@ import subprocess
 import pytest
 
 ROOT = os.path.join(os.path.dirname(__file__), "..", "mcu_twin")
-ALLOWED = {"array", "struct", "math", "micropython", "gc", "sys", "time", "mcu_twin"}
+ALLOWED = {"array", "struct", "math", "micropython", "gc", "sys", "time", "json", "mcu_twin"}
+BOARD_ONLY = {"pyb", "machine"}          # a board's hardware modules: only in mcu_twin/boards
 
 
 def _files():
@@ -27,7 +28,8 @@ def test_only_micropython_imports():
                 names = [n.module or ""]
             else:
                 continue
-            bad += [f"{p}:{n.lineno} {m}" for m in names if m.split(".")[0] not in ALLOWED]
+            ok = ALLOWED | (BOARD_ONLY if os.sep + "boards" + os.sep in p else set())
+            bad += [f"{p}:{n.lineno} {m}" for m in names if m.split(".")[0] not in ok]
     assert not bad, bad
 
 

@@ -631,6 +631,32 @@ def cmd_hil(a):
     return 0
 
 
+def cmd_board(a):
+    """``tgins board deploy``: a unit's firmware onto a MicroPython board (issue 17)."""
+    if a.board_command not in ("deploy", "qemu"):
+        raise CliError("tgins board: an action is needed: deploy or qemu")
+    if a.unit_config and a.unit != "jn":
+        raise CliError("--unit-config is the JN's: use it with --unit jn")
+    if a.unit_config:
+        _unit_config(a.unit_config)             # a bad file is told now, in one line
+    from tools import board
+    try:
+        if a.board_command == "deploy":
+            board.deploy(a.unit, a.port, a.mpy, a.dry_run, a.unit_config)
+        else:
+            if not 0.1 <= a.seconds <= 600:
+                raise CliError("--seconds must be 0.1 ... 600")
+            from hil.replay.qemu import M4Error, M4Unavailable
+            try:
+                r = board.qemu_check(a.unit, a.seconds, unit_config=a.unit_config)
+            except (M4Error, M4Unavailable) as e:
+                raise CliError(str(e)) from None
+            board.print_check(a.unit, r, sys.stdout)
+    except board.BoardError as e:
+        raise CliError(str(e)) from None
+    return 0
+
+
 def cmd_montecarlo(a):
     """``tgins montecarlo``: many seeds and scenarios as Dask tasks, the statistics over them (issue 19)."""
     if a.runs < 1 or a.workers < 1 or a.seed_start < 0:
@@ -852,6 +878,20 @@ def build_parser():
     mc.add_argument("--out", required=True, help="output directory")
     mc.add_argument("--quiet", action="store_true", help="no progress bar")
     mc.set_defaults(func=cmd_montecarlo)
+    bo = sub.add_parser("board", help="the firmware on a MicroPython board (deploy with mpremote)")
+    bsub = bo.add_subparsers(dest="board_command", metavar="ACTION")
+    bd = bsub.add_parser("deploy", help="copy one unit's firmware and main.py to a board with mpremote")
+    bd.add_argument("--unit", required=True, choices=["jsd", "jn"])
+    bd.add_argument("--port", default=None, metavar="PORT", help="the board's serial port (default: mpremote's auto)")
+    bd.add_argument("--mpy", action="store_true", help="copy mpy-cross output for the Cortex-M4F (-march=armv7emsp)")
+    bd.add_argument("--dry-run", action="store_true", help="list what would be copied; needs no board")
+    bd.add_argument("--unit-config", default=None, metavar="UNIT.json",
+                    help="jn: its configuration, copied as unit.json (default: config/unit.json)")
+    bq = bsub.add_parser("qemu", help="boot one unit's deploy on QEMU's emulated STM32F405 (float32) and report")
+    bq.add_argument("--unit", required=True, choices=["jsd", "jn"])
+    bq.add_argument("--seconds", type=float, default=3.0, help="the chip's seconds of main loop (default 3)")
+    bq.add_argument("--unit-config", default=None, metavar="UNIT.json", help="jn: its configuration")
+    bo.set_defaults(func=cmd_board)
     pp = sub.add_parser("ports", help="list serial ports")
     pp.set_defaults(func=cmd_ports)
     r = sub.add_parser("record", help="live session with a unit: GET info, decode, live view, capture, .mat on stop")
@@ -918,6 +958,12 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("tgins: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:         # the reader of stdout went away (| head): not an error of ours
+        try:
+            sys.stdout = open(os.devnull, "w")
+        except OSError:
+            pass
+        return 141
     except Exception as e:  # a failure while running: one line, the traceback in a log file
         log = _error_log(getattr(a, "out", None), e)
         print(f"tgins: error: {_one_line(e)} (traceback in {log})", file=sys.stderr)

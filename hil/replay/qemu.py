@@ -62,14 +62,43 @@ def check_tools(build=True):
                             + " ".join(missing))
 
 
-def firmware(build=True, log=None):
-    """Path of the float32 firmware ELF, built first if it is not in the cache."""
-    elf = os.path.join(cache_dir(), "micropython", "ports", "qemu", "build-tgins", "firmware.elf")
+class Board:
+    """One QEMU machine and the MicroPython build for it."""
+
+    def __init__(self, machine, board, build, romfs_addr, make_args=()):
+        self.machine, self.board, self.build, self.romfs_addr = machine, board, build, romfs_addr
+        self.make_args = tuple(make_args)
+
+
+# The float32 board of the budgets (an MPS2 with 128 KiB of heap, ulab, the ROMFS and the log in PSRAM)
+M4 = Board(MACHINE, BOARD, "build-tgins", ROMFS_ADDR, (f"MICROPY_HEAP_SIZE={HEAP_BYTES}", "USER_C_MODULES={ulab}"))
+# The STM32F405 (netduinoplus2): its 128 KiB SRAM (112 KiB heap), the ROMFS in the upper half of
+# its 1 MiB flash; SysTick at the chip's 168 MHz so ticks_us counts microseconds (docs/board.md)
+F405_ROMFS_ADDR = 0x08080000
+F405 = Board("netduinoplus2", "NETDUINOPLUS2", "build-f405", F405_ROMFS_ADDR,
+             (f"MICROPY_HW_ROMFS_PART0_START={F405_ROMFS_ADDR:#x}", "MICROPY_HW_ROMFS_PART0_SIZE=0x80000",
+              "CFLAGS_EXTRA=-DCPU_FREQ_HZ=168000000u"))
+
+
+def firmware(build=True, log=None, board=M4):
+    """Path of ``board``'s float32 firmware ELF, built first if it is not in the cache."""
+    elf = os.path.join(cache_dir(), "micropython", "ports", "qemu", board.build, "firmware.elf")
     check_tools(build=not os.path.exists(elf))
     if os.path.exists(elf) or not build:
         if not os.path.exists(elf):
             raise M4Unavailable(f"no m4-float32 firmware at {elf}")
         return elf
+    import fcntl
+    os.makedirs(cache_dir(), exist_ok=True)
+    with open(os.path.join(cache_dir(), ".build.lock"), "w") as lock:    # one build at a time (pytest -n 2)
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if os.path.exists(elf):
+            return elf
+        return _build(board, elf)
+
+
+def _build(board, elf):
+    """Unpack the sources (once) and make ``board``'s firmware."""
     src = sources_dir()
     tars = [os.path.join(src, n) for n in ("micropython-qemu-min.tar.xz", "ulab-src.tar.xz")]
     for t in tars:
@@ -78,19 +107,21 @@ def firmware(build=True, log=None):
                                 f"set TGINS_M4_SOURCES to the folder that holds them)")
     root = cache_dir()
     os.makedirs(root, exist_ok=True)
-    with tarfile.open(tars[0]) as tf:
-        tf.extractall(root, filter="data")
+    if not os.path.isdir(os.path.join(root, "micropython", "ports", "qemu")):
+        with tarfile.open(tars[0]) as tf:
+            tf.extractall(root, filter="data")
     ulab = os.path.join(root, "ulab")
-    os.makedirs(ulab, exist_ok=True)
-    with tarfile.open(tars[1]) as tf:
-        tf.extractall(ulab, filter="data")
-    cmd = ["make", "-C", os.path.join(root, "micropython", "ports", "qemu"), f"BOARD={BOARD}", "FROZEN_MANIFEST=",
-           f"USER_C_MODULES={os.path.join(ulab, 'code')}", f"MICROPY_HEAP_SIZE={HEAP_BYTES}", "BUILD=build-tgins",
-           f"-j{os.cpu_count() or 2}"]
+    if not os.path.isdir(os.path.join(ulab, "code")):
+        os.makedirs(ulab, exist_ok=True)
+        with tarfile.open(tars[1]) as tf:
+            tf.extractall(ulab, filter="data")
+    cmd = ["make", "-C", os.path.join(root, "micropython", "ports", "qemu"), f"BOARD={board.board}",
+           "FROZEN_MANIFEST=", f"BUILD={board.build}", f"-j{os.cpu_count() or 2}"]
+    cmd += [a.replace("{ulab}", os.path.join(ulab, "code")) for a in board.make_args]
     r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     if r.returncode != 0 or not os.path.exists(elf):
         tail = r.stdout.strip().splitlines()[-1:] or ["?"]
-        raise M4Unavailable(f"building the m4-float32 MicroPython failed: {tail[0]}")
+        raise M4Unavailable(f"building the {board.board} MicroPython failed: {tail[0]}")
     return elf
 
 
@@ -107,11 +138,12 @@ def _sources():
     return out
 
 
-def romfs():
-    """Path of the ROMFS image of this checkout's firmware (cached by the sources' hash)."""
+def romfs(files=None):
+    """Path of the ROMFS image of ``files`` [(path in the image, path here or None: empty)] --
+    default: this checkout's firmware and the replay harness (``_sources``) -- cached by their hash."""
     import mpy_cross
     from mpremote import romfs as rf
-    files = _sources()
+    files = _sources() if files is None else files
     h = hashlib.sha256(getattr(mpy_cross, "__version__", "").encode())
     for rel, p in files:
         h.update(rel.encode())
@@ -139,22 +171,29 @@ def romfs():
     return path
 
 
-def run(code, log_bytes=b"", timeout_s=3600.0, icount=True):
-    """Run ``code`` (MicroPython source) on the emulated board with ``log_bytes`` at ``LOG_ADDR``;
-    returns the lines it printed.  A traceback raises ``M4Error``."""
+def run(code, log_bytes=b"", timeout_s=3600.0, icount=True, board=M4, image=None, serials=()):
+    """Run ``code`` (MicroPython source) on the emulated ``board`` with ``log_bytes`` at ``LOG_ADDR``
+    (the M4 board's PSRAM) and the ROMFS ``image`` (default: ``romfs()``); ``serials``: QEMU
+    ``-serial`` backends of the UARTs after the first (the REPL's).  Returns the lines it printed.
+    A traceback raises ``M4Error``."""
     if len(log_bytes) > MAX_LOG:
         raise M4Unavailable(f"the port traffic ({len(log_bytes) / 1e6:.1f} MB) exceeds the board's "
                             f"{MAX_LOG / 1e6:.0f} MB for it: replay a shorter run")
-    elf = firmware()
-    img = romfs()
+    if log_bytes and board is not M4:
+        raise ValueError("a port log needs the M4 board's PSRAM")
+    elf = firmware(board=board)
+    img = image or romfs()
     with tempfile.TemporaryDirectory() as d:
-        lp = os.path.join(d, "log.bin")
-        with open(lp, "wb") as f:
-            f.write(bytes(log_bytes) or b"\0")
-        cmd = ["qemu-system-arm", "-machine", MACHINE, "-nographic", "-monitor", "null", "-semihosting",
-               "-serial", "stdio", "-kernel", elf,
-               "-device", f"loader,file={img},addr={ROMFS_ADDR:#x},force-raw=on",
-               "-device", f"loader,file={lp},addr={LOG_ADDR:#x},force-raw=on"]
+        cmd = ["qemu-system-arm", "-machine", board.machine, "-nographic", "-monitor", "null", "-semihosting",
+               "-serial", "stdio"]
+        for sb in serials:
+            cmd += ["-serial", sb]
+        cmd += ["-kernel", elf, "-device", f"loader,file={img},addr={board.romfs_addr:#x},force-raw=on"]
+        if board is M4:
+            lp = os.path.join(d, "log.bin")
+            with open(lp, "wb") as f:
+                f.write(bytes(log_bytes) or b"\0")
+            cmd += ["-device", f"loader,file={lp},addr={LOG_ADDR:#x},force-raw=on"]
         if icount:
             cmd += ["-icount", "shift=0"]
         p = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=0)
@@ -174,7 +213,7 @@ def run(code, log_bytes=b"", timeout_s=3600.0, icount=True):
         tb = err.decode(errors="replace").strip().splitlines()
         where = [ln.strip() for ln in tb if ln.strip().startswith("File ")]
         raise M4Error(tb[-1] + (" (" + where[-1] + ")" if where else ""))
-    return out.decode().replace("\r\n", "\n").splitlines()
+    return out.decode(errors="replace").replace("\r\n", "\n").splitlines()
 
 
 def _read_until(p, buf, token):

@@ -19,9 +19,9 @@ from hil.rigs.ports import SimCan, SimTimer, SimUart
 from hil.rigs.probe import FilterProbe
 from hil.world.clock import SimClock
 from hil.world.wires import UartLine
+from mcu_twin.link.serial_frames import BAUD
 from mcu_twin.units.jn import Jn
 
-BAUD = 115200
 VCP_BAUD = 12_000_000
 
 
