@@ -48,7 +48,7 @@ u = Jsd(p, boot_wait_us=0)
 u.booted = True; u.synced = True
 u.adc.state = ads1282.S_RUN; u.adc.next_temp_us = 1 << 40; u.temp_have = 7
 for i in range(3):
-    u.gyro[i].good = 1; u.gyro[i].rate_dps = 0.001 * (i + 1)
+    u.gyro[i].good = 1; u.gyro[i].count = 42 * (i + 1)
     u.adc.acc_count[i] = 20000000 * (i - 1); u.tau[i] = 0.313
 N = 5000
 t0 = ticks_us()

@@ -148,7 +148,7 @@ def test_the_sensor_tap_decodes_as_the_driver_does():
     for k in range(600):
         good = p.good
         p.on_burst(memoryview(fr)[5 * k:5 * k + 5], 5)
-        assert ok[k] == (p.good > good) and (not ok[k] or rate[k] == p.rate_dps), k
+        assert ok[k] == (p.good > good) and (not ok[k] or rate[k] == p.count * dsp3100.LSB_DPS), k
     assert 0 < ok.sum() < 600
 
 

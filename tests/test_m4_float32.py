@@ -124,3 +124,43 @@ def test_the_board_parses_a_fix_to_a_millimetre():
     assert abs(la - exact_la) > Fraction(1, 10 ** 7)              # what float32 alone would send
     import struct
     assert abs(Fraction(struct.unpack("<d", bytes.fromhex(out[4]))[0]) - exact_la) < Fraction(1, 10 ** 9)
+
+
+FPU_KERNELS = """
+from array import array
+import random, struct
+from mcu_twin.dsp import fir, sem
+print(fir._push_phase is not None, sem._apply9 is not None)
+def fir_run():
+    d = fir.Decimator(fir.design("thesis"), 10, 6)
+    x = array("f", [0.0] * 6)
+    outs = []
+    for i in range(300):
+        for c in range(6):
+            x[c] = random.uniform(-3, 3)
+        if d.push(x):
+            outs.append(struct.pack("6f", *d.out))
+    return outs
+random.seed(7); a = fir_run()
+kernel, fir._push_phase = fir._push_phase, None
+random.seed(7); b = fir_run()
+fir._push_phase = kernel
+pp = sem.prepare(sem.THESIS_GYRO)
+same = 0
+for k in range(200):
+    y = array("f", [random.uniform(-300, 300) for _ in range(3)])
+    u1 = array("f", [0.0] * 6); u2 = array("f", [0.0] * 6)
+    sem.apply(sem.THESIS_GYRO, y, u1, 3); sem.apply_prepared(pp, y, u2, 3)
+    same += struct.pack("6f", *u1) == struct.pack("6f", *u2)
+print(len(a), a == b, same)
+"""
+
+
+def test_the_fpu_kernels_run_on_the_board_bit_identical_to_its_bytecode():
+    """The FIR's and the SEM's inline-assembler kernels (``fir_thumb``, ``sem_thumb``) are what the
+    float32 board runs, and give the bytes its bytecode gives; elsewhere the bytecode runs."""
+    out = qemu.run(FPU_KERNELS)
+    assert out[0] == "True True", out
+    assert out[1] == "30 True 200", out
+    from mcu_twin.dsp import fir, sem
+    assert fir._push_phase is None and sem._apply9 is None      # CPython

@@ -43,8 +43,9 @@ def test_import_checker_catches_a_bad_import(tmp_path):
 @pytest.mark.parametrize("path", list(_files()), ids=lambda p: os.path.relpath(p, ROOT))
 def test_mpy_cross_compiles(path, tmp_path):
     import mpy_cross
-    out = tmp_path / "x.mpy"
-    r = mpy_cross.run(path, "-o", str(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    from hil.replay.micropython import mpy_cross_args
+    out = tmp_path / "x.mpy"                  # a *_thumb.py module: Cortex-M4F inline assembler, for that arch
+    r = mpy_cross.run(*mpy_cross_args(path), path, "-o", str(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     _, err = r.communicate()
     assert r.returncode == 0, err.decode()
     assert out.read_bytes()[:2] == b"M\x06"   # .mpy magic, version 6
@@ -97,3 +98,10 @@ def test_micropython_errors_surface():
     with MicroPython() as mp:
         with pytest.raises(MicroPythonError, match="ZeroDivisionError"):
             mp.exec("1/0")
+
+
+def test_the_fpu_kernels_fall_back_to_bytecode_off_the_board(micropython):
+    """The WebAssembly MicroPython has no Thumb assembler: ``fir_thumb``/``sem_thumb`` do not import
+    and the bytecode runs (the board's side: tests/test_m4_float32.py)."""
+    out = micropython.exec("from mcu_twin.dsp import fir, sem\nprint(fir._push_phase is None, sem._apply9 is None)")
+    assert out.split() == ["True", "True"]

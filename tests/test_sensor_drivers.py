@@ -18,7 +18,7 @@ def test_gyro_parser_frames_checksums_and_junk():
     dsp3100.encode_into(b, 0, -4194, 1)
     dsp3100.encode_into(b, 5, 123, 1)
     p.on_burst(b, 5)
-    assert p.new and p.count == -4194 and p.rate_dps == pytest.approx(-4194 * 2.384e-5)
+    assert p.new and p.count == -4194 and p.count * dsp3100.LSB_DPS == pytest.approx(-4194 * 2.384e-5)
     p.on_burst(b, 10)                                 # two frames joined by a missed idle
     assert p.count == 123 and p.good == 3
     bad = bytearray(b[:5])

@@ -21,9 +21,10 @@ import subprocess
 import sys
 import tempfile
 
+from hil.replay.micropython import THUMB_ARCH as MPY_ARCH      # the STM32F4's Cortex-M4 with the FPU
+
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 UNITS = ("jsd", "jn")
-MPY_ARCH = "armv7emsp"        # the STM32F4's Cortex-M4 with the single-precision FPU
 
 
 class BoardError(RuntimeError):

@@ -115,13 +115,23 @@ class MicroPython:
         self.close()
 
 
+THUMB_ARCH = "armv7emsp"     # a Cortex-M4F (the STM32F4): Thumb-2 with the single-precision FPU
+
+
+def mpy_cross_args(path):
+    """mpy-cross options for a firmware file: a ``*_thumb.py`` module holds Cortex-M4F inline
+    assembler, compiled for that architecture (other ports refuse it at import; the firmware falls
+    back to bytecode)."""
+    return ["-march=" + THUMB_ARCH] if path.endswith("_thumb.py") else []
+
+
 def compile_mpy(path):
     """Compile one file with mpy-cross; returns the .mpy bytes."""
     import mpy_cross
     import tempfile
     with tempfile.TemporaryDirectory() as d:
         out = os.path.join(d, "out.mpy")
-        r = mpy_cross.run(path, "-o", out, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        r = mpy_cross.run(*mpy_cross_args(path), path, "-o", out, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         _, err = r.communicate()
         if r.returncode != 0:
             raise MicroPythonError(f"mpy-cross failed on {path}: {err.decode().strip()}")

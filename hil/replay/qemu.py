@@ -153,11 +153,15 @@ def romfs(files=None):
     path = os.path.join(cache_dir(), "romfs-%s.img" % h.hexdigest()[:16])
     if os.path.exists(path):
         return path
+    from hil.replay.micropython import compile_mpy, mpy_cross_args
     with tempfile.TemporaryDirectory() as d:
         for rel, p in files:
             dst = os.path.join(d, rel)
             os.makedirs(os.path.dirname(dst), exist_ok=True)
-            if p:
+            if p and mpy_cross_args(p):          # inline assembler: compiled for the Cortex-M4F here
+                with open(dst[:-3] + ".mpy", "wb") as f:
+                    f.write(compile_mpy(p))
+            elif p:
                 shutil.copyfile(p, dst)
             else:
                 open(dst, "w").close()

@@ -67,11 +67,11 @@ V_PER_K = R_TEMP_OHM * I_TEMP_A_PER_K  # temperature channel [V/K]
 
 
 def decode_word(b0, b1, b2, b3):
-    """32-bit two's complement, MSB first (SPEC 3.2 Decision)."""
-    v = (b0 << 24) | (b1 << 16) | (b2 << 8) | b3
-    if v & 0x80000000:
-        v -= 0x100000000
-    return v
+    """32-bit two's complement, MSB first (SPEC 3.2 Decision).  The sign from the first byte as a
+    signed byte, so a word within +-2**30 (+-11 g, +-2.5 V) stays a MicroPython small int: no
+    allocation in the DRDY handler (``b0 << 24`` of an unsigned byte, or ``& 0x80000000``, would
+    make long ints on a 32-bit board)."""
+    return (((b0 ^ 0x80) - 0x80) << 24) | (b1 << 16) | (b2 << 8) | b3
 
 
 # ----------------------------------------------------------------------------- driver

@@ -56,14 +56,14 @@ class GyroParser:
     joins two frames; each is checked on its own).  Any other length is junk:
     dropped and counted, so bytes of two frames are never mixed.  A bad
     checksum or a status without the valid bit drops that frame and counts it.
-    Results: ``count`` [LSB], ``rate_dps`` [deg/s], ``new`` (set per good frame,
+    Results: ``count`` [LSB] (the rate is ``count * LSB_DPS`` [deg/s], made by the reader: a float
+    made here would be allocated in the receive interrupt), ``new`` (set per good frame,
     cleared by the reader), counters ``good``, ``bad_checksum``, ``bad_length``,
     ``invalid``.
     """
 
     def __init__(self):
         self.count = 0
-        self.rate_dps = 0.0
         self.new = False
         self.good = 0
         self.bad_checksum = 0
@@ -86,6 +86,5 @@ class GyroParser:
             else:
                 c = decode_count(b0, b1, b2)
                 self.count = c
-                self.rate_dps = c * LSB_DPS
                 self.new = True
                 self.good += 1

@@ -13,12 +13,18 @@ The coefficients are computed once at boot in double and stored float32.
 survive decimation, spread over the input samples: each input sample adds
 its contribution to the ceil(N/D) pending outputs (<= 6 multiply-adds per
 channel per 1 ms tick for N = 51, D = 10) instead of a 51-tap sum every
-10th tick.  Equal to ``lfilter(h, 1, x)[D-1::D]`` from zero state.
+10th tick.  Equal to ``lfilter(h, 1, x)[D-1::D]`` from zero state.  On a Cortex-M4F board the
+multiply-adds run on the FPU (``fir_thumb``: the same sums, bit-identical to the bytecode there).
 """
 import math
 from array import array
 
 from mcu_twin.compat import const
+
+try:                                    # a Cortex-M4F board: the multiply-adds on its FPU (fir_thumb)
+    from mcu_twin.dsp.fir_thumb import push_phase as _push_phase
+except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
+    _push_phase = None
 
 FS_HZ = const(1000)
 DECIMATION = const(10)
@@ -86,6 +92,9 @@ class Decimator:
         # h[m d + d - 1 - p]: the taps of each phase p, fixed once
         d, nt = decimation, self.n_taps
         self.phase_taps = tuple(tuple(self.h[o] for o in range(d - 1 - p, nt, d)) for p in range(d))
+        if _push_phase is not None:     # the same taps as float32 arrays, and the kernel's control words
+            self.phase_arr = tuple(array("f", t) for t in self.phase_taps)
+            self.ctl = array("i", [0, 0, nch * 4, self.k * nch * 4, nch])
 
     def push(self, x):
         n = self.n
@@ -95,16 +104,23 @@ class Decimator:
         acc = self.acc
         q = n // d
         p = n - q * d
-        taps = self.phase_taps[p]
-        end = k * nch
-        for ch in range(nch):               # each pending output once: acc[(q + m) % k][ch] += h * x[ch]
-            xc = x[ch]
-            b = (q % k) * nch + ch
-            for c in taps:
-                acc[b] += c * xc
-                b += nch
-                if b >= end:
-                    b -= end
+        if _push_phase is not None:         # the same sums on the FPU (``x``: an array('f') there)
+            ctl = self.ctl
+            taps = self.phase_arr[p]
+            ctl[0] = len(taps) * 4
+            ctl[1] = (q % k) * nch * 4
+            _push_phase(acc, x, taps, ctl)
+        else:
+            taps = self.phase_taps[p]
+            end = k * nch
+            for ch in range(nch):           # each pending output once: acc[(q + m) % k][ch] += h * x[ch]
+                xc = x[ch]
+                b = (q % k) * nch + ch
+                for c in taps:
+                    acc[b] += c * xc
+                    b += nch
+                    if b >= end:
+                        b -= end
         self.n = n + 1
         if p == d - 1:                                              # output q is complete
             b = (q % k) * nch

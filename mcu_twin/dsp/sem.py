@@ -27,3 +27,28 @@ def apply(params, y, u, o=0):
     u[o] = ex
     u[o + 1] = a[0] * ex + ey
     u[o + 2] = a[1] * ex + a[2] * ey + s[2] * (y[2] - b[2])
+
+
+try:                                    # a Cortex-M4F board: the model on its FPU (sem_thumb)
+    from mcu_twin.dsp.sem_thumb import apply9 as _apply9
+except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
+    _apply9 = None
+
+
+def prepare(params):
+    """``params`` in the form ``apply_prepared`` takes: on a board with the assembler the nine
+    float32 values of ``sem_thumb.apply9`` (exact there: a board's floats are float32), elsewhere
+    ``params`` themselves."""
+    if _apply9 is None:
+        return params
+    from array import array
+    s, b, a = params
+    return array("f", [s[0], s[1], s[2], b[0], b[1], b[2], a[0], a[1], a[2]])
+
+
+def apply_prepared(prepared, y, u, o=0):
+    """``apply`` with ``prepare``'s parameters: the FPU kernel on a board, ``apply`` elsewhere."""
+    if _apply9 is None:
+        apply(prepared, y, u, o)
+    else:
+        _apply9(prepared, y, u, o * 4)

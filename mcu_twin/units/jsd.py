@@ -61,6 +61,7 @@ class Jsd:
         self.p = ports
         self.up = Uptime(power_up_us)
         self.sem_acc, self.sem_gyro = sem_acc, sem_gyro
+        self.sem_acc_p, self.sem_gyro_p = sem.prepare(sem_acc), sem.prepare(sem_gyro)   # for apply_prepared
         self.tau_ref = tau_ref
         self.temp_d = tuple(tuple(float(c) for c in d) for d in temp_d)
         self.imu_only = imu_only
@@ -192,20 +193,20 @@ class Jsd:
         y3[1] = (count[1] * LSB_V - d_acc[1]) / V_PER_G
         y3[2] = (count[2] * LSB_V - d_acc[2]) / V_PER_G
         if working == 0b111:                # the usual case: the SEM straight into the FIR input
-            sem.apply(self.sem_acc, y3, x)
+            sem.apply_prepared(self.sem_acc_p, y3, x)
         else:
             bias = self.sem_acc[1]
             for i in range(3):
                 if not (working >> i) & 1:
                     y3[i] = bias[i]          # a failed axis adds nothing to the others through the SEM
             u3 = self.u3
-            sem.apply(self.sem_acc, y3, u3)
+            sem.apply_prepared(self.sem_acc_p, y3, u3)
             for i in range(3):
                 x[i] = u3[i] if (working >> i) & 1 else 0.0     # ... and is reported as 0 (status: TYPE 124)
-        y3[0] = g[0].rate_dps
-        y3[1] = g[1].rate_dps
-        y3[2] = g[2].rate_dps
-        sem.apply(self.sem_gyro, y3, x, 3)
+        y3[0] = g[0].count * dsp3100.LSB_DPS            # [deg/s]
+        y3[1] = g[1].count * dsp3100.LSB_DPS
+        y3[2] = g[2].count * dsp3100.LSB_DPS
+        sem.apply_prepared(self.sem_gyro_p, y3, x, 3)
         if self.dec.push(x):
             self.tx.send_cycle(self.dec.out, self.up.ms, None if self.mag is None else self.mag.mag_mgauss)
 
