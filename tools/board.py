@@ -6,7 +6,7 @@ What goes on the board (``files(unit)``):
 * the ``mcu_twin`` modules that ``mcu_twin.boards.<unit>_main`` imports, followed through every
   ``import`` of ``mcu_twin`` (``import_closure``), with their packages' ``__init__.py`` -- not
   the whole package: a pyboard v1.1 has ~95 KB of internal flash file system, the JSD's closure
-  is ~110 KB of source and ~45 KB of ``.mpy``;
+  is ~108 KB of source and ~31 KB of ``.mpy``;
 * the JN: its unit configuration as ``unit.json`` (``--unit-config``, default
   ``config/unit.json``): all the unit knows of itself.
 
@@ -224,7 +224,7 @@ print("RESULT " + json.dumps(r))
 """
 JSD_EXTRA = """r["synced"] = unit.synced
 r["ticks"] = unit.ticks
-r["can_sent"] = board.polled[-1].c.sent
+r["can_sent"] = unit.p.can.c.sent
 r["gyro_good"] = [g.good for g in unit.gyro]
 r["adc_failed_mask"] = unit.adc.failed
 r["adc_state"] = unit.adc.state
@@ -339,7 +339,7 @@ def print_check(unit, r, out):
         print("  TIM%d: PSC %d ARR %d = %.0f us; %d updates in the counter's %.3f s"
               % (n, psc, arr, period, updates, cnt * (psc + 1) / 1e9), file=out)
     for n, written, received in r["uart_written"]:
-        print("  USART%d: %d bytes sent, %d received" % (n, written, received), file=out)
+        print("  %s%d: %d bytes sent, %d received" % ("UART" if n in (4, 5) else "USART", n, written, received), file=out)
     if unit == "jsd":
         print("  synced to the gyros: %s; ticks %d; CAN frames %d; good gyro frames %s of %d fed; ADCs failed mask %d "
               "(no device on QEMU's SPI)" % (r["synced"], r["ticks"], r["can_sent"], r["gyro_good"], r["gyro_frames_fed"],

@@ -19,7 +19,7 @@ from hil.rigs.ports import SimCan, SimTimer, SimUart
 from hil.rigs.probe import FilterProbe
 from hil.world.clock import SimClock
 from hil.world.wires import UartLine
-from mcu_twin.link.serial_frames import BAUD
+from mcu_twin.boards.pins import JN_HOST_BAUD as BAUD
 from mcu_twin.units.jn import Jn
 
 VCP_BAUD = 12_000_000

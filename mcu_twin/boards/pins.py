@@ -15,7 +15,6 @@ Decisions where SPEC.md is silent (docs/board.md):
 """
 from mcu_twin.compat import const
 from mcu_twin.drivers import dsp3100, hmr2300, neo6
-from mcu_twin.link import serial_frames
 
 TIMER_CLOCK_HZ = const(84000000)     # [Hz] TIM2-TIM5 (APB1 42 MHz x 2)
 
@@ -27,8 +26,9 @@ JSD_UARTS = (
     ("mag", 2, hmr2300.BAUD, 8, None, 1, "A3"),        # HMR2300, RS-232 8N1 (SPEC 3.3), TX PA2
     ("gps", 1, neo6.FACTORY_BAUD, 8, None, 1, "A10"),  # NEO-6, 8N1 (SPEC 3.4), TX PA9; its baud search moves it
 )
+JN_HOST_BAUD = const(115200)         # [baud] the JN's RS-232 to the PC (SPEC 6: USART1 115200 8N1)
 JN_UARTS = (
-    ("host", 1, serial_frames.BAUD, 8, None, 1, "A10"),  # RS-232 to the PC, 8N1 (SPEC 6), TX PA9
+    ("host", 1, JN_HOST_BAUD, 8, None, 1, "A10"),       # RS-232 to the PC, 8N1 (SPEC 6), TX PA9
 )
 
 # The ADS1282s on SPI1 (SPEC 3.2): PA5 SCK, PA6 MISO, PA7 MOSI, mode 0 (idle low, rising edge), MSB first

@@ -71,7 +71,6 @@ def layout_fields(layout, sigmas=True):
     raise ValueError("unknown output layout %r" % layout)
 
 
-BAUD = const(115200)           # [baud] the RS-232 host link, 8N1 (SPEC 6.1)
 MAX_CONTENT = const(512)      # the info message is 257; a false length claim delays <= 44 ms at 115200
 _MAX_FRAME = MAX_CONTENT + 16
 
