@@ -164,3 +164,21 @@ def test_the_fpu_kernels_run_on_the_board_bit_identical_to_its_bytecode():
     assert out[1] == "30 True 200", out
     from mcu_twin.dsp import fir, sem
     assert fir._push_phase is None and sem._apply9 is None      # CPython
+
+
+def test_the_covariance_kernels_run_on_the_board_bit_identical_to_its_bytecode():
+    """``covariance_thumb`` (the scaling, Phi = I + A + A^2/2, Phi P, M Phi^T; P H^T, the gain and the
+    state, the Joseph update) on
+    random covariances and transitions of the EKF's pattern: the same bytes as the bytecode on the
+    board, without allocating, in a fraction of its instructions."""
+    code = open(os.path.join(os.path.dirname(__file__), "m4_covariance_check.py")).read()
+    out = qemu.run(code)
+    assert out[0] == "thumb True" and out[1].startswith("identical True"), out
+    th, bc = out[2].split(), out[3].split()
+    assert th[0] == "thumb" and bc[0] == "bytecode"
+    assert th[5] == "0"                                          # propagate allocates nothing
+    assert int(th[3]) * 20 < int(bc[3])                          # > 20x fewer instructions (measured ~88x)
+    assert int(th[8]) * 4 < int(bc[8])                           # the scalar update (measured 7.3x)
+    assert out[4:6] == ["row 8 True True", "row 9 True True"], out     # the longest row; a longer one: bytecode
+    from mcu_twin.nav import covariance
+    assert covariance._thumb is None                             # CPython: the bytecode

@@ -6,8 +6,15 @@ same functions run on a board.  The error state of the navigation unit is 25 lon
 of the mounting, 1 of the GPS latency, 3 of the accelerometers' thermal residual;
 only ``error_dynamics``, ``transition_pattern`` and ``thermal_shear`` know its blocks.
 """
+from array import array
+
 from mcu_twin.compat import const
 from mcu_twin.nav.mechanisation import IA, IBA, IBG, IP, IV
+
+try:                                    # a Cortex-M4F board: the products on its FPU (covariance_thumb)
+    from mcu_twin.nav import covariance_thumb as _thumb
+except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
+    _thumb = None
 
 IE = const(15)     # the GPS receiver's correlated position error (after the 15 navigation errors)
 IM = const(18)     # the magnetometer's heading error (residual iron, mounting, declination model)
@@ -113,10 +120,51 @@ def thermal_shear(P, i, d):
         P[j * N + r] += d * P[j * N + c]
 
 
+def pattern_csr(nzr):
+    """The sparsity ``nzr`` (``transition_pattern``) as ``covariance_thumb``'s int32 table."""
+    n = len(nzr)
+    head = 8 + n + 1
+    csr = array("i", [0] * (head + 2 * sum(len(r) for r in nzr)))
+    csr[0] = n * 4
+    csr[1] = n
+    w = head
+    for i in range(n):
+        csr[8 + i] = w * 4
+        for k in nzr[i]:
+            csr[w] = k * 4
+            csr[w + 1] = k * n * 4
+            w += 2
+    csr[8 + n] = w * 4
+    return csr
+
+
+_csr = [None, None]                     # the pattern of the last call and its table (one per unit)
+_jctl = array("f", [N, 0.0])            # joseph's [n, S]
+_sctl = array("f", [N * N, 0.0])        # scale's [count, t]
+_gctl = array("f", [N, 0.0, 0.0])       # gain_and_state's [n, S, innov]
+MAX_H = const(8)                        # non-zeros of a measurement row (the EKF's have <= 4)
+_hint = array("i", [0, N * 4, N] + [0] * MAX_H)     # p_ht's [nh*4, n*4, n, hidx*4 ...]
+_hval = array("f", [0.0] * MAX_H)
+
+
+def _csr_of(nzr):
+    if _csr[0] is not nzr:
+        _csr[0], _csr[1] = nzr, pattern_csr(nzr)
+    return _csr[1]
+
+
 def propagate(P, F, A2, M, nzr, T):
     """P <- Phi P Phi^T over ``T`` [s] with Phi = I + A + A^2/2, A = F T (sparse by ``nzr``);
     F is scaled in place, A2 receives Phi, M is scratch.  The process noise is the caller's."""
     n = N
+    if _thumb is not None:              # the same sums on the FPU
+        csr = _csr_of(nzr)
+        _sctl[1] = T
+        _thumb.scale(F, _sctl)
+        _thumb.phi_of(F, A2, None, csr)
+        _thumb.phi_p(A2, P, M, csr)
+        _thumb.m_phit(A2, P, M, csr)
+        return
     for i in range(n * n):
         F[i] *= T
     for i in range(n):
@@ -156,12 +204,20 @@ def scalar_update(P, x, ph, k, z, hidx, hval, r, gate_sigma):
     standard deviations of the innovation)."""
     n = N
     nh = len(hidx)
-    for i in range(n):
-        s = 0.0
-        ri = i * n
+    if _thumb is not None and nh <= MAX_H:      # the same sums on the FPU
+        hint = _hint
+        hint[0] = nh * 4
         for m in range(nh):
-            s += P[ri + hidx[m]] * hval[m]
-        ph[i] = s
+            hint[3 + m] = hidx[m] * 4
+            _hval[m] = hval[m]
+        _thumb.p_ht(P, hint, _hval, ph)
+    else:
+        for i in range(n):
+            s = 0.0
+            ri = i * n
+            for m in range(nh):
+                s += P[ri + hidx[m]] * hval[m]
+            ph[i] = s
     hph = 0.0
     hx = 0.0
     for m in range(nh):
@@ -171,10 +227,19 @@ def scalar_update(P, x, ph, k, z, hidx, hval, r, gate_sigma):
     innov = z - hx
     if innov * innov > gate_sigma ** 2 * s_inn:
         return False
-    for i in range(n):
-        k[i] = ph[i] / s_inn
-        x[i] += k[i] * innov
+    if _thumb is not None:
+        _gctl[1] = s_inn
+        _gctl[2] = innov
+        _thumb.gain_and_state(ph, k, x, _gctl)
+    else:
+        for i in range(n):
+            k[i] = ph[i] / s_inn
+            x[i] += k[i] * innov
     # Joseph form for a scalar update: P - K PH^T - PH K^T + S K K^T (symmetric by construction)
+    if _thumb is not None:              # the same sums on the FPU
+        _jctl[1] = s_inn
+        _thumb.joseph(P, ph, k, _jctl)
+        return True
     for i in range(n):
         ri = i * n
         ki = k[i]

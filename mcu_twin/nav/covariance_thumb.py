@@ -1,0 +1,364 @@
+"""The EKF's covariance products on a Cortex-M4F's FPU: MicroPython's inline assembler (issue 17).
+
+Only a board has it (see ``dsp/fir_thumb``); ``covariance.propagate`` and ``scalar_update`` run
+these there and their bytecode elsewhere.  Each sum is the bytecode's: the same terms in the same
+order, VMUL.F32 and VADD/VSUB.F32 rounded as the bytecode's float32 operations (no fused
+multiply-add), so the board's covariance is bit-identical to its bytecode's.
+
+``csr`` (int32) describes the transition's sparsity (``covariance.pattern_csr``): words [0] n*4,
+[1] n, [2..7] the kernels' scratch, [8..8+n] per row the byte offset in ``csr`` of its first
+entry (and of the end), then per non-zero the pair (k*4, k*n*4).
+"""
+import sys
+
+if sys.implementation.name != "micropython":        # a CPython "micropython" stub package is not a board
+    raise ImportError("the Thumb assembler is MicroPython's")
+import micropython  # noqa: E402
+
+
+@micropython.asm_thumb
+def phi_p(r0, r1, r2, r3):
+    """M = Phi P: M[i][j] = sum over k of row i's pattern of Phi[i][k] P[k][j].
+    r0: Phi (n*n float32), r1: P, r2: M, r3: ``csr``."""
+    ldr(r6, [r3, 4])
+    str(r6, [r3, 8])            # rows left
+    mov(r6, 32)
+    str(r6, [r3, 12])           # the row's entry in the row table [bytes]
+    label(ROW)
+    ldr(r6, [r3, 12])
+    add(r6, r3, r6)
+    ldr(r7, [r6, 0])
+    str(r7, [r3, 20])           # its first pair [bytes in csr]
+    ldr(r7, [r6, 4])
+    str(r7, [r3, 16])           # its end
+    mov(r4, 0)                  # j [bytes]
+    label(COL)
+    ldr(r5, [r3, 20])
+    add(r5, r3, r5)             # the pair
+    mov(r6, 0)
+    vmov(s0, r6)                # s = 0.0
+    label(K)
+    ldr(r6, [r3, 16])
+    add(r6, r3, r6)
+    cmp(r5, r6)
+    bge(KDONE)
+    ldr(r6, [r5, 0])            # k*4
+    add(r6, r0, r6)
+    vldr(s1, [r6, 0])           # Phi[i][k]
+    ldr(r6, [r5, 4])            # k*n*4
+    add(r6, r6, r4)
+    add(r6, r1, r6)
+    vldr(s2, [r6, 0])           # P[k][j]
+    vmul(s1, s1, s2)
+    vadd(s0, s0, s1)
+    add(r5, 8)
+    b(K)
+    label(KDONE)
+    add(r6, r2, r4)
+    vstr(s0, [r6, 0])           # M[i][j]
+    add(r4, r4, 4)
+    ldr(r6, [r3, 0])
+    cmp(r4, r6)
+    blt(COL)
+    ldr(r6, [r3, 0])
+    add(r0, r0, r6)             # the next row of Phi and of M
+    add(r2, r2, r6)
+    ldr(r6, [r3, 12])
+    add(r6, r6, 4)
+    str(r6, [r3, 12])
+    ldr(r6, [r3, 8])
+    sub(r6, r6, 1)
+    str(r6, [r3, 8])
+    cmp(r6, 0)
+    bgt(ROW)
+
+
+@micropython.asm_thumb
+def m_phit(r0, r1, r2, r3):
+    """P = M Phi^T, the upper triangle mirrored: P[i][j] = P[j][i] = sum over k of row j's pattern
+    of M[i][k] Phi[j][k], j >= i.  r0: Phi, r1: P, r2: M, r3: ``csr``."""
+    mov(r6, 0)
+    str(r6, [r3, 8])            # i*4
+    str(r6, [r3, 12])           # i*n*4
+    label(ROW)
+    ldr(r6, [r3, 8])
+    str(r6, [r3, 16])           # j*4 = i*4
+    ldr(r6, [r3, 12])
+    str(r6, [r3, 20])           # j*n*4 = i*n*4
+    label(COL)
+    ldr(r6, [r3, 16])
+    add(r6, r3, r6)
+    ldr(r5, [r6, 32])
+    add(r5, r3, r5)             # row j's first pair
+    ldr(r4, [r6, 36])
+    add(r4, r3, r4)
+    str(r4, [r3, 24])           # its end
+    ldr(r6, [r3, 20])
+    add(r6, r0, r6)
+    vmov(s4, r6)                # &Phi[j][0]
+    mov(r6, 0)
+    vmov(s0, r6)                # s = 0.0
+    ldr(r7, [r3, 12])
+    add(r7, r2, r7)             # &M[i][0]
+    label(K)
+    ldr(r6, [r3, 24])
+    cmp(r5, r6)
+    bge(KDONE)
+    ldr(r4, [r5, 0])            # k*4
+    add(r6, r7, r4)
+    vldr(s1, [r6, 0])           # M[i][k]
+    vmov(r6, s4)
+    add(r6, r6, r4)
+    vldr(s2, [r6, 0])           # Phi[j][k]
+    vmul(s1, s1, s2)
+    vadd(s0, s0, s1)
+    add(r5, 8)
+    b(K)
+    label(KDONE)
+    ldr(r6, [r3, 12])
+    ldr(r4, [r3, 16])
+    add(r6, r6, r4)
+    add(r6, r1, r6)
+    vstr(s0, [r6, 0])           # P[i][j]
+    ldr(r6, [r3, 20])
+    ldr(r4, [r3, 8])
+    add(r6, r6, r4)
+    add(r6, r1, r6)
+    vstr(s0, [r6, 0])           # P[j][i]
+    ldr(r6, [r3, 16])
+    add(r6, r6, 4)
+    str(r6, [r3, 16])
+    ldr(r6, [r3, 20])
+    ldr(r4, [r3, 0])
+    add(r6, r6, r4)
+    str(r6, [r3, 20])
+    ldr(r6, [r3, 16])
+    cmp(r6, r4)
+    blt(COL)
+    ldr(r6, [r3, 8])
+    add(r6, r6, 4)
+    str(r6, [r3, 8])
+    ldr(r6, [r3, 12])
+    add(r6, r6, r4)
+    str(r6, [r3, 12])
+    ldr(r6, [r3, 8])
+    cmp(r6, r4)
+    blt(ROW)
+
+
+@micropython.asm_thumb
+def joseph(r0, r1, r2, r3):
+    """The scalar update's P - K PH^T - PH K^T + S K K^T, upper triangle mirrored:
+    P[i][j] = ((P[i][j] - k_i ph_j) - ph_i k_j) + (S k_i) k_j.
+    r0: P (n*n float32), r1: ph (n), r2: k (n), r3: float32 [n, S]."""
+    vldr(s7, [r3, 0])
+    vcvt_s32_f32(s7, s7)
+    vmov(r5, s7)
+    add(r5, r5, r5)
+    add(r5, r5, r5)
+    vmov(s8, r5)                # n*4
+    vldr(s9, [r3, 4])           # S
+    mov(r7, 0)                  # i*4
+    mov(r6, 0)
+    vmov(s10, r6)               # i*n*4
+    label(ROW)
+    add(r6, r2, r7)
+    vldr(s1, [r6, 0])           # k_i
+    add(r6, r1, r7)
+    vldr(s2, [r6, 0])           # ph_i
+    vmul(s3, s9, s1)            # S k_i
+    mov(r4, r7)                 # j*4 = i*4
+    vmov(r6, s10)
+    vmov(s11, r6)               # j*n*4 = i*n*4
+    label(COL)
+    vmov(r5, s10)
+    add(r5, r5, r4)
+    add(r5, r0, r5)             # &P[i][j]
+    vldr(s4, [r5, 0])
+    add(r6, r1, r4)
+    vldr(s5, [r6, 0])           # ph_j
+    vmul(s5, s1, s5)
+    vsub(s4, s4, s5)
+    add(r6, r2, r4)
+    vldr(s6, [r6, 0])           # k_j
+    vmul(s5, s2, s6)
+    vsub(s4, s4, s5)
+    vmul(s6, s3, s6)
+    vadd(s4, s4, s6)
+    vstr(s4, [r5, 0])           # P[i][j]
+    vmov(r6, s11)
+    add(r6, r6, r7)
+    add(r6, r0, r6)
+    vstr(s4, [r6, 0])           # P[j][i]
+    add(r4, r4, 4)
+    vmov(r6, s11)
+    vmov(r5, s8)
+    add(r6, r6, r5)
+    vmov(s11, r6)
+    cmp(r4, r5)
+    blt(COL)
+    add(r7, r7, 4)
+    vmov(r6, s10)
+    add(r6, r6, r5)
+    vmov(s10, r6)
+    cmp(r7, r5)
+    blt(ROW)
+
+
+@micropython.asm_thumb
+def scale(r0, r1):
+    """x[i] = x[i] * t for i < count.  r0: x (float32), r1: float32 [count, t]."""
+    vldr(s0, [r1, 0])
+    vcvt_s32_f32(s0, s0)
+    vmov(r2, s0)
+    vldr(s1, [r1, 4])
+    label(L)
+    vldr(s2, [r0, 0])
+    vmul(s2, s2, s1)
+    vstr(s2, [r0, 0])
+    add(r0, r0, 4)
+    sub(r2, r2, 1)
+    cmp(r2, 0)
+    bgt(L)
+
+
+@micropython.asm_thumb
+def phi_of(r0, r1, r2, r3):
+    """Phi = I + A + A^2/2 on the pattern: Phi[i][j] = (A[i][j] + 0.5 s) + (1 if i == j else 0),
+    s = the sum over k of row i's pattern, skipping A[i][k] == 0, of A[i][k] A[k][j].
+    r0: A (n*n float32), r1: Phi, r2: unused, r3: ``csr``."""
+    movw(r6, 0)
+    movt(r6, 0x3F80)
+    vmov(s13, r6)               # 1.0
+    movw(r6, 0)
+    movt(r6, 0x3F00)
+    vmov(s14, r6)               # 0.5
+    mov(r6, 0)
+    vmov(s15, r6)               # 0.0
+    mov(r2, 0)                  # i*n*4
+    str(r6, [r3, 8])            # i*4
+    label(ROW)
+    ldr(r6, [r3, 8])
+    add(r6, r3, r6)
+    ldr(r7, [r6, 32])
+    add(r7, r3, r7)
+    str(r7, [r3, 20])           # the row's first pair
+    ldr(r7, [r6, 36])
+    add(r7, r3, r7)
+    str(r7, [r3, 16])           # its end
+    ldr(r4, [r3, 20])           # the pair of j
+    label(JL)
+    ldr(r6, [r3, 16])
+    cmp(r4, r6)
+    bge(JDONE)
+    mov(r6, 0)
+    vmov(s0, r6)                # s = 0.0
+    ldr(r5, [r3, 20])           # the pair of k
+    label(KL)
+    ldr(r6, [r3, 16])
+    cmp(r5, r6)
+    bge(KDONE)
+    ldr(r6, [r5, 0])
+    add(r6, r6, r2)
+    add(r6, r0, r6)
+    vldr(s1, [r6, 0])           # a = A[i][k]
+    vcmp(s1, s15)
+    vmrs(APSR_nzcv, FPSCR)
+    beq(SKIP)                   # a == 0 (a NaN is not: the bytecode's a != 0.0)
+    ldr(r6, [r5, 4])
+    ldr(r7, [r4, 0])
+    add(r6, r6, r7)
+    add(r6, r0, r6)
+    vldr(s2, [r6, 0])           # A[k][j]
+    vmul(s1, s1, s2)
+    vadd(s0, s0, s1)
+    label(SKIP)
+    add(r5, 8)
+    b(KL)
+    label(KDONE)
+    ldr(r7, [r4, 0])            # j*4
+    add(r6, r7, r2)
+    add(r6, r0, r6)
+    vldr(s3, [r6, 0])           # A[i][j]
+    vmul(s4, s14, s0)
+    vadd(s3, s3, s4)
+    ldr(r6, [r3, 8])
+    cmp(r7, r6)
+    bne(OFF)
+    vadd(s3, s3, s13)           # + 1.0 on the diagonal
+    b(STORE)
+    label(OFF)
+    vadd(s3, s3, s15)           # + 0.0 off it (as the bytecode adds)
+    label(STORE)
+    add(r6, r7, r2)
+    add(r6, r1, r6)
+    vstr(s3, [r6, 0])
+    add(r4, 8)
+    b(JL)
+    label(JDONE)
+    ldr(r6, [r3, 0])
+    add(r2, r2, r6)
+    ldr(r6, [r3, 8])
+    add(r6, r6, 4)
+    str(r6, [r3, 8])
+    ldr(r7, [r3, 0])
+    cmp(r6, r7)
+    blt(ROW)
+
+
+@micropython.asm_thumb
+def p_ht(r0, r1, r2, r3):
+    """ph = P H^T for a sparse row H: ph[i] = sum over m of P[i][hidx[m]] hval[m].
+    r0: P (n*n float32), r1: int32 [nh*4, n*4, n, hidx[0]*4, ...], r2: hval (float32), r3: ph."""
+    ldr(r7, [r1, 8])            # rows left
+    label(ROW)
+    mov(r6, 0)
+    vmov(s0, r6)                # s = 0.0
+    mov(r4, 0)                  # m*4
+    label(M)
+    ldr(r6, [r1, 0])
+    cmp(r4, r6)
+    bge(MDONE)
+    add(r5, r1, r4)
+    ldr(r5, [r5, 12])           # hidx[m]*4
+    add(r5, r0, r5)
+    vldr(s1, [r5, 0])           # P[i][hidx[m]]
+    add(r5, r2, r4)
+    vldr(s2, [r5, 0])           # hval[m]
+    vmul(s1, s1, s2)
+    vadd(s0, s0, s1)
+    add(r4, r4, 4)
+    b(M)
+    label(MDONE)
+    vstr(s0, [r3, 0])
+    add(r3, r3, 4)
+    ldr(r6, [r1, 4])
+    add(r0, r0, r6)
+    sub(r7, r7, 1)
+    cmp(r7, 0)
+    bgt(ROW)
+
+
+@micropython.asm_thumb
+def gain_and_state(r0, r1, r2, r3):
+    """k[i] = ph[i] / S; x[i] = x[i] + k[i] innov.  r0: ph, r1: k, r2: x (float32, n),
+    r3: float32 [n, S, innov]."""
+    vldr(s0, [r3, 0])
+    vcvt_s32_f32(s0, s0)
+    vmov(r7, s0)
+    vldr(s1, [r3, 4])
+    vldr(s2, [r3, 8])
+    label(L)
+    vldr(s3, [r0, 0])
+    vdiv(s3, s3, s1)
+    vstr(s3, [r1, 0])           # k[i] = ph[i] / S
+    vmul(s4, s3, s2)
+    vldr(s5, [r2, 0])
+    vadd(s5, s5, s4)
+    vstr(s5, [r2, 0])           # x[i] += k[i] innov
+    add(r0, r0, 4)
+    add(r1, r1, 4)
+    add(r2, r2, 4)
+    sub(r7, r7, 1)
+    cmp(r7, 0)
+    bgt(L)
