@@ -59,7 +59,10 @@ def test_deploy_errors_are_one_line(tmp_path, capsys):
     assert cli.main(["board", "deploy", "--unit", "jn", "--unit-config", str(tmp_path / "none.json")]) == 2
     assert "cannot read" in capsys.readouterr().err
     assert cli.main(["board"]) == 2
-    env = dict(os.environ, PATH="/nonexistent")                 # no mpremote on PATH
+    shadow = tmp_path / "shadow" / "mpremote"                  # an mpremote that does not import
+    shadow.mkdir(parents=True)
+    (shadow / "__init__.py").write_text("raise ImportError('not installed')\n")
+    env = dict(os.environ, PYTHONPATH=str(tmp_path / "shadow"))
     r = subprocess.run([sys.executable, "-m", "tools.cli", "board", "deploy", "--unit", "jsd", "--port", "/dev/null"],
                        cwd=REPO, env=env, capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and "needs mpremote" in r.stderr, r.stderr
@@ -69,9 +72,10 @@ def test_deploy_reports_a_port_without_a_board(tmp_path):
     """mpremote really runs, on a pty nobody answers: its failure comes back as one line."""
     master, slave = os.openpty()
     name = os.ttyname(slave)
+    env = dict(os.environ, PATH="/nonexistent")                 # mpremote as this Python's module, not from PATH
     try:
         r = subprocess.run([sys.executable, "-m", "tools.cli", "board", "deploy", "--unit", "jsd", "--port",
-                            name], cwd=REPO, capture_output=True, text=True, timeout=120)
+                            name], cwd=REPO, env=env, capture_output=True, text=True, timeout=120)
     finally:
         os.close(master)
         os.close(slave)

@@ -178,7 +178,8 @@ def test_record_a_unit_that_answers_late_sends_junk_and_disappears(tmp_path):
     assert "closed" in p.stdout
     host, ignored = int(said[said.index("HOST") + 1]), int(said[said.index("IGNORED") + 1])
     n = len(RECORD_GET_INFO)
-    assert ignored >= 2 * n and host > ignored and host % n == 0     # asked again until it was heard
+    from tools.record import GET_STATUS                             # and GET status once after the info
+    assert ignored >= 2 * n and host > ignored and (host - len(GET_STATUS)) % n == 0   # asked again until heard
     arrays, meta = matlog.load_recording(_log(out))
     sent, byte_fed = unit.sent_records()
     m = scipy.io.loadmat(_log(out), squeeze_me=True)

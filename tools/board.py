@@ -168,7 +168,7 @@ COPY_S = 600          # [s] ~120 KB over a 115200 baud UART: ~20 s; USB: seconds
 def _mpremote(args, cwd, timeout_s, where, late):
     """Run ``mpremote args``; a failure or ``timeout_s`` passed: ``BoardError`` (``late`` % (where, s))."""
     try:
-        r = subprocess.run(["mpremote"] + args, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        r = subprocess.run([sys.executable, "-m", "mpremote"] + args, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                            timeout=timeout_s)
     except subprocess.TimeoutExpired:
         raise BoardError(late % (where, timeout_s)) from None
@@ -182,8 +182,11 @@ def deploy(unit, port=None, mpy=False, dry_run=False, unit_config=None, out=None
     """Stage ``unit``'s firmware and copy it with ``mpremote`` to ``port`` (None: mpremote's
     ``auto``); ``dry_run`` only lists.  Returns the listing [(path on the board, bytes)]."""
     out = out or sys.stdout
-    if not dry_run and shutil.which("mpremote") is None:
-        raise BoardError("deploy needs mpremote: pip install mpremote")
+    if not dry_run:
+        try:
+            import mpremote  # noqa: F401   (run as this Python's module: a venv's bin need not be on PATH)
+        except ImportError:
+            raise BoardError("deploy needs mpremote: pip install mpremote") from None
     with tempfile.TemporaryDirectory() as d:
         listing = stage(unit, d, mpy, unit_config)
         total = sum(n for _, n in listing)

@@ -1,7 +1,9 @@
 """``tgins record``: a live session with a unit on a serial port (SPEC 7, DESIGN 4).
 
 GET info (001) until the info message (002) arrives -- again after ``answer_s`` without one (a
-damaged answer, its checksum failed, is none) -- and give up with a clear message after ``tries``; the decoder is configured by the info message (``Recorder``).  Every byte read is in
+damaged answer, its checksum failed, is none) -- and give up with a clear message after ``tries``; the decoder is configured by the info message (``Recorder``).
+Then GET status (003) once: a recording started after the unit's last status message (the
+filter's start) still knows the unit's state.  Every byte read is in
 ``DIR/capture.bin`` as it arrives (flushed at least once a second, so SIGKILL leaves a capture
 ``tgins parse`` turns into the same log), decoded, and shown live (terminal and/or browser).  On
 Ctrl-C, SIGTERM, ``--duration`` or the end of the stream (the port closed or the unit gone) the
@@ -21,6 +23,7 @@ from tools.recorder import Recorder
 from tools.serial_port import PortError, open_port
 
 GET_INFO = sf.text_message(sf.ID_GET_INFO, "GET info about UNIT!")
+GET_STATUS = sf.text_message(sf.ID_GET_STATUS, "GET status")
 READ_MAX = 65536
 
 
@@ -75,8 +78,11 @@ class Session:
     def _request_info(self):
         self.requests += 1
         self.state.note = "GET info (%d of %d) ..." % (self.requests, self.tries)
+        self._write(GET_INFO)
+
+    def _write(self, msg):
         try:
-            self.port.write(GET_INFO)
+            self.port.write(msg)
         except Exception as e:
             raise PortError(f"cannot write to {self.url}: {str(e).splitlines()[0] if str(e) else type(e).__name__}")
 
@@ -102,6 +108,7 @@ class Session:
                 self._read()
                 self._tick_views()
         self.state.note = ""
+        self._write(GET_STATUS)
 
     def run(self):
         """Handshake, then record until a stop; the log is written whatever ended it."""
