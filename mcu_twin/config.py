@@ -31,7 +31,8 @@ DEFAULTS = {
     "install": {"gps_antenna_m": [0.0, 0.0, 0.0], "imu_to_vehicle_deg": [0.0, 0.0, 0.0], "imu_to_vehicle_sigma_deg": 0.5},
     "filter": {"gate_sigma": 4.0, "zupt": 1, "zupt_sigma_mps": 0.02, "zupt_gyro_dps": 0.5, "zupt_acc_g": 0.01,
                "zupt_gps_speed_mps": 0.3, "nhc": 1, "nhc_lateral_mps": 0.1, "nhc_vertical_mps": 0.1,
-               "nhc_min_speed_mps": 3.0, "nhc_max_yaw_rate_dps": 5.0, "nhc_corr_s": 0.0},
+               "nhc_min_speed_mps": 3.0, "nhc_max_yaw_rate_dps": 5.0, "nhc_corr_s": 0.0,
+               "zupt_corr_s": 0.0},
 }
 
 

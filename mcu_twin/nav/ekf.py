@@ -21,6 +21,7 @@ from array import array
 
 from mcu_twin.compat import const
 from mcu_twin.nav import covariance as cov, earth, measurements as meas, process_noise
+from mcu_twin.nav.aiding.correlated import variance_factor
 from mcu_twin.nav.attitude import quat_to_dcm
 from mcu_twin.nav.covariance import IBM, IE, IL, IM, IT, N
 from mcu_twin.nav.mechanisation import IA, IP, IV, Mechanisation
@@ -258,8 +259,7 @@ class Ekf:
              dlo * DEG * (rn + hh) * math.cos(la) - ln[1] - self.e_gps[1],
              -(h - hh) - ln[2] - self.e_gps[2])
         p = self.p
-        rho = math.exp(-dt_fix / p.gps_tc_fast)
-        infl = (1.0 + rho) / (1.0 - rho)
+        infl = variance_factor(dt_fix, p.gps_tc_fast)       # the fast error, correlated over fixes
         v = self.nav.v
         ok = 0
         for i in range(3):

@@ -7,12 +7,13 @@ the rear axle, moves sideways), the velocity across and up in the vehicle frame 
 noise ``nhc_lateral_mps`` / ``nhc_vertical_mps`` (road, suspension, slip).  That noise is no
 white noise: the suspension pitches the body for as long as the car brakes, it slips for as long
 as it turns -- ``nhc_corr_s``; taken at 10 Hz, each constraint's variance is inflated by
-(1 + rho) / (1 - rho), rho = exp(-0.1 s / nhc_corr_s), what a first-order Markov error of that
-time constant averages to (as the GPS fix's fast error, ``Ekf.update_gps_deg``), so a braking
+``correlated.variance_factor`` (as the GPS fix's fast error, ``Ekf.update_gps_deg``), so a braking
 does not make the filter sure of its vertical velocity.  The IMU-to-vehicle mounting is
 estimated by the filter (``Ekf.update_nhc``).  Thresholds: the unit configuration.
 """
 import math
+
+from mcu_twin.nav.aiding.correlated import variance_factor
 
 DEG = math.pi / 180.0
 STEP_S = 0.1               # [s] the constraint's cadence: the covariance steps (``at_step``, 10 Hz)
@@ -22,9 +23,7 @@ class NhcAiding:
     def __init__(self, cfg):
         f = lambda k: cfg.get("filter", k)      # noqa: E731
         self.on = f("nhc") > 0
-        tc = f("nhc_corr_s")
-        rho = math.exp(-STEP_S / tc) if tc > 0 else 0.0
-        k = math.sqrt((1.0 + rho) / (1.0 - rho))
+        k = math.sqrt(variance_factor(STEP_S, f("nhc_corr_s")))
         self.sig_lat, self.sig_vert = f("nhc_lateral_mps") * k, f("nhc_vertical_mps") * k
         self.v_min = f("nhc_min_speed_mps")
         self.w_max = f("nhc_max_yaw_rate_dps") * DEG

@@ -5,23 +5,28 @@ The receiver says the car stands -- its latest speed, at most ``FRESH_S`` old, b
 ``zupt_gyro_dps`` of the filter's bias, and the horizontal specific force, smoothed over ~0.1 s,
 is within ``zupt_acc_g`` of its own ~2 s mean (pulling away changes it by the acceleration at
 once; an engine's vibration, smoothed, does not).  After ``WINDOW`` such IMU samples (0.5 s at
-100 Hz) the filter takes v = 0 at its covariance steps (``at_step``: 10 Hz).  Thresholds: the unit configuration.
+100 Hz) the filter takes v = 0 at its covariance steps (``at_step``: 10 Hz), sigma
+``zupt_sigma_mps`` inflated for an error correlated over ``zupt_corr_s`` (0: white, the default)
+as the car's constraint is.  Thresholds: the unit configuration.
 """
 import math
 
 from mcu_twin.compat import const
+from mcu_twin.nav.aiding.correlated import variance_factor
 
 WINDOW = const(50)
 FRESH_S = 0.5              # [s]
 K_FAST = 0.1               # smoothing per 100 Hz sample: ~0.1 s
 K_SLOW = 0.005             # ~2 s
 DEG = math.pi / 180.0
+STEP_S = 0.1               # [s] the updates' cadence: the covariance steps (``at_step``, 10 Hz)
 
 
 class ZuptAiding:
     def __init__(self, cfg):
         self.on = cfg.get("filter", "zupt") > 0
-        self.sigma = cfg.get("filter", "zupt_sigma_mps")
+        # the car rocks at rest (suspension, engine) for seconds, not white: ``zupt_corr_s``
+        self.sigma = cfg.get("filter", "zupt_sigma_mps") * math.sqrt(variance_factor(STEP_S, cfg.get("filter", "zupt_corr_s")))
         self.w_max = cfg.get("filter", "zupt_gyro_dps") * DEG       # [rad/s]
         self.f_max = cfg.get("filter", "zupt_acc_g")                # [g]
         self.v_max = cfg.get("filter", "zupt_gps_speed_mps")
