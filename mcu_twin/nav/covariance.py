@@ -142,7 +142,7 @@ _csr = [None, None]                     # the pattern of the last call and its t
 _jctl = array("f", [N, 0.0])            # joseph's [n, S]
 _sctl = array("f", [N * N, 0.0])        # scale's [count, t]
 _gctl = array("f", [N, 0.0, 0.0])       # gain_and_state's [n, S, innov]
-MAX_H = const(8)                        # non-zeros of a measurement row (the EKF's have <= 4)
+MAX_H = const(8)                        # non-zeros of a measurement row (the car's constraint: 8)
 _hint = array("i", [0, N * 4, N] + [0] * MAX_H)     # p_ht's [nh*4, n*4, n, hidx*4 ...]
 _hval = array("f", [0.0] * MAX_H)
 
