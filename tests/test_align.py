@@ -53,6 +53,22 @@ def test_yaw_sources_are_weighted_by_their_variances():
     assert a.sigma_yaw < min(a.sigma_yaw_mag, a.sigma_yaw_gc)
 
 
+def test_a_magnetometer_that_sends_zeros_leaves_the_yaw_to_gyrocompassing():
+    """A JSD whose HMR2300 did not come up sends 0 mG (found in HIL: the alignment divided by the
+    horizontal field): no magnetic yaw, no share of it, the gyrocompass's yaw."""
+    lat = 50 * DEG
+    f = [0.0, 0.0, -1.0]
+    w = [OMEGA_E_DPS * math.cos(lat) * math.cos(30 * DEG), -OMEGA_E_DPS * math.cos(lat) * math.sin(30 * DEG),
+         -OMEGA_E_DPS * math.sin(lat)]                                           # gyrocompass: yaw 30 deg
+    for m in ([0.0, 0.0, 0.0], [3.0, -2.0, 0.0]):                               # silent; a few mG of noise
+        a = Align()
+        for _ in range(600):
+            a.add(f, w, m)
+        assert a.solve(lat, 0.1)
+        assert a.mag_share() == 0.0 and a.sigma_yaw == a.sigma_yaw_gc
+        assert math.degrees(a.yaw) == pytest.approx(30.0, abs=1e-6)
+
+
 def test_alignment_on_the_jsd_twins_can_output():
     sc = scenarios.get("ideal")
     rig = JsdRig(sc, seed=7)

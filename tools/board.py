@@ -105,7 +105,7 @@ def _mpy_cross(src, dst):
     try:
         import mpy_cross
     except ImportError:
-        raise BoardError("--mpy needs mpy-cross: pip install mpy-cross") from None
+        raise BoardError("--mpy needs mpy-cross: pip install -e \".[board]\" (or pip install mpy-cross)") from None
     r = mpy_cross.run("-march=" + MPY_ARCH, "-o", dst, src, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     _, err = r.communicate()
     if r.returncode != 0:
@@ -186,7 +186,7 @@ def deploy(unit, port=None, mpy=False, dry_run=False, unit_config=None, out=None
         try:
             import mpremote  # noqa: F401   (run as this Python's module: a venv's bin need not be on PATH)
         except ImportError:
-            raise BoardError("deploy needs mpremote: pip install mpremote") from None
+            raise BoardError("deploy needs mpremote: pip install -e \".[board]\" (or pip install mpremote)") from None
     with tempfile.TemporaryDirectory() as d:
         listing = stage(unit, d, mpy, unit_config)
         total = sum(n for _, n in listing)

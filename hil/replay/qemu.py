@@ -141,8 +141,11 @@ def _sources():
 def romfs(files=None):
     """Path of the ROMFS image of ``files`` [(path in the image, path here or None: empty)] --
     default: this checkout's firmware and the replay harness (``_sources``) -- cached by their hash."""
-    import mpy_cross
-    from mpremote import romfs as rf
+    try:
+        import mpy_cross
+        from mpremote import romfs as rf
+    except ImportError:
+        raise M4Unavailable("the board's ROMFS needs mpy-cross and mpremote: pip install -e \".[board]\"") from None
     files = _sources() if files is None else files
     h = hashlib.sha256(getattr(mpy_cross, "__version__", "").encode())
     for rel, p in files:

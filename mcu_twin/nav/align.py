@@ -7,7 +7,8 @@ accumulation.  ``solve(lat, declination)`` then gives:
 
 * roll, pitch from the mean specific force (at rest f_b = -C_bn g_n):
   roll = atan2(-f_y, -f_z), pitch = atan2(f_x, sqrt(f_y^2 + f_z^2));
-* magnetic yaw from the tilt-compensated field, + declination:
+* magnetic yaw from the tilt-compensated field, + declination (none when its horizontal part is
+  below ``MIN_HORIZONTAL_MGAUSS``: a magnetometer that sends zeros):
   m_N' = m_x cos(p) + (m_y sin(r) + m_z cos(r)) sin(p), m_E' = m_y cos(r) - m_z sin(r),
   yaw_m = atan2(-m_E', m_N') + declination;
 * gyrocompassing yaw from the levelled mean rate (Earth rate w_E cos(lat) points north):
@@ -27,6 +28,10 @@ from mcu_twin.nav.attitude import level
 
 OMEGA_E_DPS = earth.OMEGA_E * 180.0 / math.pi     # [deg/s]
 DEG = math.pi / 180.0
+# [mGauss] a levelled field weaker than this gives no heading (the Earth's horizontal field is
+# 100-400 mG away from the magnetic poles): a dead or silent magnetometer's zeros -- found in HIL,
+# where a JSD whose HMR2300 had not come up sent 0 mG and the alignment divided by it
+MIN_HORIZONTAL_MGAUSS = 10.0
 
 
 class Align:
@@ -111,13 +116,16 @@ class Align:
         sw = max(self._std(3, n), self._std(4, n), self._std(5, n))
         h = OMEGA_E_DPS * math.cos(lat_rad)
         self.sigma_yaw_gc = math.sqrt(sw * sw / n + self.gyro_bias_sigma ** 2) / h
+        hm = 0.0
         if self.nm >= 2:
             m = self.nm
             mx, my, mz = (self._mean(6 + i, m) for i in range(3))
             mn, me = level((mx, my, mz), sr, cr, sp, cp)
+            hm = math.sqrt(mn * mn + me * me)
+        self.sigma_yaw_mag = 0.0                # no magnetic yaw (mag_share 0) unless below
+        if hm >= MIN_HORIZONTAL_MGAUSS:
             self.yaw_mag = math.atan2(-me, mn) + declination_rad
             sm = max(self._std(6, m), self._std(7, m), self._std(8, m))
-            hm = math.sqrt(mn * mn + me * me)
             self.sigma_yaw_mag = math.sqrt((sm / hm) ** 2 / m + self.mag_model_sigma ** 2)
             vm, vg = self.sigma_yaw_mag ** 2, self.sigma_yaw_gc ** 2
             d = math.atan2(math.sin(self.yaw_gc - self.yaw_mag), math.cos(self.yaw_gc - self.yaw_mag))
