@@ -84,6 +84,37 @@ def test_hmr2300_driver_retries_then_fails_on_a_mute_device():
     assert drv.state == hmr2300.ST_FAILED and drv.retries == hmr2300.MAX_TRIES
 
 
+def test_hmr2300_driver_takes_late_replies_and_keeps_a_reply_once_seen():
+    """A host in the loop answers late (250 ms here) and a retried command's reply comes twice:
+    the driver still configures the device, without failing it."""
+    class LateDevice:
+        def __init__(self):
+            self.pending = []          # (due ms, reply)
+            self.written = []
+
+        def write(self, b):
+            self.written.append(bytes(b))
+            for cmd, reply in hmr2300.CONFIG_SEQUENCE:
+                if bytes(b) == cmd and reply is not None:
+                    self.pending.append((now[0] + 250, reply))
+
+        def on_rx(self, cb):
+            pass
+    now = [0]
+    dev = LateDevice()
+    drv = hmr2300.Hmr2300Driver(dev)
+    for t in range(0, 5000):
+        now[0] = t
+        for due, reply in [p for p in dev.pending if p[0] <= t]:
+            dev.pending.remove((due, reply))
+            drv.on_burst(reply, len(reply))
+            stale = reply[:-1] + b"?"             # a burst of the same length, not the reply, after it
+            drv.on_burst(stale, len(stale))
+        drv.poll(t)
+    assert drv.state == hmr2300.ST_RUNNING and drv.retries == 0, (drv.state, drv.retries)
+    assert dev.written[-1] == b"*99C\r"
+
+
 def test_hmr2300_samples_with_cr_data_bytes():
     class U:
         def write(self, b):

@@ -30,7 +30,10 @@ CONFIG_SEQUENCE = (
 ST_CONFIG = const(0)
 ST_RUNNING = const(1)
 ST_FAILED = const(2)
-REPLY_TIMEOUT_MS = const(100)
+# [ms] the device answers within a few ms; a host in the loop (HIL: the world in another process,
+# ptys, a loaded machine) answers up to a few hundred ms late, and a timeout shorter than that made
+# the retries chase their own late replies until the sensor was marked failed (found in CI)
+REPLY_TIMEOUT_MS = const(300)
 SILENT_STEP_MS = const(20)       # commands without a reply: wait this long before the next
 MAX_TRIES = const(3)
 
@@ -97,8 +100,8 @@ class Hmr2300Driver:
     def on_burst(self, buf, n):
         if self.state == ST_CONFIG:
             expect = CONFIG_SEQUENCE[self._step][1]
-            if expect is not None and n == len(expect):
-                ok = True
+            if expect is not None and n == len(expect) and not self._reply_ok:
+                ok = True               # (a reply once seen stays seen: a late duplicate may follow it)
                 for i in range(n):
                     if buf[i] != expect[i]:
                         ok = False
