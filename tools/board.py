@@ -22,6 +22,7 @@ import sys
 import tempfile
 
 from hil.replay.micropython import THUMB_ARCH as MPY_ARCH      # the STM32F4's Cortex-M4 with the FPU
+from hil.replay.micropython import MicroPythonError, compile_mpy
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 UNITS = ("jsd", "jn")
@@ -102,14 +103,15 @@ def files(unit, unit_config=None):
 
 
 def _mpy_cross(src, dst):
+    """``src`` compiled for the board's Cortex-M4F into ``dst``."""
     try:
-        import mpy_cross
+        data = compile_mpy(src, MPY_ARCH)
     except ImportError:
         raise BoardError("--mpy needs mpy-cross: pip install -e \".[board]\" (or pip install mpy-cross)") from None
-    r = mpy_cross.run("-march=" + MPY_ARCH, "-o", dst, src, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    _, err = r.communicate()
-    if r.returncode != 0:
-        raise BoardError("mpy-cross failed on %s: %s" % (src, err.decode().strip().splitlines()[-1:]))
+    except MicroPythonError as e:
+        raise BoardError(str(e).splitlines()[0]) from None
+    with open(dst, "wb") as f:
+        f.write(data)
 
 
 def stage(unit, into, mpy=False, unit_config=None):

@@ -125,13 +125,15 @@ def mpy_cross_args(path):
     return ["-march=" + THUMB_ARCH] if path.endswith("_thumb.py") else []
 
 
-def compile_mpy(path):
-    """Compile one file with mpy-cross; returns the .mpy bytes."""
+def compile_mpy(path, march=None):
+    """Compile one file with mpy-cross (for ``march``, e.g. a board's ``THUMB_ARCH``; default:
+    ``mpy_cross_args``); returns the .mpy bytes."""
     import mpy_cross
     import tempfile
+    args = ["-march=" + march] if march else mpy_cross_args(path)
     with tempfile.TemporaryDirectory() as d:
         out = os.path.join(d, "out.mpy")
-        r = mpy_cross.run(*mpy_cross_args(path), path, "-o", out, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        r = mpy_cross.run(*args, path, "-o", out, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         _, err = r.communicate()
         if r.returncode != 0:
             raise MicroPythonError(f"mpy-cross failed on {path}: {err.decode().strip()}")

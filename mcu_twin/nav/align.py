@@ -122,7 +122,7 @@ class Align:
             mx, my, mz = (self._mean(6 + i, m) for i in range(3))
             mn, me = level((mx, my, mz), sr, cr, sp, cp)
             hm = math.sqrt(mn * mn + me * me)
-        self.sigma_yaw_mag = 0.0                # no magnetic yaw (mag_share 0) unless below
+        self.sigma_yaw_mag = 0.0                # no magnetic yaw (mag_share 0) unless the field gives one
         if hm >= MIN_HORIZONTAL_MGAUSS:
             self.yaw_mag = math.atan2(-me, mn) + declination_rad
             sm = max(self._std(6, m), self._std(7, m), self._std(8, m))
