@@ -6,9 +6,12 @@ CPython (double) run's.
 The JSD: a ``drive`` of JSD_S seconds (its steady state starts after the first second), the JN:
 a drive of JN_S seconds with a short alignment (``init_s`` 20 s) so most of it is the filter.
 Each unit's recorded port traffic (``hil.replay.hal_log``) replayed on the board
-(``hil.replay.qemu``).  Counts are in thousands of guest instructions (``time.ticks_us`` under
-``-icount shift=0``; the measuring adds ~1 k to each call); a Cortex-M4 at 168 MHz runs
-~110-168 k instructions a millisecond.
+(``hil.replay.qemu``).  Counts are in thousands of guest instructions (the board's 25 MHz timer
+under ``-icount shift=0``: 40 instructions a count; the measuring adds ~1 k to each call, the
+replay's busiest ports cost what a C driver would, ``ports_thumb``); a Cortex-M4 at 168 MHz runs
+~110-168 k instructions a millisecond.  The JSD's steady state (from 1 s after its tick started)
+runs with the heap locked: it finishes only if no handler allocated anything, and its worst case
+is the locked calls' (no collection can happen in them).  The JN allocates: it runs unlocked.
 
 Usage: python benchmarks/bench_m4_budgets.py [JSD_S] [JN_S]
 """
@@ -37,7 +40,7 @@ def main():
     rig.world.run(jsd_s, CHUNK_S)
     rig.close()
     with tempfile.TemporaryDirectory() as d:
-        a = rjsd.replay(rig, os.path.join(d, "jsd.bin"), runtime="m4-float32")
+        a = rjsd.replay(rig, os.path.join(d, "jsd.bin"), runtime="m4-float32", lock=True)
     t1 = time.perf_counter()
     srig = SystemRig(scenarios.get("drive"), 1, jn_kwargs={"layout": "extended", "init_s": 20.0}, record_hal=True)
     srig.run(jn_s)
@@ -60,8 +63,11 @@ def main():
     print("budgets (thousand instructions, worst case):")
     for name, (unit, tag, goal) in TARGETS.items():
         h = (a if unit == "jsd" else b)["budget"]["handlers"][tag]
-        print(f"  {name:34s} mean {h['mean_kinsn']:8.1f}  worst {h['max_kinsn']:6d}  target <= {goal:g}  "
+        if h["steady"]["calls"]:
+            h, name = h["steady"], name + ", steady state"
+        print(f"  {name:48s} mean {h['mean_kinsn']:8.1f}  worst {h['max_kinsn']:8.1f}  target <= {goal:g}  "
               f"({'met' if h['max_kinsn'] <= goal else 'missed by %.1fx' % (h['max_kinsn'] / goal)})")
+    print(f"  JSD steady state with the heap locked: {a['budget']['locked_calls']} handler calls, none allocated")
     for unit, r in (("JSD", a), ("JN", b)):
         allocs = {t: h["alloc_bytes_per_call"] for t, h in r["budget"]["handlers"].items()}
         hp = r["budget"]["heap"]

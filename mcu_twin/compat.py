@@ -4,9 +4,12 @@ Provides ``const``, the ``native``/``viper`` decorators (identity where the
 runtime lacks them -- CPython, and the MicroPython WebAssembly ports), and the
 ``ticks_*`` time functions with MicroPython semantics: a tick count wraps at
 ``TICKS_PERIOD`` (2**30 us: every 17.9 min), so two ticks are compared only
-through ``ticks_diff`` and advanced only through ``ticks_add``.
+through ``ticks_diff`` and advanced only through ``ticks_add``.  Float storage that allocates
+nothing per value (``float_array``) and views of a buffer's bytes without a copy (``byte_view``):
+the hot paths' tools for a board, where every float result is a heap object (issue 17).
 """
 import sys
+from array import array
 
 IS_MICROPYTHON = sys.implementation.name == "micropython"
 
@@ -53,6 +56,29 @@ except ImportError:
         """Signed difference a - b of two wrapping tick values, in [-period/2, period/2) (MicroPython's rule)."""
         half = TICKS_PERIOD >> 1
         return ((a - b + half) % TICKS_PERIOD) - half
+
+
+FLOAT32 = 1.0 + 1e-8 == 1.0        # [bool] single-precision floats: a board's MicroPython
+FLOAT_TYPECODE = "f" if FLOAT32 else "d"    # the array type that holds this interpreter's floats exactly
+
+
+def float_array(n):
+    """``n`` zeros stored as this interpreter's floats (float32 on a board, double elsewhere): a list
+    of floats with no object per value, and the same numbers as one (CPython's bytes do not move)."""
+    return array(FLOAT_TYPECODE, [0.0] * n)
+
+
+def byte_view(buf, start, n):
+    """Bytes ``start``..``start + n`` of ``buf``'s memory (an ``array``, ``bytearray``) as a
+    writable bytes-like view, without a copy: made once, so a frame goes out of the array it was
+    computed in (a float32 array's bytes are the little-endian float32 layout of the CAN frames on
+    every target here: the STM32, x86 and ARM hosts).  ``buf`` must not be resized afterwards."""
+    if sys.byteorder != "little":
+        raise ValueError("byte_view: a big-endian host's arrays are not the frames' little-endian layout")
+    if IS_MICROPYTHON:
+        import uctypes
+        return uctypes.bytearray_at(uctypes.addressof(buf) + start, n)
+    return memoryview(buf).cast("B")[start:start + n]
 
 
 def set_ticks_period(period):

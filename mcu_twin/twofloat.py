@@ -14,7 +14,7 @@ and of the extended output layout.
 import math
 import struct
 
-FLOAT32 = 1.0 + 1e-8 == 1.0         # [bool] single-precision floats: a board's MicroPython
+from mcu_twin.compat import FLOAT32      # noqa: F401  [bool] single-precision floats: a board's MicroPython
 
 
 def add(p, d):
@@ -61,6 +61,12 @@ def pack_f64_words(buf, off, hi, lo):
     m1 = int(f * 16777216.0)                          # hi = m1 2^(e-24), 2^23 <= m1 < 2^24
     e1 = e - 24
     r = int(math.ldexp(lo, 29 - e1))                  # lo in units of 2^(e1-29): an integer, |r| <= 2^28
+    _pack_significand(buf, off, neg, m1, e1, r)
+
+
+def _pack_significand(buf, off, neg, m1, e1, r):
+    """The double (-1)^neg (m1 2^29 + r) 2^(e1-29) into ``buf[off:off+8]``: 2^23 <= m1 < 2^24,
+    |r| < 2^29 (a negative r borrows from m1), small integers only."""
     if r < 0:
         m1 -= 1
         r += 536870912                                # 2^29
@@ -74,6 +80,31 @@ def pack_f64_words(buf, off, hi, lo):
     w0 = r & 0xFFFF
     w1 = (r >> 16) | ((m1 & 7) << 13)
     struct.pack_into("<HHHH", buf, off, w0, w1, top & 0xFFFF, (0x8000 if neg else 0) | (ex << 4) | (top >> 16))
+
+
+def pack_f64_bits(buf, off, b):
+    """``pack_f64`` of the float32 pair whose bytes are ``b[0:8]`` (hi then lo, little-endian: a
+    view of the float32 array holding them, ``compat.byte_view``), by small integers only: no
+    float is read, so a board makes no float object (``pack_f64_words`` makes several).  The
+    same bits as ``pack_f64_words`` (lo's bits beyond the double's, if any, truncated as there);
+    hi and lo normal or zero."""
+    sh, eh, fh = b[3] >> 7, ((b[3] & 0x7F) << 1) | (b[2] >> 7), ((b[2] & 0x7F) << 16) | (b[1] << 8) | b[0]
+    sl, el, fl = b[7] >> 7, ((b[7] & 0x7F) << 1) | (b[6] >> 7), ((b[6] & 0x7F) << 16) | (b[5] << 8) | b[4]
+    if eh == 0:                                       # hi = 0: lo alone, widened
+        if el == 0:
+            struct.pack_into("<HHHH", buf, off, 0, 0, 0, sl << 15)
+            return
+        sh, eh, fh, el = sl, el, fl, 0
+    m1 = fh | 0x800000                                # hi = m1 2^(e1), 2^23 <= m1 < 2^24
+    e1 = eh - 150
+    r = 0                                             # lo in units of 2^(e1-29)
+    if el:
+        k = (el - 150) - (e1 - 29)                    # lo = (fl | 2^23) 2^(el-150); <= 5 for |lo| <= ulp(hi)/2
+        ml = fl | 0x800000
+        r = ml << k if k >= 0 else (ml >> -k if k > -24 else 0)
+        if sl != sh:
+            r = -r
+    _pack_significand(buf, off, sh, m1, e1, r)
 
 
 def unpack_f64(buf, off):

@@ -81,3 +81,23 @@ def test_bad_can_log_suffix_is_one_line_error(tmp_path, capsys):
     rc = cli.main(["simulate", "--duration", "1", "--out", str(tmp_path / "o"), "--can-log", str(tmp_path / "x.xyz")])
     err = capsys.readouterr().err
     assert rc == 2 and "unknown log format" in err and len(err.strip().splitlines()) == 1
+
+
+def test_the_replay_reads_records_without_allocating_the_same_as_the_recorder_wrote():
+    """``hal_format.parse_into`` (the board replay's allocation-free reader) gives ``parse``'s
+    tag, header values and offsets for every record kind; a value a board's small int cannot hold
+    is a corrupt log, said so."""
+    import random
+    from hil.replay.mpy import hal_format as hf
+    rnd = random.Random(4)
+    h = hf.cursor()
+    for tag, (fmt, per, fixed) in hf.RECORDS.items():
+        for _ in range(20):
+            hdr = tuple(rnd.randrange(0, 1 << (8 * min(hf.struct.calcsize("<" + c), 3))) for c in fmt[1:])
+            rec = hf.record(tag, hdr, bytes((per * hdr[-1] if per else 0) + fixed))
+            buf = b"\x00" * 3 + rec
+            t, head, at, nxt = hf.parse(buf, 3)
+            hf.parse_into(buf, 3, h)
+            assert (h[0], h[1], h[2]) == (t, at, nxt) and tuple(h[3:3 + len(head)]) == head
+    with pytest.raises(ValueError, match="not below 2\\*\\*30"):
+        hf.parse_into(hf.record(hf.V, (1 << 40,)), 0, h)

@@ -21,18 +21,53 @@ def test_the_board_computes_in_float32():
     assert 120_000 < int(out[1]) <= 131_072                     # the 128 KiB heap of the budget
 
 
-def test_the_jsd_runs_on_the_float32_board(tmp_path):
+def test_the_jsd_runs_on_the_float32_board_without_allocating(tmp_path):
+    """Its steady state (from 1 s after the tick started: GPS fixes, magnetometer samples,
+    temperature readings and status included) runs with the heap locked: a handler that
+    allocated anything would stop the replay (``ReplayMismatch``)."""
     rig = JsdRig(scenarios.get("drive"), 1, record_hal=True, keep_can=False)
-    rig.world.run(2.0, CHUNK_S)
+    rig.world.run(3.0, CHUNK_S)
     rig.close()
-    r = rjsd.replay(rig, str(tmp_path / "jsd.bin"), runtime="m4-float32")   # the CAN id sequence is checked there
-    assert r["can_frames"] == len(rig.can.sent) > 500 and r["identical_frames"] > 0
+    r = rjsd.replay(rig, str(tmp_path / "jsd.bin"), runtime="m4-float32", lock=True)   # CAN ids checked there
+    assert r["can_frames"] == len(rig.can.sent) > 800 and r["identical_frames"] > 0
     assert r["max_abs_diff"] < 1e-3, r                          # float32 arithmetic, not a different program
     h = r["budget"]["handlers"]
-    assert set(h) == {"V", "T", "R", "D"} and all(x["calls"] > 100 for x in h.values())
+    assert set(h) == {"V", "T", "R", "D"} and all(x["steady"]["calls"] > 500 for x in h.values())
+    assert r["budget"]["locked_calls"] == sum(x["steady"]["calls"] for x in h.values())
     assert h["V"]["mean_kinsn"] > 1.0 and h["V"]["max_kinsn"] >= h["V"]["mean_kinsn"]
+    assert h["D"]["steady"]["max_kinsn"] < 30                   # no collection, no 1 ms clock glitch
     hp = r["budget"]["heap"]
     assert 0 < hp["after_setup_bytes"] < hp["heap_bytes"] <= 131_072
+
+
+def test_an_allocation_in_the_locked_steady_state_is_named(tmp_path, monkeypatch):
+    """The check can fail: a handler that makes a float object in the steady state stops the
+    locked replay, naming the handler."""
+    rig = JsdRig(scenarios.get("drive"), 1, record_hal=True, keep_can=False)
+    rig.world.run(2.2, CHUNK_S)
+    rig.close()
+    src = os.path.join(os.path.dirname(rjsd.__file__), "..", "..", "mcu_twin", "drivers", "dsp3100.py")
+    text = open(src).read()
+    hot = "                self.count = c\n"
+    assert hot in text
+    bad = tmp_path / "dsp3100.py"
+    bad.write_text(text.replace(hot, "                self.count = c\n                self.rate = c * 0.5\n"))
+    real = qemu._sources
+
+    def sources():
+        return [(rel, str(bad) if rel == "mcu_twin/drivers/dsp3100.py" else p) for rel, p in real()]
+    monkeypatch.setattr(qemu, "_sources", sources)
+    with pytest.raises(rjsd.ReplayMismatch, match="allocated in its steady state.*UART rx interrupt"):
+        rjsd.replay(rig, str(tmp_path / "jsd.bin"), runtime="m4-float32", lock=True)
+
+
+def test_the_jsd_kernels_run_bit_identical_to_the_bytecode_and_make_no_object():
+    """``scale_thumb`` (words to units, the temperature reading, copies), ``fir_thumb.take_output``
+    and ``nmea_thumb`` (a field's number, degrees from minutes) on random inputs on the board: the
+    bytecode's bits, with the heap locked."""
+    out = qemu.run(open(os.path.join(os.path.dirname(__file__), "m4_jsd_kernels_check.py")).read())
+    assert out == ["same 200 acc3=200 angle=200 copy_add=200 dec=200 rate=200 scale3=200 take_output=200 "
+                   "temperature=200"], out
 
 
 def test_the_jn_runs_on_the_float32_board(tmp_path):
@@ -106,15 +141,41 @@ def test_float64_bytes_from_and_to_two_floats_exactly():
         assert Fraction(struct.unpack("<d", buf)[0]) == Fraction(hi) + Fraction(lo32)
 
 
+def test_float64_bytes_from_the_float32_pair_s_bytes_by_integers():
+    """``twofloat.pack_f64_bits`` (the board's lossless frames: no float read) gives the bits of
+    ``pack_f64_words`` for float32 pairs of every sign and size, zeros included."""
+    import random
+    import struct
+    import numpy as np
+    from mcu_twin import twofloat
+    rnd = random.Random(3)
+    for n in range(5000):
+        hi = np.float32(rnd.choice([1, -1]) * rnd.uniform(0.001, 200) * 10 ** rnd.randint(-3, 3))
+        lo = np.float32(rnd.uniform(-0.5, 0.5) * float(np.spacing(abs(hi))))
+        if n % 50 == 0:
+            lo = np.float32(0.0)
+        if n % 97 == 0:
+            hi = np.float32(0.0)
+        a, b = bytearray(8), bytearray(8)
+        if hi != 0:
+            twofloat.pack_f64_words(a, 0, float(hi), float(lo))
+        else:
+            struct.pack_into("<d", a, 0, float(lo))
+        twofloat.pack_f64_bits(b, 0, struct.pack("<ff", hi, lo))
+        assert a == b, (hi, lo)
+
+
 def test_the_board_parses_a_fix_to_a_millimetre():
     """NMEA ddmm.mmmmm on the float32 board: hi + lo within 1e-9 deg (0.1 mm) of the exact angle,
-    where the float32 angle alone is off by up to 2e-6 deg (0.2 m); and through the CAN frame 0x152."""
+    where the float32 angle alone is off by up to 2e-6 deg (0.2 m); and through the CAN frame 0x152
+    (the board's path: ``nmea_thumb`` and ``twofloat.pack_f64_bits``, no float object made)."""
     from fractions import Fraction
     code = ("from mcu_twin.drivers.nmea_fields import NmeaFields\nfrom mcu_twin.link import can_frames as cf\n"
+            "from mcu_twin import twofloat\nfrom mcu_twin.compat import byte_view, float_array\n"
             "f = NmeaFields()\nb = b'GPGGA,101500.00,5005.21989,N,01425.25937,E'\n"
-            "f.buf[:len(b)] = b\nf.n = len(b)\nf.split()\nla, lo = f.position(2)\n"
-            "buf = bytearray(8)\ncf.pack_f64(buf, la, f.lat_lo)\n"
-            "print(repr(la), repr(f.lat_lo), repr(lo), repr(f.lon_lo), buf.hex(), cf.unpack(cf.ID_LAT_F64, buf))\n")
+            "f.buf[:len(b)] = b\nf.n = len(b)\nf.split()\nv = float_array(4)\nf.position_into(2, v, 0, 2, 1, 3)\n"
+            "buf = bytearray(8)\ntwofloat.pack_f64_bits(buf, 0, byte_view(v, 0, 8))\n"
+            "print(repr(v[0]), repr(v[1]), repr(v[2]), repr(v[3]), buf.hex(), cf.unpack(cf.ID_LAT_F64, buf))\n")
     import numpy as np
     out = qemu.run(code)[0].split()
     la, la_lo, lo, lo_lo = (Fraction(float(np.float32(x))) for x in out[:4])   # the board's float32 values

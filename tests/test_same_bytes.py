@@ -31,19 +31,24 @@ Then (issue 18, found with ``tgins twin jsd --world``): the JSD waits one tick m
 8 ms settling after each mux switch (``ads1282.SETTLE_WAIT_US``) -- with no margin a read served
 sooner after its tick than the switch took the 63rd conversion, a temperature ~4 K off -- so each
 temperature reading pauses the accelerations 2 ms longer: the CAN output changed (the ideal
-world's too); this run's yaw 0.211 -> 0.196 deg, horizontal 1.0540 -> 1.0517 m."""
+world's too); this run's yaw 0.211 -> 0.196 deg, horizontal 1.0540 -> 1.0517 m.
+Then the machine: a fresh install (2026-12-17: numpy 2.4.6, scipy 1.17.1) draws the realistic
+world's noise ~1e-7 relative differently from the one these were recorded with -- the same
+firmware gives other bytes (main at c49f24f and issue 17's allocation-free JSD give identical ones
+here); the ideal world's CAN log below did not move.  This run's horizontal RMSE 1.0517214 -> 1.0517225 m,
+the yaw 0.19627705 -> 0.19627712 deg."""
 import hashlib
 import json
 
 from tools import cli
 
 # tgins demo --duration 100 --no-plots (seed 1, two processes)
-DEMO_CAPTURE = "519084b7fecfa0d1c9ef95bc00bfb0b76822b6408e790cfe5ee9d91d8cda119d"
-DEMO_UART = "59740ac3d25df0d90880b2f90aa35e422a5e733c7fc14a55985a47849bbd5a86"
+DEMO_CAPTURE = "597594a6aa41a5c993a87ea36ef44d0434fbc2e69ad061b5a5c49364e38b2393"
+DEMO_UART = "fd864c17d0f730c6ee006e8114205d63ffa09f71262b8e52d2169e8765c6f1e6"
 DEMO_REPORT = {
-    "pos_h_rmse_m": 1.0517213860920964, "pos_v_rmse_m": 1.491785956162609, "vel_rmse_mps": 0.05117981763258845,
-    "roll_rmse_deg": 0.05195953700808443, "pitch_rmse_deg": 0.0221761322026918,
-    "yaw_rmse_deg": 0.19627705209561783, "pos_h_max_m": 1.2562798651783216, "nees_in_bounds_frac": 1.0,
+    "pos_h_rmse_m": 1.0517224837890407, "pos_v_rmse_m": 1.4917858959877468, "vel_rmse_mps": 0.05117980996615885,
+    "roll_rmse_deg": 0.051959536284189124, "pitch_rmse_deg": 0.022176124628438383,
+    "yaw_rmse_deg": 0.19627711636208506, "pos_h_max_m": 1.2562810130724507, "nees_in_bounds_frac": 1.0,
     "data_messages": 3946, "gps_updates": 197, "heading_updates": 394, "speed_updates": 187, "zupt_updates": 0,
     "nhc_updates": 370, "rejected_updates": 0, "decoder_bad": 0, "capture_bytes": 576658,
     "status_messages": ["Waiting for data of sensors", "Start init 60 second", "EKF start"]}

@@ -231,6 +231,7 @@ JSD_EXTRA = """r["synced"] = unit.synced
 r["ticks"] = unit.ticks
 r["can_sent"] = unit.p.can.c.sent
 r["gyro_good"] = [g.good for g in unit.gyro]
+r["gyro_bad"] = [[g.bad_length, g.bad_checksum, g.invalid] for g in unit.gyro]
 r["adc_failed_mask"] = unit.adc.failed
 r["adc_state"] = unit.adc.state
 """
@@ -239,7 +240,13 @@ r["systick_left"] = unit.ticks
 """
 
 
-def _gyro_feeder(sock_paths, gap_s=0.001):
+# [s] host time between the gyro frames fed: the emulated chip runs in real time without icount,
+# and its idle-line stand-in (f405_hw) needs to see the line quiet between frames -- at 1 ms a
+# slower host's emulation polled the UARTs less often than frames came and saw one endless burst
+FEED_GAP_S = 0.005
+
+
+def _gyro_feeder(sock_paths, gap_s=FEED_GAP_S):
     """Connect to QEMU's gyro UART sockets and write a DSP-3100 frame to each every ``gap_s`` [s]
     of host time until ``stop`` is set; returns (thread, stop event, [frames sent])."""
     import socket
@@ -310,7 +317,7 @@ def qemu_check(unit, run_s=3.0, boot_wait_s=0.5, gyros=True, unit_config=None):
             serials = ["file:" + mag, srv[0], srv[1], "null", srv[2]]
             kw = "boot_wait_us=%d, " % int(boot_wait_s * 1e6)
             extra = JSD_EXTRA
-            feeder = _gyro_feeder(socks) if gyros else None
+            feeder = _gyro_feeder(socks, FEED_GAP_S) if gyros else None
         else:
             kw = "config_file='/rom/unit.json', "
             extra = JN_EXTRA

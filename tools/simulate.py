@@ -23,6 +23,7 @@ import time
 
 import numpy as np
 
+from hil.replay.mpy import hal_format as hf
 from hil.world import bringup
 from hil.world.streams import StreamSet
 from hil.world.truth import TruthRecorder
@@ -145,18 +146,22 @@ def print_sensors_summary(s, stream):
         s["wall_s"], s["realtime_factor"], s["gyro_bad_frames"]))
 
 
-TAG_NAMES = {"V": "main-loop pass", "T": "timer interrupt", "R": "UART rx interrupt", "D": "ADC DRDY interrupt",
-             "K": "CAN rx interrupt"}
+TAG_NAMES = {chr(t): name for t, name in hf.INPUT_NAMES.items()}
 
 
 def print_budget(b, stream):
-    """The QEMU board's handler costs [thousand instructions] and heap use (issue 17)."""
-    stream.write("  %-20s %9s %12s %11s %14s %10s\n" % ("handler", "calls", "mean kinsn", "max kinsn", "alloc B/call",
-                                                         "alloc max"))
+    """The QEMU board's handler costs [thousand instructions] and heap use (issue 17); with a
+    locked steady state (``hil.replay.jsd.run_m4``) its calls' mean and worst too."""
+    locked = any(h.get("steady", {}).get("calls") for h in b["handlers"].values())
+    stream.write("  %-20s %9s %12s %11s %14s %10s %11s %10s" % (
+        "handler", "calls", "mean kinsn", "max kinsn", "alloc B/call", "alloc max", "allocating", "collected"))
+    stream.write(" %13s %12s %11s\n" % ("locked calls", "locked mean", "locked max") if locked else "\n")
     for tag, h in sorted(b["handlers"].items()):
-        stream.write("  %-20s %9d %12.1f %11d %14.1f %10d\n" % (TAG_NAMES.get(tag, tag), h["calls"], h["mean_kinsn"],
-                                                                h["max_kinsn"], h["alloc_bytes_per_call"],
-                                                                h["alloc_max_bytes"]))
+        stream.write("  %-20s %9d %12.1f %11.1f %14.1f %10d %11d %10d" % (
+            TAG_NAMES.get(tag, tag), h["calls"], h["mean_kinsn"], h["max_kinsn"], h["alloc_bytes_per_call"],
+            h["alloc_max_bytes"], h.get("allocating_calls", 0), h.get("collected", 0)))
+        st = h.get("steady", {})
+        stream.write(" %13d %12.1f %11.1f\n" % (st["calls"], st["mean_kinsn"], st["max_kinsn"]) if locked else "\n")
     hp = b["heap"]
     stream.write("  heap: %d B in use after boot, %d after setup, %d at the end, of %d\n" % (
         hp["boot_bytes"], hp["after_setup_bytes"], hp["at_end_bytes"], hp["heap_bytes"]))

@@ -15,6 +15,7 @@ import struct
 import numpy as np
 
 from hil.replay.micropython import run_replay
+from hil.replay.mpy import hal_format as hf
 from mcu_twin.link import can_frames as cf
 
 
@@ -27,12 +28,13 @@ def _values(can_id, data):
     return np.array(v, dtype=float) if v is not None else np.frombuffer(data, np.uint8).astype(float)
 
 
-def replay(rig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None, runtime="micropython"):
+def replay(rig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None, runtime="micropython", lock=False):
     """Replay ``rig``'s recorded port traffic into MicroPython; returns a summary dict.
 
     ``unit_kwargs``: the parameters the CPython unit was built with (tools/twin_params.py);
     ``runtime``: "micropython" (the WebAssembly build, double) or "m4-float32" (the float32
-    Cortex-M4F build in QEMU, ``hil.replay.qemu``: then also the handlers' budgets)."""
+    Cortex-M4F build in QEMU, ``hil.replay.qemu``: then also the handlers' budgets; ``lock``: its
+    steady state with the heap locked, ``run_m4``)."""
     if rig.hal is None:
         raise ValueError("the rig was not built with record_hal=True")
     with open(events_path, "wb") as f:
@@ -42,7 +44,7 @@ def replay(rig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None, runt
     budget = None
     if runtime == "m4-float32":
         from hil.replay import qemu
-        res = run_m4("jsd", rig.hal.buf, "%r" % unit_kw)
+        res = run_m4("jsd", rig.hal.buf, "%r" % unit_kw, lock=lock)
         frames, events, budget = res["out"], res["records"], res
     else:
         out, frames = run_replay({"/events.bin": rig.hal.buf},
@@ -78,34 +80,61 @@ def replay(rig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None, runt
     return out
 
 
-def run_m4(unit, log_bytes, unit_kw_src, config_json=None):
+M4_INSN_PER_COUNT = 40      # hil/replay/mpy/m4_main.INSN_PER_COUNT (that module imports only on the board)
+
+
+def run_m4(unit, log_bytes, unit_kw_src, config_json=None, lock=False):
     """Replay ``log_bytes`` into the float32 QEMU board (``hil.replay.qemu``), ``unit`` "jsd" or
     "jn"; returns {"out": the unit's output bytes (CAN frames / VCP), "records", "heap": {...},
     "handlers": {tag letter: {calls, mean_kinsn, max_kinsn, alloc_bytes_per_call, alloc_max_bytes,
-    collected}}} -- the costs in thousands of guest instructions."""
+    collected, allocating_calls, steady: {calls, mean_kinsn, max_kinsn}}}, "locked_calls"} -- the costs
+    in thousands of guest instructions (``steady``: the calls run with the heap locked).
+    ``lock``: the steady state's handlers run with the heap locked (``m4_main``); a handler that
+    allocates there raises ``ReplayMismatch`` naming it; ``lock`` a string of record tags: only
+    those handlers (a diagnosis: which one allocates)."""
     from hil.replay import qemu
     args = "%d, %s" % (len(log_bytes), unit_kw_src) + (", %r" % config_json if config_json is not None else "")
     code = ("import gc\ngc.collect()\n_h = gc.mem_alloc()\nfrom hil.replay.mpy import m4_main\n"
-            "m4_main.%s(%s, _h)\n" % (unit, args))
+            "m4_main.%s(%s, _h, %r, %r)\n" % (unit, args, bool(lock),
+                                              tuple(ord(c) for c in lock) if isinstance(lock, str) else None))
     try:
         lines = qemu.run(code, log_bytes)
     except qemu.M4Error as e:
+        printed = getattr(e, "lines", [])
+        at = [k for k, ln in enumerate(printed) if ln.startswith("L ")]
+        if at:
+            tag, rec = printed[at[0]].split()[1:3]
+            fn = " ".join(printed[at[0]].split()[3:])
+            where = [ln.strip() for ln in printed[at[0] + 1:] if ln.strip()]
+            raise ReplayMismatch("the %s allocated in its steady state with the heap locked: handler %s (%s) at record %s: %s"
+                                 % (unit.upper(), hf.INPUT_NAMES.get(int(tag), chr(int(tag))), fn, rec,
+                                    " | ".join(where)))
         raise ReplayMismatch(str(e))
-    out, handlers, heap, records = bytearray(), {}, {}, 0
+    out, handlers, heap, records, locked, worst_at = bytearray(), {}, {}, 0, 0, {}
     for ln in lines:
         kind, _, rest = ln.partition(" ")
         if kind in ("C", "O"):
             out += bytes.fromhex(rest)
         elif kind == "N":
-            tag, n, tot, mx, asum, amax, gcs = (int(x) for x in rest.split())
-            handlers[chr(tag)] = {"calls": n, "mean_kinsn": tot / n, "max_kinsn": mx,
+            tag, n, tot, mx, asum, amax, gcs, acalls, sn, stot, smx = (int(x) for x in rest.split())
+            k = M4_INSN_PER_COUNT / 1000.0          # [thousand instructions per count of the board's timer]
+            handlers[chr(tag)] = {"calls": n, "mean_kinsn": tot * k / n, "max_kinsn": mx * k,
                                   "alloc_bytes_per_call": asum / max(n - gcs, 1), "alloc_max_bytes": amax,
-                                  "collected": gcs}
+                                  "collected": gcs, "allocating_calls": acalls,
+                                  "steady": {"calls": sn, "mean_kinsn": stot * k / sn if sn else 0.0,
+                                             "max_kinsn": smx * k}}
         elif kind == "H":
             boot, setup, end, size = (int(x) for x in rest.split())
             heap = {"boot_bytes": boot, "after_setup_bytes": setup, "at_end_bytes": end, "heap_bytes": size}
         elif kind == "E":
             records = int(rest)
+        elif kind == "K":
+            locked = int(rest)
+        elif kind == "W":
+            worst_at[chr(int(rest.split()[0]))] = int(rest.split()[1])
     if not records:
         raise ReplayMismatch("the QEMU replay did not finish: " + " | ".join(lines[-3:]))
-    return {"out": bytes(out), "records": records, "handlers": handlers, "heap": heap}
+    for tag, rec in worst_at.items():
+        if tag in handlers:
+            handlers[tag]["steady"]["worst_record"] = rec
+    return {"out": bytes(out), "records": records, "handlers": handlers, "heap": heap, "locked_calls": locked}

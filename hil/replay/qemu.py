@@ -216,11 +216,14 @@ def run(code, log_bytes=b"", timeout_s=3600.0, icount=True, board=M4, image=None
         finally:
             p.kill()
             p.wait()
+    lines = out.decode(errors="replace").replace("\r\n", "\n").splitlines()
     if err.strip():
         tb = err.decode(errors="replace").strip().splitlines()
         where = [ln.strip() for ln in tb if ln.strip().startswith("File ")]
-        raise M4Error(tb[-1] + (" (" + where[-1] + ")" if where else ""))
-    return out.decode(errors="replace").replace("\r\n", "\n").splitlines()
+        e = M4Error(tb[-1] + (" (" + where[-1] + ")" if where else ""))
+        e.lines = lines                 # what it printed before
+        raise e
+    return lines
 
 
 def _read_until(p, buf, token):

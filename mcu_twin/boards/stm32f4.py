@@ -130,7 +130,7 @@ class BoardPin(hal.Pin):
 
 class BoardDrdy:
     """The ADCs' DRDY lines (``pins.ADC_DRDY``): a falling edge flags its ADC; ``poll`` calls
-    ``on_drdy(i)`` (the word's read builds 32-bit integers, which allocate)."""
+    ``on_drdy(i)`` (the word's read is the main loop's: an SPI transfer is too long for an IRQ)."""
 
     def __init__(self, hw, on_drdy):
         self.on_drdy = on_drdy
@@ -174,7 +174,9 @@ class BoardCan(hal.Can):
 
     def send(self, can_id, data, n):
         try:
-            self.c.send(memoryview(data)[:n], can_id, timeout=0)
+            # the whole buffer when it is the frame (the firmware's 8-byte frames and views): a
+            # memoryview slice would be an object a frame
+            self.c.send(data if n == len(data) else memoryview(data)[:n], can_id, timeout=0)
         except OSError:
             self.refused += 1
             return False

@@ -123,6 +123,10 @@ class Ads1282Bank:
         self.spi, self.reset_pin, self.n = spi, reset_pin, n
         self.tx = bytearray(16)
         self.rx = bytearray(16)
+        # the steady state's transfers in buffers of their exact length: a board's SPI then takes
+        # them whole (a shorter part of a buffer would be a memoryview: an object a transfer)
+        self.tx1, self.rx1 = bytearray(1), bytearray(1)       # a command
+        self.tx4, self.rx4 = bytearray(4), bytearray(4)       # a register pair written; a word read
         self.zeros = bytes(4)                 # MOSI while clocking out a word
         self.acc_count = array("i", [0] * n)
         self.temp_count = array("i", [0] * n)
@@ -144,16 +148,16 @@ class Ads1282Bank:
 
     # ------------------------------------------------------------------ SPI helpers
     def _cmd(self, i, c):
-        self.tx[0] = c
-        self.spi.transfer(i, self.tx, self.rx, 1)
+        self.tx1[0] = c
+        self.spi.transfer(i, self.tx1, self.rx1, 1)
 
     def _wreg(self, i, addr, a, b):
-        tx = self.tx
+        tx = self.tx4
         tx[0] = CMD_WREG | addr
         tx[1] = 1
         tx[2] = a
         tx[3] = b
-        self.spi.transfer(i, tx, self.rx, 4)
+        self.spi.transfer(i, tx, self.rx4, 4)
 
     def _rreg(self, i, addr, count):
         tx = self.tx
@@ -269,7 +273,7 @@ class Ads1282Bank:
 
     def on_drdy(self, i):
         """DRDY falling edge of ADC ``i``: clock out its 4-byte word."""
-        rx = self.rx
+        rx = self.rx4
         self.spi.transfer(i, self.zeros, rx, 4)
         v = decode_word(rx[0], rx[1], rx[2], rx[3])
         self.last_answer_us[i] = self.now_us

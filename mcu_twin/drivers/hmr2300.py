@@ -5,7 +5,14 @@ RS-232 19200 baud 8N1.  The configuration is sent in order; each entry is
 16-bit big-endian followed by ``\\r`` (7 bytes); data bytes may themselves be
 0x0D, so a parser must not sync on ``\\r`` alone.  15000 counts = 1 Gauss.
 """
+from array import array
+
 from mcu_twin.compat import const
+
+try:                                    # a Cortex-M4F board: counts to mGauss on its FPU (scale_thumb)
+    from mcu_twin.dsp.scale_thumb import scale3 as _scale3
+except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
+    _scale3 = None
 
 BAUD = const(19200)
 BITS_PER_CHAR = const(10)        # 8N1
@@ -54,9 +61,10 @@ class Hmr2300Driver:
     """
 
     def __init__(self, uart):
-        from array import array
         self.uart = uart
         self.mag_mgauss = array("f", [0.0, 0.0, 0.0])
+        self.counts = array("i", [0, 0, 0])        # the last sample [counts]
+        self.k = array("f", [MGAUSS_PER_COUNT])
         self.new = False
         self.samples = 0
         self.junk = 0
@@ -117,10 +125,16 @@ class Hmr2300Driver:
             if buf[off + 6] != 0x0D:
                 self.junk += 1
                 continue
+            c = self.counts
             for k in range(3):
                 v = (buf[off + 2 * k] << 8) | buf[off + 2 * k + 1]
                 if v & 0x8000:
                     v -= 0x10000
-                self.mag_mgauss[k] = v * MGAUSS_PER_COUNT
+                c[k] = v
+            if _scale3 is None:
+                for k in range(3):
+                    self.mag_mgauss[k] = c[k] * MGAUSS_PER_COUNT
+            else:                                   # the same products, no float objects
+                _scale3(c, self.mag_mgauss, self.k)
             self.new = True
             self.samples += 1

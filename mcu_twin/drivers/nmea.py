@@ -3,8 +3,13 @@
 The checksum is the XOR of the bytes between ``$`` and ``*``, two hex digits.  GGA, RMC, VTG and
 GLL of any talker update the fix; the fields are read in place by ``nmea_fields.NmeaFields``.
 """
-from mcu_twin.compat import const
-from mcu_twin.drivers.nmea_fields import NMEA_MAX, NmeaFields
+from mcu_twin.compat import const, float_array
+from mcu_twin.drivers.nmea_fields import K_ONE, NMEA_MAX, NmeaFields
+
+try:                                    # a Cortex-M4F board: float32 values copied, not read (scale_thumb)
+    from mcu_twin.dsp.scale_thumb import copy as _copy
+except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
+    _copy = None
 
 
 def nmea_checksum(buf, start, end):
@@ -20,6 +25,22 @@ NEW_RMC = const(2)
 NEW_VTG = const(4)
 NEW_GLL = const(8)
 KNOT_MPS = 0.514444444444     # [m/s per knot] (1852 m / 3600 s)
+_K_KNOT = float_array(1)
+_K_KNOT[0] = KNOT_MPS
+
+# the fix's numbers: indices of ``NmeaParser.v`` (and of its scratch ``f.sv``)
+V_UTC = const(0)          # hhmmss.ss as sent
+V_UTC_S = const(1)        # [s] of the day
+V_LAT = const(2)          # [deg]
+V_LON = const(3)
+V_LAT_LO = const(4)       # [deg] what a float32 latitude cannot hold (mcu_twin.twofloat)
+V_LON_LO = const(5)
+V_ALT = const(6)          # [m] above mean sea level
+V_SEP = const(7)          # [m] geoid separation
+V_HDOP = const(8)
+V_SPEED = const(9)        # [m/s]
+V_COURSE = const(10)      # [deg]
+NV = const(11)
 
 _T_GGA = b"GGA"
 _T_RMC = b"RMC"
@@ -57,21 +78,32 @@ class NmeaParser:
         self.skipped = 0
         self.long = False              # the body overflowed the buffer (only its start is kept)
         self.new = 0
-        self.utc_hhmmss = 0.0
-        self.utc_s = 0.0
-        self.lat_deg = 0.0
-        self.lon_deg = 0.0
-        self.lat_lo = 0.0               # [deg] what a float32 lat_deg cannot hold (mcu_twin.twofloat)
-        self.lon_lo = 0.0
-        self.alt_msl_m = 0.0
-        self.geoid_sep_m = 0.0
+        self.v = float_array(NV)        # the numbers (``V_*``): no float object per value
+        self.sv = float_array(NV)       # a sentence's, before it is checked
         self.quality = 0
         self.num_sats = 0
-        self.hdop = 0.0
         self.rmc_valid = False
-        self.speed_mps = 0.0
-        self.course_deg = 0.0
         self.course_ok = False
+
+    # the numbers by name (a host's reading; the firmware copies from ``v``)
+    utc_hhmmss = property(lambda self: self.v[V_UTC])
+    utc_s = property(lambda self: self.v[V_UTC_S])
+    lat_deg = property(lambda self: self.v[V_LAT])
+    lon_deg = property(lambda self: self.v[V_LON])
+    lat_lo = property(lambda self: self.v[V_LAT_LO])
+    lon_lo = property(lambda self: self.v[V_LON_LO])
+    alt_msl_m = property(lambda self: self.v[V_ALT])
+    geoid_sep_m = property(lambda self: self.v[V_SEP])
+    hdop = property(lambda self: self.v[V_HDOP])
+    speed_mps = property(lambda self: self.v[V_SPEED])
+    course_deg = property(lambda self: self.v[V_COURSE])
+
+    def _keep(self, i):
+        """v[i] = sv[i]: a checked sentence's number."""
+        if _copy is None:
+            self.v[i] = self.sv[i]
+        else:
+            _copy(self.v, i, self.sv, i)
 
     def feed(self, data, n=-1):
         """Feed ``n`` bytes of ``data`` (all when n < 0)."""
@@ -123,107 +155,118 @@ class NmeaParser:
                 self._sentence()
 
     def _clock(self, k):
-        """Field k as hhmmss.ss: (hhmmss.ss, seconds of day); clears ``f.ok`` for an impossible time."""
+        """Field k as hhmmss.ss into sv[V_UTC] and its seconds of day into sv[V_UTC_S]; clears
+        ``f.ok`` for an impossible time."""
         f = self.f
-        t = f.num(k)
-        hh = int(t // 10000)
-        mm = int(t // 100) % 100
-        ss = t - hh * 10000 - mm * 100
-        if not (0.0 <= t and hh < 24 and mm < 60 and ss < 61.0):     # 60: a leap second
+        sv = self.sv
+        if not f.digits(f.fs[k], f.fe[k]) or f.ints[3]:
             f.ok = False
-        return t, hh * 3600 + mm * 60 + ss
+            sv[V_UTC] = sv[V_UTC_S] = 0.0
+            return
+        n = f.ints
+        t = n[0]
+        hh = t // 10000
+        mm = t // 100 % 100
+        ss = t % 100
+        if not (hh < 24 and mm < 60 and ss <= 60):      # 60: a leap second
+            f.ok = False
+        f._store(sv, V_UTC, K_ONE)
+        n[0] = hh * 3600 + mm * 60 + ss
+        f._store(sv, V_UTC_S, K_ONE)
 
     def _date_ok(self, k):
         """Field k, ddmmyy when given, is a possible date."""
         f = self.f
         if f.empty(k):
             return True
-        d = f.num(k)
-        dd = int(d // 10000)
-        mo = int(d // 100) % 100
-        return f.ok and f.fe[k] - f.fs[k] == 6 and 1 <= dd <= 31 and 1 <= mo <= 12
+        if not f.digits(f.fs[k], f.fe[k]):
+            return False
+        d = f.ints[0]
+        dd = d // 10000
+        mo = d // 100 % 100
+        return f.ok and not f.ints[3] and f.fe[k] - f.fs[k] == 6 and 1 <= dd <= 31 and 1 <= mo <= 12
 
     # ------------------------------------------------------------------ sentences
     def _sentence(self):
         f = self.f
         if f.type_is(_T_GGA):
-            handler, min_fields = self._gga, 12
+            kind, min_fields = NEW_GGA, 12
         elif f.type_is(_T_RMC):
-            handler, min_fields = self._rmc, 10
+            kind, min_fields = NEW_RMC, 10
         elif f.type_is(_T_VTG):
-            handler, min_fields = self._vtg, 9
+            kind, min_fields = NEW_VTG, 9
         elif f.type_is(_T_GLL):
-            handler, min_fields = self._gll, 7
+            kind, min_fields = NEW_GLL, 7
         else:
             self.skipped += 1                          # another sentence type: not an error
             return
         if self.long or not f.split() or f.nf < min_fields:
             self.malformed += 1
             return
-        if handler():
+        # called in place (``self._gga`` as a value would be a bound method: an object a sentence)
+        if kind == NEW_GGA:
+            ok = self._gga()
+        elif kind == NEW_RMC:
+            ok = self._rmc()
+        elif kind == NEW_VTG:
+            ok = self._vtg()
+        else:
+            ok = self._gll()
+        if ok:
             self.good += 1
         else:
             self.malformed += 1
 
     def _gga(self):
         f = self.f
-        q = int(f.opt(6, 0))
+        sv = self.sv
+        q = f.int_opt(6, 0)
         if not f.ok:
             return False
         if q == 0 or f.empty(2):                       # receiver has no fix: fields empty
-            t = s = 0.0
             if not f.empty(1):
-                t, s = self._clock(1)
+                self._clock(1)
             if not f.ok:
                 return False
             if not f.empty(1):
-                self.utc_hhmmss, self.utc_s = t, s
+                self._keep(V_UTC)
+                self._keep(V_UTC_S)
             self.quality = 0
             self.new |= NEW_GGA
             return True
-        t, s = self._clock(1)
-        lat, lon = f.position(2)
-        alt = f.num(9)
-        sep = f.opt(11, 0.0)
-        sats = int(f.opt(7, 0))
-        hdop = f.opt(8, 0.0)
+        self._clock(1)
+        f.position_into(2, sv, V_LAT, V_LON, V_LAT_LO, V_LON_LO)
+        f.num_into(9, sv, V_ALT)
+        f.opt_into(11, 0.0, sv, V_SEP)
+        sats = f.int_opt(7, 0)
+        f.opt_into(8, 0.0, sv, V_HDOP)
         if not f.ok:
             return False
-        self.utc_hhmmss, self.utc_s = t, s
-        self.lat_deg = lat
-        self.lon_deg = lon
-        self.lat_lo = f.lat_lo
-        self.lon_lo = f.lon_lo
-        self.alt_msl_m = alt
-        self.geoid_sep_m = sep
+        for i in (V_UTC, V_UTC_S, V_LAT, V_LON, V_LAT_LO, V_LON_LO, V_ALT, V_SEP, V_HDOP):
+            self._keep(i)
         self.quality = q
         self.num_sats = sats
-        self.hdop = hdop
         self.new |= NEW_GGA
         return True
 
     def _rmc(self):
         f = self.f
+        sv = self.sv
         if f.char(2) != 0x41:                          # not 'A': void
             self.rmc_valid = False
             self.new |= NEW_RMC
             return True
-        t, s = self._clock(1)
-        lat, lon = f.position(3)
-        spd = f.opt(7, 0.0) * KNOT_MPS
+        self._clock(1)
+        f.position_into(3, sv, V_LAT, V_LON, V_LAT_LO, V_LON_LO)
+        f.opt_into(7, 0.0, sv, V_SPEED, _K_KNOT)
         crs_ok = not f.empty(8)
-        crs = f.opt(8, 0.0)
+        f.opt_into(8, 0.0, sv, V_COURSE)
         if not (f.ok and self._date_ok(9)):
             return False
-        self.utc_hhmmss, self.utc_s = t, s
-        self.lat_deg = lat
-        self.lon_deg = lon
-        self.lat_lo = f.lat_lo
-        self.lon_lo = f.lon_lo
+        for i in (V_UTC, V_UTC_S, V_LAT, V_LON, V_LAT_LO, V_LON_LO, V_SPEED, V_COURSE):
+            self._keep(i)
         self.rmc_valid = True
-        self.speed_mps = spd
         self.course_ok = crs_ok
-        self.course_deg = crs
         self.new |= NEW_RMC
         return True
 
@@ -231,14 +274,14 @@ class NmeaParser:
         f = self.f
         if f.empty(5):
             return True
-        spd = f.num(5) * KNOT_MPS
+        f.num_into(5, self.sv, V_SPEED, _K_KNOT)
         crs_ok = not f.empty(1)
-        crs = f.opt(1, 0.0)
+        f.opt_into(1, 0.0, self.sv, V_COURSE)
         if not f.ok:
             return False
-        self.speed_mps = spd
+        self._keep(V_SPEED)
+        self._keep(V_COURSE)
         self.course_ok = crs_ok
-        self.course_deg = crs
         self.new |= NEW_VTG
         return True
 
@@ -246,15 +289,12 @@ class NmeaParser:
         f = self.f
         if f.char(6) != 0x41:     # status not 'A'
             return True
-        lat, lon = f.position(1)
-        t, s = self._clock(5)
+        f.position_into(1, self.sv, V_LAT, V_LON, V_LAT_LO, V_LON_LO)
+        self._clock(5)
         if not f.ok:
             return False
-        self.utc_hhmmss, self.utc_s = t, s
-        self.lat_deg = lat
-        self.lon_deg = lon
-        self.lat_lo = f.lat_lo
-        self.lon_lo = f.lon_lo
+        for i in (V_UTC, V_UTC_S, V_LAT, V_LON, V_LAT_LO, V_LON_LO):
+            self._keep(i)
         self.new |= NEW_GLL
         return True
 

@@ -22,9 +22,9 @@ from array import array
 from mcu_twin.compat import const
 
 try:                                    # a Cortex-M4F board: the multiply-adds on its FPU (fir_thumb)
-    from mcu_twin.dsp.fir_thumb import push_phase as _push_phase
+    from mcu_twin.dsp.fir_thumb import push_phase as _push_phase, take_output as _take_output
 except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
-    _push_phase = None
+    _push_phase = _take_output = None
 
 FS_HZ = const(1000)
 DECIMATION = const(10)
@@ -125,9 +125,12 @@ class Decimator:
         if p == d - 1:                                              # output q is complete
             b = (q % k) * nch
             out = self.out
-            for ch in range(nch):
-                out[ch] = acc[b + ch]
-                acc[b + ch] = 0.0
+            if _take_output is None:
+                for ch in range(nch):
+                    out[ch] = acc[b + ch]
+                    acc[b + ch] = 0.0
+            else:                           # the same, no float objects
+                _take_output(out, acc, b * 4, nch)
             return True
         return False
 

@@ -55,3 +55,21 @@ def push_phase(r0, r1, r2, r3):
     sub(r7, r7, 1)
     cmp(r7, 0)
     bgt(CH)
+
+
+@micropython.asm_thumb
+def take_output(r0, r1, r2, r3):
+    """out[0:n] = acc[b:b + n]; acc[b:b + n] = 0 (the completed output leaves its slots, as
+    ``Decimator.push`` does in bytecode, without making float objects).  r0: ``out`` (float32),
+    r1: ``acc`` (float32), r2: b x 4, r3: n."""
+    add(r1, r1, r2)
+    mov(r2, 0)
+    label(LOOP)
+    ldr(r4, [r1, 0])
+    str(r4, [r0, 0])
+    str(r2, [r1, 0])            # 0.0 (all bits zero)
+    add(r0, r0, 4)
+    add(r1, r1, 4)
+    sub(r3, r3, 1)
+    cmp(r3, 0)
+    bgt(LOOP)

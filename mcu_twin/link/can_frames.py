@@ -11,7 +11,7 @@ magnetic field [mGauss], run time [ms].
 import struct
 
 from mcu_twin import twofloat
-from mcu_twin.compat import const
+from mcu_twin.compat import byte_view, const
 
 BITRATE = 1000000
 PERIOD_MS = const(10)
@@ -75,6 +75,28 @@ def pack_slow(buf, type_code, value):
     buf[2] = 0
     buf[3] = 0
     struct.pack_into("<f", buf, 4, value)
+
+
+def ff_view(arr, i):
+    """Layout ``"ff"`` of ``arr[i]``, ``arr[i + 1]`` (a float32 array) as a view of the array's own
+    bytes, made once: the frame is sent from where the values were computed, without packing (a
+    float32 array's memory is the layout, little-endian; ``compat.byte_view``) -- on a board,
+    reading a value to pack it would make a float object."""
+    return byte_view(arr, 4 * i, 8)
+
+
+def f32_view(arr, i):
+    """The float32 ``arr[i]``'s four bytes as a view (``ff_view``)."""
+    return byte_view(arr, 4 * i, 4)
+
+
+def pack_slow_view(buf, type_code, value4):
+    """``pack_slow`` with the value's float32 bytes ``value4`` (``f32_view``)."""
+    buf[0] = 0
+    buf[1] = type_code
+    buf[2] = 0
+    buf[3] = 0
+    buf[4:8] = value4
 
 
 def pack_time(buf, ms):

@@ -5,12 +5,21 @@ of ``SLOW_ORDER``, each only when new), 0x14F (run time [ms] at sending), 0x150/
 magnetometer), and our lossless 0x152/0x153 latitude/longitude when a fix is new.  CAN errors
 stop transmission (``ok`` False, ``errors`` counted); every ``RETRY_MS`` one frame is tried
 again (``retry``), and a frame received from the bus (e.g. the navigation unit's info request)
-re-initialises CAN at once (``on_rx``).  IMU-only mode sends no GPS slow data.
+re-initialises CAN at once (``on_rx``).  IMU-only mode (no magnetometer) sends no GPS slow data.
+The float frames go out of the arrays their values are in (``can_frames.ff_view``): nothing is
+packed, and on a board no float object is made.
 """
 from array import array
 
-from mcu_twin.compat import const
+from mcu_twin import twofloat
+from mcu_twin.compat import byte_view, const, float_array
+from mcu_twin.drivers import nmea
 from mcu_twin.link import can_frames as cf
+
+try:                                    # a Cortex-M4F board: float32 words copied, not read (scale_thumb)
+    from mcu_twin.dsp.scale_thumb import add as _add, copy as _copy
+except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
+    _add = _copy = None
 
 SLOW_ORDER = (cf.SLOW_TEMP_X, cf.SLOW_TEMP_Y, cf.SLOW_TEMP_Z, cf.SLOW_GPS_TIME,
               cf.SLOW_LAT, cf.SLOW_LON, cf.SLOW_ALT, cf.SLOW_SPEED, cf.SLOW_STATUS, cf.SLOW_COURSE)
@@ -23,15 +32,22 @@ RETRY_MS = const(100)
 
 
 class JsdCanTx:
-    def __init__(self, can, imu_only=False):
+    def __init__(self, can, out, mag=None):
+        """``out``: the decimated sample (float32: acc x y z [g], rate x y z [deg/s]), ``mag``: the
+        magnetometer [mGauss] (float32, 3; None: IMU-only) -- the arrays each cycle sends."""
         self.can = can
-        self.imu_only = imu_only
+        self.imu_only = mag is None
         self.frame = bytearray(8)
         self.slow_val = array("f", [0.0] * len(SLOW_ORDER))
+        self.v_out = (cf.ff_view(out, 0), cf.ff_view(out, 2), cf.ff_view(out, 4))
+        self.v_mag_xy = None if mag is None else cf.ff_view(mag, 0)
+        self.v_mag_z = None if mag is None else cf.f32_view(mag, 2)
+        self.v_slow = [cf.f32_view(self.slow_val, k) for k in range(len(SLOW_ORDER))]
         self.slow_pending = 0
-        self.lat = 0.0                 # [deg] double: the lossless frames
-        self.lon = 0.0
-        self.lat_lo = self.lon_lo = 0.0     # [deg] their two-float remainders on a float32 board
+        # the lossless frames' latitude, longitude [deg] (hi, lo each): a double and 0 on a host,
+        # a two-float on a float32 board (``twofloat``), sent from their bytes
+        self.pos = float_array(4)
+        self.v_pos = (byte_view(self.pos, 0, 8), byte_view(self.pos, 8, 8)) if twofloat.FLOAT32 else None
         self.f64_pending = False
         self.ok = True
         self.errors = 0
@@ -66,53 +82,77 @@ class JsdCanTx:
         self.slow_val[k] = value
         self.slow_pending |= 1 << k
 
-    def gps_fix(self, utc_hhmmss, lat_deg, lon_deg, h_m, lat_lo=0.0, lon_lo=0.0):
-        """A new GPS fix: time (hhmmss.ss), latitude, longitude [deg] (+ what a float32 board could
-        not hold of them, ``lat_lo``/``lon_lo``), ellipsoidal height [m]."""
+    def slow_from(self, k, arr, j):
+        """``slow(k, arr[j])`` for a float32 array (on a board without making a float object)."""
+        if _copy is None:
+            self.slow_val[k] = arr[j]
+        else:
+            _copy(self.slow_val, k, arr, j)
+        self.slow_pending |= 1 << k
+
+    def _set(self, dst, i, src, j):
+        if _copy is None:
+            dst[i] = src[j]
+        else:
+            _copy(dst, i, src, j)
+
+    def gps_fix(self, v):
+        """A new GPS fix from the receiver's numbers ``v`` (``nmea.NmeaParser.v``): time
+        (hhmmss.ss), latitude, longitude [deg] (+ what a float32 board could not hold of them),
+        ellipsoidal height [m] (above mean sea level + the geoid's separation)."""
         sv = self.slow_val
-        sv[3] = utc_hhmmss
-        sv[4] = lat_deg
-        sv[5] = lon_deg
-        sv[6] = h_m
-        self.lat = lat_deg
-        self.lon = lon_deg
-        self.lat_lo = lat_lo
-        self.lon_lo = lon_lo
+        self._set(sv, 3, v, nmea.V_UTC)
+        self._set(sv, 4, v, nmea.V_LAT)
+        self._set(sv, 5, v, nmea.V_LON)
+        if _add is None:
+            sv[6] = v[nmea.V_ALT] + v[nmea.V_SEP]
+        else:
+            _add(sv, 6, v, nmea.V_ALT | (nmea.V_SEP << 8))
+        p = self.pos
+        self._set(p, 0, v, nmea.V_LAT)
+        self._set(p, 1, v, nmea.V_LAT_LO)
+        self._set(p, 2, v, nmea.V_LON)
+        self._set(p, 3, v, nmea.V_LON_LO)
         self.f64_pending = True
         self.slow_pending |= _S_FIX
 
-    def gps_speed(self, speed_mps, course_deg=None):
-        """A new speed over ground [m/s] and, when the receiver gives one, the course [deg]."""
-        self.slow_val[7] = speed_mps
+    def gps_speed(self, v, course_ok):
+        """A new speed over ground [m/s] from the receiver's numbers ``v`` and, when the receiver
+        gave one (``course_ok``), the course [deg]."""
+        self._set(self.slow_val, 7, v, nmea.V_SPEED)
         self.slow_pending |= _S_SPEED
-        if course_deg is not None:
-            self.slow_val[9] = course_deg
+        if course_ok:
+            self._set(self.slow_val, 9, v, nmea.V_COURSE)
             self.slow_pending |= _S_COURSE
 
-    def _send(self, can_id):
+    def _pack_pos(self, f, k):
+        """Frame 0x152 (k 0) or 0x153 (k 1): ``pos``'s latitude or longitude as a float64."""
+        if self.v_pos is None:
+            cf.pack_f64(f, self.pos[2 * k], self.pos[2 * k + 1])
+        else:
+            twofloat.pack_f64_bits(f, 0, self.v_pos[k])
+
+    def _send(self, can_id, data):
         if not self.ok:
             return False
-        if self.can.send(can_id, self.frame, 8) and self.ok:
+        if self.can.send(can_id, data, 8) and self.ok:
             self.frames_sent += 1
             return True
         return False
 
-    def send_cycle(self, out, run_ms, mag):
-        """One cycle: the decimated sample ``out`` (acc x y z [g], rate x y z [deg/s]), the slow item,
-        the run time ``run_ms`` [ms since power-up], the magnetometer ``mag`` [mGauss] (None:
-        IMU-only), the lossless position."""
+    def send_cycle(self, run_ms):
+        """One cycle: the decimated sample (the ``out`` array), the slow item, the run time
+        ``run_ms`` [ms since power-up], the magnetometer (``mag``), the lossless position."""
         self.cycles += 1
         if not self.ok:
             self.cycles_skipped += 1
             return
         f = self.frame
-        cf.pack_ff(f, out[0], out[1])
-        if not self._send(cf.ID_ACC_XY):
+        v = self.v_out
+        if not self._send(cf.ID_ACC_XY, v[0]):
             return
-        cf.pack_ff(f, out[2], out[3])
-        self._send(cf.ID_ACC_Z_GYR_X)
-        cf.pack_ff(f, out[4], out[5])
-        self._send(cf.ID_GYR_YZ)
+        self._send(cf.ID_ACC_Z_GYR_X, v[1])
+        self._send(cf.ID_GYR_YZ, v[2])
         pend = self.slow_pending
         if self.imu_only:
             pend &= ~_S_GPS
@@ -120,19 +160,19 @@ class JsdCanTx:
             k = 0
             while not (pend >> k) & 1:
                 k += 1
-            cf.pack_slow(f, SLOW_ORDER[k], self.slow_val[k])
-            if self._send(cf.ID_SLOW):
+            cf.pack_slow_view(f, SLOW_ORDER[k], self.v_slow[k])
+            if self._send(cf.ID_SLOW, f):
                 self.slow_pending &= ~(1 << k)
         cf.pack_time(f, run_ms)
-        self._send(cf.ID_TIME)
-        if mag is not None:
-            cf.pack_ff(f, mag[0], mag[1])
-            self._send(cf.ID_MAG_XY)
-            cf.pack_ff(f, mag[2], mag[2])
-            self._send(cf.ID_MAG_ZZ)
+        self._send(cf.ID_TIME, f)
+        if not self.imu_only:
+            self._send(cf.ID_MAG_XY, self.v_mag_xy)
+            f[0:4] = self.v_mag_z
+            f[4:8] = self.v_mag_z           # the thesis' layout: z twice
+            self._send(cf.ID_MAG_ZZ, f)
         if self.f64_pending:
-            cf.pack_f64(f, self.lat, self.lat_lo)
-            self._send(cf.ID_LAT_F64)
-            cf.pack_f64(f, self.lon, self.lon_lo)
-            if self._send(cf.ID_LON_F64):
+            self._pack_pos(f, 0)
+            self._send(cf.ID_LAT_F64, f)
+            self._pack_pos(f, 1)
+            if self._send(cf.ID_LON_F64, f):
                 self.f64_pending = False

@@ -45,11 +45,24 @@ from mcu_twin.drivers import ads1282, dsp3100, hmr2300, neo6, nmea
 from mcu_twin.drivers.ads1282 import LSB_V, V_PER_G
 from mcu_twin.dsp import fir, sem, tempcomp
 from mcu_twin.link import can_frames as cf
-from mcu_twin.compat import const, ticks_diff
+from mcu_twin.compat import const, float_array, ticks_diff
 from mcu_twin.link.can_tx import K_STATUS, JsdCanTx
 from mcu_twin.uptime import Uptime
 
+try:                                    # a Cortex-M4F board: the words to units on its FPU (scale_thumb)
+    from mcu_twin.dsp import scale_thumb as _scale
+except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
+    _scale = None
+
 BASE_MS = const(9500)      # [ms] the temperature correction's rate over at least this (the readings: 10 s)
+
+
+def _copy(dst, i, src):
+    """dst[i] = src[i] (float arrays; on a board without making a float object)."""
+    if _scale is None:
+        dst[i] = src[i]
+    else:
+        _scale.copy(dst, i, src, i)
 
 
 class Jsd:
@@ -73,16 +86,30 @@ class Jsd:
         self.dec = fir.Decimator(fir.design(fir_design), fir.DECIMATION, 6)
         self.x = array("f", [0.0] * 6)
         self.y3 = array("f", [0.0] * 3)
-        self.u3 = array("f", [0.0] * 3)
         self.tau = array("f", [0.0] * 3)
-        self.d_acc = [0.0, 0.0, 0.0]      # dA(tau) per axis [V], double as computed (SPEC 4.1)
-        self.d_rate = [0.0, 0.0, 0.0]     # its rate since the base reading [V/ms]
-        self.d_at = [0, 0, 0]             # the tick of the last reading [ms]
-        self.d_base = [0.0, 0.0, 0.0]     # the base reading's dA [V], at least ~10 s before (or the first)
+        # the interpreter's floats, no object per value (compat.float_array: double on CPython, as computed)
+        self.d_acc = float_array(3)       # dA(tau) per axis [V] (SPEC 4.1)
+        self.d_rate = float_array(3)      # its rate since the base reading [V/ms]
+        self.d_at = array("i", [0] * 3)   # the tick of the last reading [ms]
+        self.d_base = float_array(3)      # the base reading's dA [V], at least ~10 s before (or the first)
         self.d_base_at = [0, 0, 0]        # [ms]
-        self.d_ext = [0.0, 0.0, 0.0]      # dA now [V]: the last reading's, extrapolated
+        self.d_ext = float_array(3)       # dA now [V]: the last reading's, extrapolated
+        self.d_new = float_array(3)       # dA [V] of the newest reading
+        self.g_count = array("i", [0] * 3)    # the gyros' counts [LSB] of this tick
         self.temp_c = array("f", [0.0] * 3)
-        self.tx = JsdCanTx(ports.can, imu_only)
+        self.tx = JsdCanTx(ports.can, self.dec.out, None if self.mag is None else self.mag.mag_mgauss)
+        if _scale is not None:
+            self.k_acc = array("f", [LSB_V, V_PER_G])
+            self.k_gyro = array("f", [dsp3100.LSB_DPS])
+            self.acc_table = _scale.table(self.d_acc, self.d_rate, self.d_ext, self.d_at, self.adc.acc_count,
+                                          self.y3, self.k_acc)
+            m = max(len(d) for d in self.temp_d)       # leading zeros change no Horner sum
+            self.temp_m = m
+            self.temp_coeffs = array("f", [c for d in self.temp_d for c in (0.0,) * (m - len(d)) + d])
+            self.k_temp = array("f", [ads1282.LSB_V, tau_ref, ads1282.HSCA_T, ads1282.KELVIN_OFFSET])
+            self.temp_table = _scale.table(self.tau, self.adc.temp_count, self.temp_coeffs, self.k_temp,
+                                           self.d_new, self.temp_c)
+            self.rate_table = _scale.table(self.d_rate, self.d_new, self.d_base)
         self.booted = False
         self.boot_us = -1
         self.synced = False
@@ -152,26 +179,7 @@ class Jsd:
         if adc.temp_new:
             for i in range(3):
                 if (adc.temp_new >> i) & 1:
-                    self.tau[i] = adc.temp_count[i] * ads1282.LSB_V
-                    # dA(tau) [V] from each reading, and its rate since a reading ~10 s before
-                    # (the first readings: since the first): between readings it goes on at that
-                    # rate (the temperature moves over minutes; a 1 s base would make the
-                    # reading's noise a rate)
-                    d = tempcomp.delta_a(self.temp_d[i], self.tau[i] - self.tau_ref)
-                    now_ms = self.ticks
-                    if self.temp_have & (1 << i):     # a reading before this one
-                        dt_ms = now_ms - self.d_base_at[i]
-                        self.d_rate[i] = (d - self.d_base[i]) / dt_ms
-                        if dt_ms >= BASE_MS:
-                            self.d_base[i] = d
-                            self.d_base_at[i] = now_ms
-                    else:
-                        self.d_base[i] = d
-                        self.d_base_at[i] = now_ms
-                    self.d_acc[i] = d
-                    self.d_at[i] = now_ms
-                    self.temp_c[i] = adc.temp_count[i] * ads1282.HSCA_T - ads1282.KELVIN_OFFSET
-                    self.tx.slow(i, self.temp_c[i])
+                    self._temperature(i, adc)
             self.temp_have |= adc.temp_new
             adc.temp_new = 0
         if self.ticks % 1000 == 1:              # the status once a second (the temperatures: every 10 s)
@@ -185,30 +193,67 @@ class Jsd:
             return
         x = self.x
         y3 = self.y3
-        d_acc = self.d_ext
-        for i in range(3):
-            d_acc[i] = self.d_acc[i] + self.d_rate[i] * (self.ticks - self.d_at[i])
-        count = adc.acc_count
-        y3[0] = (count[0] * LSB_V - d_acc[0]) / V_PER_G
-        y3[1] = (count[1] * LSB_V - d_acc[1]) / V_PER_G
-        y3[2] = (count[2] * LSB_V - d_acc[2]) / V_PER_G
-        if working == 0b111:                # the usual case: the SEM straight into the FIR input
-            sem.apply_prepared(self.sem_acc_p, y3, x)
-        else:
+        if _scale is None:
+            d_acc = self.d_ext
+            for i in range(3):
+                d_acc[i] = self.d_acc[i] + self.d_rate[i] * (self.ticks - self.d_at[i])
+            count = adc.acc_count
+            y3[0] = (count[0] * LSB_V - d_acc[0]) / V_PER_G
+            y3[1] = (count[1] * LSB_V - d_acc[1]) / V_PER_G
+            y3[2] = (count[2] * LSB_V - d_acc[2]) / V_PER_G
+        else:                               # the same on the FPU, no float objects
+            _scale.acc3(self.acc_table, self.ticks)
+        if working != 0b111:
             bias = self.sem_acc[1]
             for i in range(3):
                 if not (working >> i) & 1:
                     y3[i] = bias[i]          # a failed axis adds nothing to the others through the SEM
-            u3 = self.u3
-            sem.apply_prepared(self.sem_acc_p, y3, u3)
+        sem.apply_prepared(self.sem_acc_p, y3, x)
+        if working != 0b111:
             for i in range(3):
-                x[i] = u3[i] if (working >> i) & 1 else 0.0     # ... and is reported as 0 (status: TYPE 124)
-        y3[0] = g[0].count * dsp3100.LSB_DPS            # [deg/s]
-        y3[1] = g[1].count * dsp3100.LSB_DPS
-        y3[2] = g[2].count * dsp3100.LSB_DPS
+                if not (working >> i) & 1:
+                    x[i] = 0.0               # ... and is reported as 0 (status: TYPE 124)
+        gc = self.g_count
+        gc[0] = g[0].count
+        gc[1] = g[1].count
+        gc[2] = g[2].count
+        if _scale is None:
+            y3[0] = gc[0] * dsp3100.LSB_DPS            # [deg/s]
+            y3[1] = gc[1] * dsp3100.LSB_DPS
+            y3[2] = gc[2] * dsp3100.LSB_DPS
+        else:
+            _scale.scale3(gc, y3, self.k_gyro)
         sem.apply_prepared(self.sem_gyro_p, y3, x, 3)
         if self.dec.push(x):
-            self.tx.send_cycle(self.dec.out, self.up.ms, None if self.mag is None else self.mag.mag_mgauss)
+            self.tx.send_cycle(self.up.ms)
+
+    def _temperature(self, i, adc):
+        """Axis i's temperature reading: tau [V], dA(tau) [V] (SPEC 4.1, ``tempcomp``) and its rate
+        since a reading ~10 s before (the first readings: since the first) -- between readings dA
+        goes on at that rate (the temperature moves over minutes; a 1 s base would make the
+        reading's noise a rate) -- and the temperature [degC] for the CAN slow data."""
+        now_ms = self.ticks
+        if _scale is None:
+            self.tau[i] = adc.temp_count[i] * ads1282.LSB_V
+            self.d_new[i] = tempcomp.delta_a(self.temp_d[i], self.tau[i] - self.tau_ref)
+            self.temp_c[i] = adc.temp_count[i] * ads1282.HSCA_T - ads1282.KELVIN_OFFSET
+        else:                               # the same on the FPU, no float objects
+            _scale.temperature(self.temp_table, i, self.temp_m)
+        if self.temp_have & (1 << i):     # a reading before this one
+            dt_ms = now_ms - self.d_base_at[i]
+            if _scale is None:
+                self.d_rate[i] = (self.d_new[i] - self.d_base[i]) / dt_ms
+            else:
+                _scale.rate(self.rate_table, i, dt_ms)
+            if dt_ms >= BASE_MS:
+                _copy(self.d_base, i, self.d_new)
+                self.d_base_at[i] = now_ms
+        else:
+            _copy(self.d_base, i, self.d_new)
+            self.d_base_at[i] = now_ms
+        _copy(self.d_acc, i, self.d_new)
+        self.d_at[i] = now_ms
+        self.tx.slow_from(i, self.temp_c, i)
 
     def status(self):
         """Sensor failures as the bit mask of ``can_frames.STATUS_*``."""
@@ -224,7 +269,6 @@ class Jsd:
         new = nm.new
         nm.new = 0
         if new & nmea.NEW_GGA and nm.quality > 0:
-            self.tx.gps_fix(nm.utc_hhmmss, nm.lat_deg, nm.lon_deg, nm.alt_msl_m + nm.geoid_sep_m,   # ellipsoidal [m]
-                            nm.lat_lo, nm.lon_lo)
+            self.tx.gps_fix(nm.v)
         if new & nmea.NEW_RMC and nm.rmc_valid:
-            self.tx.gps_speed(nm.speed_mps, nm.course_deg if nm.course_ok else None)
+            self.tx.gps_speed(nm.v, nm.course_ok)

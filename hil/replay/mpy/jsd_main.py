@@ -19,8 +19,8 @@ def build(log, unit_kw):
     unit = Jsd(p, **unit_kw)
     uarts = p.gyro_uarts + [p.mag_uart, p.gps_uart]
 
-    def drdy(header, at):                             # D: ADS1282 DRDY edge
-        unit.adc.on_drdy(header[0])
+    def drdy(axis, at):                               # D: ADS1282 DRDY edge
+        unit.adc.on_drdy(axis)
 
     return p, unit, {k: u for k, u in enumerate(uarts)}, {hf.D: drdy}
 
@@ -29,5 +29,5 @@ def run(events, out, unit_kw):
     log = Log(open(events, "rb").read())
     p, unit, uarts, extra = build(log, unit_kw)
     run_log(log, unit, p.tick_timer, uarts, extra)
-    open(out, "wb").write(p.can.frames)
-    return log.count, len(p.can.frames) // 10
+    open(out, "wb").write(p.can.frames.view())
+    return log.count, p.can.frames.n // 10

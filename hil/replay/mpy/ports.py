@@ -1,9 +1,19 @@
 """Replay ports (runs INSIDE MicroPython): the recorded port traffic fed to the firmware.
 
 A ``Log`` walks a HAL log (``hal_format``); the port objects give the firmware the recorded
-answers and raise ``Divergence`` at the first request that differs from the recording.
+answers and raise ``Divergence`` at the first request that differs from the recording.  Nothing
+here allocates per request (the board replay's heap figures are the firmware's), and on a board
+the busiest requests run in its assembler at a C driver's cost (``ports_thumb``).
 """
+from array import array
+
 from hil.replay.mpy import hal_format as hf
+
+try:                                    # a Cortex-M4F board: the ports at a driver's cost
+    from hil.replay.mpy import ports_thumb as _thumb
+    import uctypes
+except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
+    _thumb = None
 
 
 class Divergence(Exception):
@@ -11,10 +21,34 @@ class Divergence(Exception):
 
 
 class Log:
+    """``st`` (int32): the log's address (a board's kernels), the offset of the next record, the
+    log's length, records taken -- ``i`` and ``count`` are its [1] and [3]; ``fast``: the
+    ``ports_thumb`` kernels serve it."""
+
     def __init__(self, data):
         self.d = data
-        self.i = 0
-        self.count = 0
+        self.st = array("i", [0, 0, len(data), 0])
+        self.fast = _thumb is not None and type(self) is Log      # a StreamLog refills: bytecode
+        if self.fast:
+            self.st[0] = uctypes.addressof(data)
+        self.h = hf.cursor()
+        self.at = 0
+
+    @property
+    def i(self):
+        return self.st[1]
+
+    @i.setter
+    def i(self, v):
+        self.st[1] = v
+
+    @property
+    def count(self):
+        return self.st[3]
+
+    @count.setter
+    def count(self, v):
+        self.st[3] = v
 
     def more(self):
         """Records left (a whole log in memory: up to its end)."""
@@ -24,19 +58,82 @@ class Log:
         pass
 
     def take(self, tag):
-        """The next record must be ``tag`` (the firmware asked for it): its header values; ``at`` is
-        then the offset of its data bytes."""
+        """The next record must be ``tag`` (the firmware asked for it): its header values from h[3]
+        of the returned ``hal_format.cursor`` (the same array every time: no allocation inside the
+        handler being measured); ``at`` is then the offset of its data bytes."""
         self.ensure()
         d = self.d
         if self.i >= len(d) or d[self.i] != tag:
             got = chr(d[self.i]) if self.i < len(d) else "end"
             raise Divergence("at byte %d: firmware did %s, recorded %s" % (self.i, chr(tag), got))
-        _, header, self.at, self.i = hf.parse(d, self.i)
+        h = self.h
+        hf.parse_into(d, self.i, h)
+        self.at = h[1]
+        self.i = h[2]
         self.count += 1
-        return header
+        return h
 
-    def data(self, n):
-        return self.d[self.at:self.at + n]
+    def same(self, buf, n):
+        """The data of the record taken last equals ``buf[:n]``."""
+        d, at = self.d, self.at
+        for k in range(n):
+            if d[at + k] != buf[k]:
+                return False
+        return True
+
+
+class OutBuffer:
+    """Bytes a port sent, in a preallocated buffer (grown only when full: the board replays flush
+    it long before); ``n`` bytes valid, ``view()`` them, ``clear()`` after a flush.  ``st``
+    (int32): its address (a board's kernels), ``n``, its size."""
+
+    def __init__(self, size=4096):
+        self.b = bytearray(size)
+        self.st = array("i", [0, 0, size])
+        self._moved()
+
+    def _moved(self):
+        self.st[2] = len(self.b)
+        if _thumb is not None:
+            self.st[0] = uctypes.addressof(self.b)
+
+    @property
+    def n(self):
+        return self.st[1]
+
+    @n.setter
+    def n(self, v):
+        self.st[1] = v
+
+    def add(self, data, n):
+        end = self.n + n
+        if end > len(self.b):
+            self.b.extend(bytearray(max(end, 2 * len(self.b)) - len(self.b)))
+            self._moved()
+        if n == len(data):
+            self.b[self.n:end] = data
+        else:
+            for k in range(n):
+                self.b[self.n + k] = data[k]
+        self.n = end
+
+    def add2(self, a, b):
+        """Two bytes (a CAN id, little-endian)."""
+        self.add_byte(a)
+        self.add_byte(b)
+
+    def add_byte(self, v):
+        if self.n >= len(self.b):
+            self.b.extend(bytearray(len(self.b)))
+            self._moved()
+        self.b[self.n] = v
+        self.n += 1
+
+    def view(self):
+        return memoryview(self.b)[:self.n]
+
+    def clear(self):
+        self.n = 0
 
 
 MAX_RECORD = 4096     # bytes: the longest record a log holds (a UART burst of <= 512, an SPI transfer)
@@ -85,13 +182,13 @@ class Uart:
         self.cb = cb
 
     def write(self, buf):
-        k, n = self.log.take(hf.W)
-        if k != self.k or bytes(self.log.data(n)) != bytes(buf):
+        h = self.log.take(hf.W)
+        if h[3] != self.k or h[4] != len(buf) or not self.log.same(buf, h[4]):
             raise Divergence("UART %d write differs" % self.k)
 
     def set_baud(self, baud):
-        k, b = self.log.take(hf.B)
-        if k != self.k or b != baud:
+        h = self.log.take(hf.B)
+        if h[3] != self.k or h[4] != baud:
             raise Divergence("UART %d baud %d, recorded %d" % (self.k, baud, b))
 
 
@@ -102,20 +199,24 @@ class Out:
     compared here (float results may differ in the last bit between libm builds) but on the host,
     value by value (``hil.replay.jn``)."""
 
-    def __init__(self, log, k):
+    def __init__(self, log, k, size=2048):
         self.log = log
         self.k = k
         self.cb = None
-        self.out = bytearray()
+        self.out = OutBuffer(size)
 
     def on_rx(self, cb):
         self.cb = cb
 
     def write(self, buf):
-        k, n = self.log.take(hf.W)
-        if k != self.k or n != len(buf):
-            raise Divergence("port %d write of %d bytes, recorded port %d %d bytes" % (self.k, len(buf), k, n))
-        self.out += buf
+        n = len(buf)
+        lg = self.log
+        if lg.fast and not _thumb.write(lg.st, buf, self.out.st, self.k | (n << 8)):
+            return
+        h = lg.take(hf.W)
+        if h[3] != self.k or h[4] != n:
+            raise Divergence("port %d write of %d bytes, recorded port %d %d bytes" % (self.k, n, h[3], h[4]))
+        self.out.add(buf, n)
 
 
 class Spi:
@@ -124,9 +225,11 @@ class Spi:
 
     def transfer(self, cs, tx, rx, n):
         lg = self.log
-        rcs, rn = lg.take(hf.S)
-        if rcs != cs or rn != n:
-            raise Divergence("SPI transfer cs %d n %d, recorded cs %d n %d" % (cs, n, rcs, rn))
+        if lg.fast and not _thumb.spi(lg.st, tx, rx, cs | (n << 8)):
+            return
+        h = lg.take(hf.S)
+        if h[3] != cs or h[4] != n:
+            raise Divergence("SPI transfer cs %d n %d, recorded cs %d n %d" % (cs, n, h[3], h[4]))
         d, i = lg.d, lg.at
         for k in range(n):
             if d[i + k] != tx[k]:
@@ -140,7 +243,7 @@ class Pin:
         self.log = log
 
     def value(self, v=None):
-        if v is not None and self.log.take(hf.P)[0] != (1 if v else 0):
+        if v is not None and self.log.take(hf.P)[3] != (1 if v else 0):
             raise Divergence("RESET pin level differs")
         return 1
 
@@ -162,7 +265,7 @@ class Can:
         self.log = log
         self.err_cb = None
         self.rx_cb = None
-        self.frames = bytearray()
+        self.frames = OutBuffer(1024)      # 32 records between flushes: <= 32 frames
 
     def on_error(self, cb):
         self.err_cb = cb
@@ -174,11 +277,21 @@ class Can:
         pass
 
     def send(self, can_id, data, n):
-        ok, code = self.log.take(hf.C)
-        if not ok:
-            self.err_cb(code)
+        lg = self.log
+        if lg.fast and n == 8:
+            r = _thumb.can_send(lg.st, data, self.frames.st, can_id)
+            if r == 0:
+                return True
+            if r >= 0x100:
+                self.err_cb(r - 0x100)
+                return False
+        h = lg.take(hf.C)
+        if not h[3]:
+            self.err_cb(h[4])
             return False
-        self.frames += bytes((can_id & 0xFF, can_id >> 8)) + bytes(data[:n])
+        fr = self.frames
+        fr.add2(can_id & 0xFF, can_id >> 8)
+        fr.add(data, n)
         return True
 
 
@@ -207,12 +320,15 @@ def run(log, unit, timer, rx_ports, extra, stats=None, every=None, each=0):
     """Feed the recorded inputs to the firmware until the log ends.
 
     V: ``unit.service(t)``; T: the timer's callback; R: the rx callback of ``rx_ports[k]``;
-    ``extra``: {tag: handler(header, data offset)} for the unit's own inputs.  ``stats``: a hook
-    whose ``call(tag, f, args...)`` runs each input's handler (and may measure it); ``every``:
-    called every ``each`` records (to flush outputs)."""
+    ``extra``: {tag: handler(first header value, data offset)} for the unit's own inputs.
+    ``stats``: a hook whose ``call(tag, f, args...)`` runs each input's handler (and may measure
+    it); ``every``: called every ``each`` records (to flush outputs).  Allocates nothing per record
+    (the board replay's heap figures are the firmware's)."""
     d = log.d
     rxbuf = bytearray(512)
+    h = hf.cursor()                      # this loop's own (the handlers' requests use ``log.h``)
     st = stats or NoStats()
+    service = unit.service
     k_each = 0
     while log.more():
         log.ensure()
@@ -221,19 +337,22 @@ def run(log, unit, timer, rx_ports, extra, stats=None, every=None, each=0):
             if k_each >= each:
                 k_each = 0
                 every()
-        tag, header, at, nxt = hf.parse(d, log.i)
-        log.i = nxt
+        hf.parse_into(d, log.i, h)
+        tag = h[0]
+        at = h[1]
+        log.i = h[2]
         log.count += 1
         if tag == hf.V:
-            st.call(tag, unit.service, header[0])
+            st.call(tag, service, h[3])
         elif tag == hf.T:
             st.call(tag, timer.cb, timer)
         elif tag == hf.R:
-            k, n = header
+            k = h[3]
+            n = h[4]
             for j in range(n):
                 rxbuf[j] = d[at + j]
             st.call(tag, rx_ports[k].cb, rxbuf, n)
         elif tag in extra:
-            st.call(tag, extra[tag], header, at)
+            st.call(tag, extra[tag], h[3], at)
         else:
             raise Divergence("at byte %d: recorded %s, but the firmware did not ask for it" % (at - 1, chr(tag)))

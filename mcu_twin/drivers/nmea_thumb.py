@@ -1,0 +1,118 @@
+"""The NMEA receiver's numbers on a Cortex-M4F's FPU: MicroPython's inline assembler (issue 17).
+
+Only a board has it (see ``mcu_twin/dsp/fir_thumb``); ``nmea_fields`` parses each field's digits
+into small integers and these make the float32 values from them -- the bytecode's operations in
+its order with its roundings where the bytecode has them (``dec``, ``angle``), so a board's fix is
+the one its bytecode would parse, but without a float object (a fix made ~40 of them, 5 a second).
+"""
+import sys
+
+if sys.implementation.name != "micropython":        # a CPython "micropython" stub package is not a board
+    raise ImportError("the Thumb assembler is MicroPython's")
+import micropython  # noqa: E402
+
+
+@micropython.asm_thumb
+def dec(r0, r1, r2, r3):
+    """dst[i] = +-(whole + frac / scale) * k[0] (a field's number; k[0] a unit factor, 1.0 or the
+    knot).  r0: ``dst`` (float32), r1: i, r2: [whole, frac, scale, negative] (int32), r3: k."""
+    ldr(r4, [r2, 4])
+    vmov(s1, r4)
+    vcvt_f32_s32(s1, s1)        # frac
+    ldr(r4, [r2, 8])
+    vmov(s2, r4)
+    vcvt_f32_s32(s2, s2)        # scale
+    vdiv(s1, s1, s2)
+    ldr(r4, [r2, 0])
+    vmov(s0, r4)
+    vcvt_f32_s32(s0, s0)        # whole
+    vadd(s0, s0, s1)
+    ldr(r4, [r2, 12])
+    cmp(r4, 0)
+    beq(POS)
+    vneg(s0, s0)
+    label(POS)
+    vldr(s1, [r3, 0])
+    vmul(s0, s0, s1)
+    lsl(r1, r1, 2)
+    add(r0, r0, r1)
+    vstr(s0, [r0, 0])
+
+
+@micropython.asm_thumb
+def angle(r0, r1, r2, r3):
+    """dst[i] = d + dst[i] / k[0]: degrees from the minutes in dst[i] (thesis eq. 20).
+    r0: ``dst`` (float32), r1: i, r2: d [deg] (int), r3: k (float32, 60.0)."""
+    lsl(r1, r1, 2)
+    add(r0, r0, r1)
+    vldr(s0, [r0, 0])
+    vldr(s1, [r3, 0])
+    vdiv(s0, s0, s1)
+    vmov(s1, r2)
+    vcvt_f32_s32(s1, s1)
+    vadd(s0, s1, s0)
+    vstr(s0, [r0, 0])
+
+
+@micropython.asm_thumb
+def angle_lo(r0, r1, r2, r3):
+    """dst[j] = the remainder (d + m / (60 S)) - dst[i] of the float32 angle dst[i] [deg]
+    (``twofloat``: what float32 cannot hold), without a division's rounding in its difference:
+    g = dst[i] - d is exact (Sterbenz), A g = p + e exactly (Dekker's product with Veltkamp's
+    split: no fused multiply-add), m - p is exact, so lo = ((m - p) - e) / A rounds only at the
+    end.  Needs A = 60 S and m below 2**24 (float32-exact: S <= 1e5, five decimals of minutes).
+    r0: ``dst`` (float32), r1: i | j << 8, r2: [d, m, A] (int32), r3: unused."""
+    mov(r4, 0xFF)
+    and_(r4, r1)
+    lsl(r4, r4, 2)
+    add(r4, r0, r4)
+    vldr(s0, [r4, 0])           # v
+    ldr(r5, [r2, 0])
+    vmov(s1, r5)
+    vcvt_f32_s32(s1, s1)        # d
+    vsub(s0, s0, s1)            # g = v - d (exact)
+    ldr(r5, [r2, 8])
+    vmov(s1, r5)
+    vcvt_f32_s32(s1, s1)        # A (exact)
+    vmul(s2, s1, s0)            # p = A g
+    mov(r5, 1)
+    lsl(r5, r5, 12)
+    add(r5, r5, 1)              # 4097 = 2^12 + 1: the float32 splitter
+    vmov(s3, r5)
+    vcvt_f32_s32(s3, s3)
+    vmul(s4, s3, s1)            # split A: t = c A; ah = t - (t - A); al = A - ah
+    vsub(s5, s4, s1)
+    vsub(s5, s4, s5)            # ah
+    vsub(s6, s1, s5)            # al
+    vmul(s4, s3, s0)            # split g
+    vsub(s7, s4, s0)
+    vsub(s7, s4, s7)            # gh
+    vsub(s8, s0, s7)            # gl
+    vmul(s9, s5, s7)            # e = ((ah gh - p) + ah gl + al gh) + al gl
+    vsub(s9, s9, s2)
+    vmul(s10, s5, s8)
+    vadd(s9, s9, s10)
+    vmul(s10, s6, s7)
+    vadd(s9, s9, s10)
+    vmul(s10, s6, s8)
+    vadd(s9, s9, s10)
+    ldr(r5, [r2, 4])
+    vmov(s3, r5)
+    vcvt_f32_s32(s3, s3)        # m (exact)
+    vsub(s3, s3, s2)            # m - p (exact)
+    vsub(s3, s3, s9)
+    vdiv(s3, s3, s1)            # lo
+    lsr(r1, r1, 8)
+    lsl(r1, r1, 2)
+    add(r1, r0, r1)
+    vstr(s3, [r1, 0])
+
+
+@micropython.asm_thumb
+def negate(r0, r1):
+    """dst[i] = -dst[i].  r0: ``dst`` (float32), r1: i."""
+    lsl(r1, r1, 2)
+    add(r0, r0, r1)
+    vldr(s0, [r0, 0])
+    vneg(s0, s0)
+    vstr(s0, [r0, 0])

@@ -1,0 +1,108 @@
+# Runs INSIDE the float32 QEMU board (tests/test_m4_float32.py): the JSD's words-to-units, FIR output
+# and NMEA kernels (scale_thumb, fir_thumb.take_output, nmea_thumb) against the bytecode they replace,
+# on random inputs -- the same bits -- and with the heap locked (they make no object).
+from array import array
+import micropython
+import random
+import struct
+from mcu_twin.dsp import scale_thumb as k
+from mcu_twin.dsp import fir_thumb
+from mcu_twin.drivers import nmea_thumb as nk
+from mcu_twin.drivers.ads1282 import LSB_V, V_PER_G, HSCA_T, KELVIN_OFFSET
+from mcu_twin.drivers.dsp3100 import LSB_DPS
+from mcu_twin.dsp import tempcomp
+
+
+def bits(a):
+    return struct.pack("%df" % len(a), *a)
+
+
+random.seed(11)
+same = {"acc3": 0, "scale3": 0, "temperature": 0, "rate": 0, "copy_add": 0, "take_output": 0, "dec": 0, "angle": 0}
+N = 200
+coef = array("f", [c for d in tempcomp.THESIS_D for c in d])
+for n in range(N):
+    d_acc = array("f", [random.uniform(-1e-3, 1e-3) for _ in range(3)])
+    d_rate = array("f", [random.uniform(-1e-7, 1e-7) for _ in range(3)])
+    d_at = array("i", [random.randint(0, 100000) for _ in range(3)])
+    count = array("i", [random.randint(-(1 << 29), 1 << 29) for _ in range(3)])
+    ticks = random.randint(100000, 200000)
+    ext, y = array("f", [0.0] * 3), array("f", [0.0] * 3)
+    kk = array("f", [LSB_V, V_PER_G])
+    t = k.table(d_acc, d_rate, ext, d_at, count, y, kk)
+    micropython.heap_lock()
+    k.acc3(t, ticks)
+    micropython.heap_unlock()
+    e2, y2 = array("f", [0.0] * 3), array("f", [0.0] * 3)
+    for i in range(3):
+        e2[i] = d_acc[i] + d_rate[i] * (ticks - d_at[i])
+        y2[i] = (count[i] * LSB_V - e2[i]) / V_PER_G
+    same["acc3"] += bits(ext) == bits(e2) and bits(y) == bits(y2)
+    kg = array("f", [LSB_DPS])
+    micropython.heap_lock()
+    k.scale3(count, y, kg)
+    micropython.heap_unlock()
+    same["scale3"] += bits(y) == bits(array("f", [c * LSB_DPS for c in count]))
+    tau, dn, tc = array("f", [0.0] * 3), array("f", [0.0] * 3), array("f", [0.0] * 3)
+    tref = 0.313
+    tcount = array("i", [random.randint(100000000, 200000000) for _ in range(3)])
+    kt = array("f", [LSB_V, tref, HSCA_T, KELVIN_OFFSET])
+    tt = k.table(tau, tcount, coef, kt, dn, tc)
+    i = n % 3
+    micropython.heap_lock()
+    k.temperature(tt, i, 4)
+    micropython.heap_unlock()
+    tau2 = array("f", [tcount[i] * LSB_V])
+    d2 = array("f", [tempcomp.delta_a(tempcomp.THESIS_D[i], tau2[0] - tref)])
+    c2 = array("f", [tcount[i] * HSCA_T - KELVIN_OFFSET])
+    same["temperature"] += (bits(tau[i:i + 1]) == bits(tau2) and bits(dn[i:i + 1]) == bits(d2)
+                            and bits(tc[i:i + 1]) == bits(c2))
+    base = array("f", [random.uniform(-1e-3, 1e-3) for _ in range(3)])
+    rr = array("f", [0.0] * 3)
+    dt = random.randint(1000, 20000)
+    rt = k.table(rr, dn, base)
+    micropython.heap_lock()
+    k.rate(rt, i, dt)                   # (its value: checked below)
+    k.copy(base, (i + 1) % 3, dn, i)
+    k.add(y, 0, dn, i | (((i + 1) % 3) << 8))
+    micropython.heap_unlock()
+    same["copy_add"] += bits(base[(i + 1) % 3:(i + 1) % 3 + 1]) == bits(dn[i:i + 1]) and \
+        bits(y[0:1]) == bits(array("f", [dn[i] + dn[(i + 1) % 3]]))
+    acc = array("f", [random.uniform(-2, 2) for _ in range(30)])
+    a2 = array("f", acc)
+    out, o2 = array("f", [0.0] * 6), array("f", [0.0] * 6)
+    b = 6 * (n % 5)
+    micropython.heap_lock()
+    fir_thumb.take_output(out, acc, b * 4, 6)
+    micropython.heap_unlock()
+    for ch in range(6):
+        o2[ch] = a2[b + ch]
+        a2[b + ch] = 0.0
+    same["take_output"] += bits(out) == bits(o2) and bits(acc) == bits(a2)
+    ints = array("i", [random.randint(0, 99999), random.randint(0, 99999), 100000, n % 2])
+    dst = array("f", [0.0] * 2)
+    unit = array("f", [0.514444444444 if n % 3 == 0 else 1.0])
+    micropython.heap_lock()
+    nk.dec(dst, 1, ints, unit)
+    micropython.heap_unlock()
+    v = ints[0] + ints[1] / ints[2]
+    same["dec"] += bits(dst[1:2]) == bits(array("f", [(-v if ints[3] else v) * unit[0]]))
+    m = array("f", [random.uniform(0, 59.99)])
+    m2 = m[0]
+    d = random.randint(0, 179)
+    sixty = array("f", [60.0])
+    micropython.heap_lock()
+    nk.angle(m, 0, d, sixty)
+    micropython.heap_unlock()
+    same["angle"] += bits(m) == bits(array("f", [d + m2 / 60.0]))
+# the temperature rate against the bytecode, on its own (above: the kernel ran with the heap locked)
+ok = 0
+for n in range(N):
+    dn = array("f", [random.uniform(-1e-3, 1e-3) for _ in range(3)])
+    base = array("f", [random.uniform(-1e-3, 1e-3) for _ in range(3)])
+    rr = array("f", [0.0] * 3)
+    dt = random.randint(1000, 20000)
+    k.rate(k.table(rr, dn, base), 1, dt)
+    ok += bits(rr[1:2]) == bits(array("f", [(dn[1] - base[1]) / dt]))
+same["rate"] = ok
+print("same", N, " ".join("%s=%d" % (name, same[name]) for name in sorted(same)))
