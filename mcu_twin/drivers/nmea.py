@@ -170,9 +170,9 @@ class NmeaParser:
         ss = t % 100
         if not (hh < 24 and mm < 60 and ss <= 60):      # 60: a leap second
             f.ok = False
-        f._store(sv, V_UTC, K_ONE)
+        f.store(sv, V_UTC, K_ONE)
         n[0] = hh * 3600 + mm * 60 + ss
-        f._store(sv, V_UTC_S, K_ONE)
+        f.store(sv, V_UTC_S, K_ONE)
 
     def _date_ok(self, k):
         """Field k, ddmmyy when given, is a possible date."""

@@ -116,7 +116,7 @@ class NmeaFields:
         n[3] = neg
         return True
 
-    def _store(self, dst, i, k):
+    def store(self, dst, i, k):
         """dst[i] = the number in ``ints`` times k[0] (``K_ONE``, ``K_KNOT``...)."""
         if _dec is None:
             n = self.ints
@@ -129,7 +129,7 @@ class NmeaFields:
         """dst[i] = field k as a number (times ``unit[0]``); 0 (and ``ok`` cleared) when it does not
         parse.  ``dst``: a float array (``compat.float_array``)."""
         if self.digits(self.fs[k], self.fe[k]):
-            self._store(dst, i, unit)
+            self.store(dst, i, unit)
         else:
             dst[i] = 0.0
 
@@ -178,7 +178,7 @@ class NmeaFields:
             self.ok = False
             dst[i] = 0.0
             return
-        self._store(dst, i, K_ONE)                                       # the minutes
+        self.store(dst, i, K_ONE)                                       # the minutes
         if _angle is None:
             dst[i] = d + dst[i] / 60.0
             if FLOAT32 and self.ok:
