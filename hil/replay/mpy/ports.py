@@ -52,7 +52,7 @@ class Log:
 
     def more(self):
         """Records left (a whole log in memory: up to its end)."""
-        return self.i < len(self.d)
+        return self.st[1] < len(self.d)
 
     def ensure(self):
         pass
@@ -63,14 +63,16 @@ class Log:
         handler being measured); ``at`` is then the offset of its data bytes."""
         self.ensure()
         d = self.d
-        if self.i >= len(d) or d[self.i] != tag:
-            got = chr(d[self.i]) if self.i < len(d) else "end"
-            raise Divergence("at byte %d: firmware did %s, recorded %s" % (self.i, chr(tag), got))
+        st = self.st                  # (``i`` and ``count`` by their properties cost a call each)
+        i = st[1]
+        if i >= len(d) or d[i] != tag:
+            got = chr(d[i]) if i < len(d) else "end"
+            raise Divergence("at byte %d: firmware did %s, recorded %s" % (i, chr(tag), got))
         h = self.h
-        hf.parse_into(d, self.i, h)
+        hf.parse_into(d, i, h)
         self.at = h[1]
-        self.i = h[2]
-        self.count += 1
+        st[1] = h[2]
+        st[3] += 1
         return h
 
     def same(self, buf, n):
@@ -329,6 +331,7 @@ def run(log, unit, timer, rx_ports, extra, stats=None, every=None, each=0):
     h = hf.cursor()                      # this loop's own (the handlers' requests use ``log.h``)
     st = stats or NoStats()
     service = unit.service
+    cur = log.st                         # the cursor: [1] next record, [3] records taken
     k_each = 0
     while log.more():
         log.ensure()
@@ -337,11 +340,11 @@ def run(log, unit, timer, rx_ports, extra, stats=None, every=None, each=0):
             if k_each >= each:
                 k_each = 0
                 every()
-        hf.parse_into(d, log.i, h)
+        hf.parse_into(d, cur[1], h)
         tag = h[0]
         at = h[1]
-        log.i = h[2]
-        log.count += 1
+        cur[1] = h[2]
+        cur[3] += 1
         if tag == hf.V:
             st.call(tag, service, h[3])
         elif tag == hf.T:
