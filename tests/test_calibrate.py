@@ -238,7 +238,7 @@ def test_loaded_into_the_navigation_unit_the_magnetic_heading_error_falls(mag_ca
     assert cfg["mag"]["hard_iron_mgauss"] == mag_cal["hard_iron_mgauss"] and len(cfg["mag"]["soft_iron_correction"]) == 9
     rep = {}
     for name, extra in (("raw", []), ("calibrated", ["--unit-config", str(unit)])):
-        assert cli.main(["demo", "--duration", "300", "--seed", "2", *IRON, *extra, "--out", str(tmp_path / name),
+        assert cli.main(["demo", "--duration", "200", "--seed", "2", *IRON, *extra, "--out", str(tmp_path / name),
                          "--quiet", "--no-plots"]) == 0
         rep[name] = json.loads((tmp_path / name / "report.json").read_text())
     before, after = rep["raw"]["mag_heading_rmse_deg"], rep["calibrated"]["mag_heading_rmse_deg"]

@@ -93,10 +93,12 @@ def test_a_failed_compilation_is_one_line_with_the_log(tmp_path):
 
 
 def test_the_compiled_demo_writes_the_same_bytes_as_pure_python(tmp_path):
-    """All hot modules compiled (the real build, ~1 min), then `tgins demo` past the alignment
-    (EKF running) with and without them: identical capture and identical figures."""
+    """All hot modules compiled (the real build but at gcc -O0: the same C from the same Cython,
+    a third of -O2's compile time in CI; without -ffast-math no -O level moves a float), then
+    `tgins demo` past the alignment (EKF running) with and without them: identical capture and
+    identical figures."""
     cache = str(tmp_path / "cache")
-    env = _env(TGINS_COMPILED_DIR=cache)
+    env = _env(TGINS_COMPILED_DIR=cache, CFLAGS="-O0")
     r = subprocess.run([sys.executable, "-m", "tools.cli", "compile"], env=env, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert f"0 of {len(compiled.HOT_MODULES)} hot modules were compiled already" in r.stdout

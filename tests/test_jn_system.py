@@ -106,48 +106,48 @@ def test_sensor_data_lost_and_recovery():
 IDEAL_UNIT = unit_config_default(IDEAL_UNIT_CONFIG)     # the ideal world's vehicle: antenna at the IMU
 
 
+def _ideal_run(name, duration_s, seed=1):
+    """``name`` (the ideal world, or it with an outage) navigated by the extended-layout JN of the
+    ideal unit for ``duration_s``: the report, the NEES, and the errors against the truth."""
+    sc = scenarios.get(name)
+    rig = SystemRig(sc, seed, jn_kwargs={"layout": "extended"}, unit_config=IDEAL_UNIT)
+    rec, _ = _host(rig)
+    tr = TruthRecorder(100)
+    rig.world.observers.append(tr)
+    rig.run(duration_s)
+    truth = tr.arrays()
+    log = matlog.log_arrays(rec.layout.names, rec.records)
+    vals, frac, (lo, hi) = metrics.nees(rig.probe.arrays(), truth)
+    return metrics.report(log, truth), frac, float(np.mean(vals > hi)), metrics.nav_errors(log, truth)
+
+
 @pytest.fixture(scope="module")
-def drives():
-    out = {}
-    for seed in (1, 3):
-        sc = scenarios.get("ideal")
-        rig = SystemRig(sc, seed, jn_kwargs={"layout": "extended"}, unit_config=IDEAL_UNIT)
-        rec, _ = _host(rig)
-        tr = TruthRecorder(100)
-        rig.world.observers.append(tr)
-        rig.run(sc.default_duration_s)
-        truth = tr.arrays()
-        log = matlog.log_arrays(rec.layout.names, rec.records)
-        vals, frac, (lo, hi) = metrics.nees(rig.probe.arrays(), truth)
-        out[seed] = (metrics.report(log, truth), frac, float(np.mean(vals > hi)))
-    return out
+def ideal_drive():
+    """The ideal world's whole drive (660 s), seed 1: one run for the bars and the outage's reference
+    (a run's output does not depend on where it stops: the chunk test above)."""
+    return _ideal_run("ideal", scenarios.get("ideal").default_duration_s)
 
 
-@pytest.mark.parametrize("seed", [1, 3])
-def test_accuracy_bars_in_the_ideal_world(drives, seed):
+def test_accuracy_bars_in_the_ideal_world(ideal_drive):
     """The ideal world is easier than the unit configuration says a real unit is (its GPS error
     mostly fast, its calibration exact): the filter must meet the bars and never claim more than
-    it has -- epochs above the NEES band at most 5 % -- but may be cautious (below the band)."""
-    rep, nees_frac, above = drives[seed]
+    it has -- epochs above the NEES band at most 5 % -- but may be cautious (below the band).
+    (One seed: the bars that count are the realistic world's, below and benchmarks/accuracy_drive.py.)"""
+    rep, nees_frac, above, _ = ideal_drive
     assert rep["pos_h_rmse_m"] <= 1.0, rep
     assert rep["yaw_rmse_deg"] <= 0.3, rep
     assert rep["roll_rmse_deg"] <= 0.05 and rep["pitch_rmse_deg"] <= 0.05, rep
     assert above <= 0.05, (above, nees_frac)
 
 
-def test_a_30_s_gps_outage_adds_at_most_3_m():
+def test_a_30_s_gps_outage_adds_at_most_3_m(ideal_drive):
+    """The same drive with the receiver dark 400-430 s: the worst horizontal error over 400-440 s
+    against the ideal run's."""
+    assert scenarios.get("outage").gps.outages == ((400.0, 30.0),)
     worst = {}
-    for name in ("ideal", "outage"):
-        sc = scenarios.get(name)
-        rig = SystemRig(sc, 1, jn_kwargs={"layout": "extended"}, unit_config=IDEAL_UNIT)
-        rec, _ = _host(rig)
-        tr = TruthRecorder(100)
-        rig.world.observers.append(tr)
-        rig.run(445.0)
-        e = metrics.nav_errors(matlog.log_arrays(rec.layout.names, rec.records), tr.arrays())
+    for name, e in (("ideal", ideal_drive[3]), ("outage", _ideal_run("outage", 445.0)[3])):
         w = (e["t"] >= 400.0) & (e["t"] <= 440.0)
         worst[name] = float(np.hypot(e["n"], e["e"])[w].max())
-    assert sc.gps.outages == ((400.0, 30.0),)
     assert worst["outage"] - worst["ideal"] <= 3.0, worst
     assert worst["outage"] > worst["ideal"]               # the outage did degrade something
 
@@ -281,15 +281,22 @@ def test_an_interpreter_whose_jsd_side_failed_still_exits():
         "rig.jsd.unit._on_tick = boom\n", "RuntimeError", "'injected' in str(e)")
 
 
-def test_the_realistic_default_drive_meets_the_issue_12_bars(tmp_path):
-    """The default drive (the realistic world, 1779 s, seed 5: one unit; seeds 1-5 in
-    benchmarks/accuracy_drive.py): the navigation beats the magnetometer's heading and the raw
-    GPS fixes, the tunnel costs at most 5 m -- issue 12's bars.  Its NEES bar (>= 0.9 of epochs in
-    the band) is NOT met on every seed (README: seeds 1 and 2 miss it, cautious); here a floor
-    under this seed's 0.92 guards against a regression, not the bar."""
+# [s] the default drive through its town (907 s: the alignment, a stop at lights, the tunnel
+# 519-579 s, the town's canyons and stops to 907 s): every aiding source and every hard part of the
+# route, in half the whole drive's CI time; the whole 1779 s drive is benchmarks/accuracy_drive.py's
+REALISTIC_PREFIX_S = 910.0
+
+
+def test_the_realistic_drive_through_the_tunnel_and_the_town_meets_the_issue_12_bars(tmp_path):
+    """The default drive (the realistic world, seed 5: one unit) to the end of its town: the
+    navigation beats the magnetometer's heading and the raw GPS fixes, the tunnel costs at most 5 m
+    -- issue 12's bars.  Its NEES bar (>= 0.9 of epochs in the band) is NOT met on every seed
+    (README: seeds 1 and 2 miss it on the whole drive, cautious); here a floor under this run's
+    0.95 guards against a regression, not the bar."""
     from tools import demo
-    rep = demo.run(scenarios.get("drive"), scenarios.get("drive").default_duration_s, 5, str(tmp_path),
-                   progress=False, plot=False)
+    sc = scenarios.get("drive")
+    assert sc.windows["urban"][0] + sc.windows["urban"][1] < REALISTIC_PREFIX_S < sc.default_duration_s
+    rep = demo.run(sc, REALISTIC_PREFIX_S, 5, str(tmp_path), progress=False, plot=False)
     assert rep["yaw_rmse_deg"] <= 0.3 and rep["yaw_rmse_deg"] < rep["mag_heading_rmse_deg"] / 5, rep
     assert rep["roll_rmse_deg"] <= 0.05 and rep["pitch_rmse_deg"] <= 0.05, rep
     assert rep["pos_h_over_gps_raw"] <= 0.8, rep

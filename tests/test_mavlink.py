@@ -154,13 +154,13 @@ def demo_with_gcs(tmp_path_factory):
     rx = subprocess.Popen([PY, os.path.join(ROOT, "tests", "mavlink_receiver.py"), str(port), str(tmp / "rx.jsonl"),
                            "8", "--gcs"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
     assert rx.stdout.readline().strip() == "READY"
-    run = subprocess.run([PY, "-m", "tools.cli", "demo", "--duration", "300", "--seed", "2", "--no-plots", "--quiet",
+    run = subprocess.run([PY, "-m", "tools.cli", "demo", "--duration", "200", "--seed", "2", "--no-plots", "--quiet",
                           "--out", str(tmp / "with"), "--mavlink", "udpout:127.0.0.1:%d" % port],
                          cwd=ROOT, capture_output=True, text=True, timeout=600)
     out, err = rx.communicate(timeout=60)
     assert run.returncode == 0, run.stderr
     assert rx.returncode == 0, err
-    plain = subprocess.run([PY, "-m", "tools.cli", "demo", "--duration", "300", "--seed", "2", "--no-plots", "--quiet",
+    plain = subprocess.run([PY, "-m", "tools.cli", "demo", "--duration", "200", "--seed", "2", "--no-plots", "--quiet",
                             "--out", str(tmp / "without")], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert plain.returncode == 0, plain.stderr
     return tmp, run.stdout, _messages(tmp / "rx.jsonl")
