@@ -76,8 +76,8 @@ def byte_view(buf, start, n):
     if sys.byteorder != "little":
         raise ValueError("byte_view: a big-endian host's arrays are not the frames' little-endian layout")
     if IS_MICROPYTHON:
-        import uctypes
-        return uctypes.bytearray_at(uctypes.addressof(buf) + start, n)
+        from mcu_twin.boards.memory import bytes_at
+        return bytes_at(buf, start, n)
     return memoryview(buf).cast("B")[start:start + n]
 
 

@@ -6,9 +6,9 @@ import subprocess
 import pytest
 
 ROOT = os.path.join(os.path.dirname(__file__), "..", "mcu_twin")
-ALLOWED = {"array", "struct", "math", "micropython", "gc", "sys", "time", "json", "mcu_twin",
-           "uctypes"}                    # uctypes: MicroPython's own, imported only there (compat.byte_view, kernels)
-BOARD_ONLY = {"pyb", "machine"}          # a board's hardware modules: only in mcu_twin/boards
+ALLOWED = {"array", "struct", "math", "micropython", "gc", "sys", "time", "json", "mcu_twin"}
+# a board's hardware modules and memory by address (uctypes: boards/memory.py): only in mcu_twin/boards
+BOARD_ONLY = {"pyb", "machine", "uctypes"}
 
 
 def _files():

@@ -14,13 +14,14 @@ import sys
 if sys.implementation.name != "micropython":        # a CPython "micropython" stub package is not a board
     raise ImportError("the Thumb assembler is MicroPython's")
 import micropython  # noqa: E402
-import uctypes  # noqa: E402
 from array import array  # noqa: E402
+
+from mcu_twin.boards.memory import addressof  # noqa: E402
 
 
 def table(*bufs):
     """The addresses of ``bufs`` (arrays: each must live, unresized, as long as the table)."""
-    return array("I", [uctypes.addressof(b) for b in bufs])
+    return array("I", [addressof(b) for b in bufs])
 
 
 @micropython.asm_thumb
