@@ -70,6 +70,17 @@ def test_the_jsd_kernels_run_bit_identical_to_the_bytecode_and_make_no_object():
                    "temperature=200"], out
 
 
+def test_the_nmea_receivers_kernels_take_what_its_bytecode_takes():
+    """``nmea_thumb.digits`` and ``split`` on random fields and bodies, and ``body`` inside the whole
+    receiver on a stream of real-shaped sentences with damage (state-machine bytes and a UBX start
+    inside sentences, truncations, an over-long sentence, UBX ACKs between them) in random bursts:
+    the same results as the bytecode's, every counter and the fix's bits, with the heap locked."""
+    out = qemu.run(open(os.path.join(os.path.dirname(__file__), "m4_nmea_kernels_check.py")).read())
+    assert len(out) == 1 and out[0].startswith("same 300 digits=300 split=300 stream 1 good "), out
+    good, malformed = int(out[0].split()[7]), int(out[0].split()[9])
+    assert good > 100 and malformed > 5 and out[0].endswith("acked 1536"), out     # both paths exercised
+
+
 def test_the_jn_runs_on_the_float32_board(tmp_path):
     kw = {"layout": "extended", "init_s": 4.0}
     srig = SystemRig(scenarios.get("drive"), 1, jn_kwargs=kw, record_hal=True)

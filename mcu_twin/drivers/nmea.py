@@ -3,6 +3,8 @@
 The checksum is the XOR of the bytes between ``$`` and ``*``, two hex digits.  GGA, RMC, VTG and
 GLL of any talker update the fix; the fields are read in place by ``nmea_fields.NmeaFields``.
 """
+from array import array
+
 from mcu_twin.compat import const, float_array
 from mcu_twin.drivers.nmea_fields import K_ONE, NMEA_MAX, NmeaFields
 
@@ -10,6 +12,11 @@ try:                                    # a Cortex-M4F board: float32 values cop
     from mcu_twin.dsp.scale_thumb import copy as _copy
 except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
     _copy = None
+try:                                    # ... and a sentence's body taken at once (nmea_thumb.body)
+    from mcu_twin.drivers.nmea_thumb import body as _body
+except (ImportError, SyntaxError, ValueError):
+    _body = None
+BODY_AT_ONCE = _body is not None        # [bool] ``take_body`` takes bytes (a board); elsewhere: none
 
 
 def nmea_checksum(buf, start, end):
@@ -48,62 +55,21 @@ _T_VTG = b"VTG"
 _T_GLL = b"GLL"
 
 
-class NmeaParser:
-    """Byte-fed NMEA receiver for GGA/RMC/VTG/GLL (any talker: GP, GN, GL, ...).
-
-    State machine: ``$`` starts a sentence (and abandons a truncated one),
-    the body is collected into a preallocated buffer with a running XOR,
-    ``*hh`` closes it.  A sentence of a type the driver does not use is skipped
-    (``skipped``) whatever its length and field count (long GSA, PUBX, PMTK...); one it
-    uses that is too long, truncated, or has a field that does not parse -- an impossible
-    time or date included -- is counted (``malformed``) and changes nothing: every field
-    is parsed and checked before any result is stored.
-    Numbers are parsed from the buffer in place (no substrings); latitude and
-    longitude as integer degrees + minutes/60 in double (thesis eq. 20).
-    Results: ``utc_hhmmss`` (as sent, hhmmss.ss), ``utc_s`` (seconds of day),
-    ``lat_deg``, ``lon_deg``, ``alt_msl_m``, ``geoid_sep_m``, ``quality``
-    (0 = no fix), ``num_sats``, ``hdop``, ``rmc_valid``, ``speed_mps``,
-    ``course_deg`` (None-free: ``course_ok`` says whether it was given);
-    ``new`` is a bit mask of NEW_GGA/NEW_RMC/NEW_VTG/NEW_GLL, cleared by the reader.
-    """
+class NmeaFramer:
+    """The sentences of an NMEA byte stream: ``$`` starts one (and abandons a truncated one), the
+    body is collected into ``f.buf`` (``NmeaFields``) with a running XOR, ``*hh`` closes it; a
+    body whose checksum matches goes to ``_sentence`` (``NmeaParser``'s).  Counts a sentence cut
+    short or with a byte that cannot be in it (``malformed``) and a wrong checksum (``bad_checksum``)."""
 
     def __init__(self):
         self.f = NmeaFields()
-        self.state = 0
+        self.state = 0                  # 0 between sentences, 1 in a body, 2/3 the checksum's digits
         self.ck = 0
         self.hi = 0
-        self.good = 0
         self.bad_checksum = 0
         self.malformed = 0
-        self.skipped = 0
-        self.long = False              # the body overflowed the buffer (only its start is kept)
-        self.new = 0
-        self.v = float_array(NV)        # the numbers (``V_*``): no float object per value
-        self.sv = float_array(NV)       # a sentence's, before it is checked
-        self.quality = 0
-        self.num_sats = 0
-        self.rmc_valid = False
-        self.course_ok = False
-
-    # the numbers by name (a host's reading; the firmware copies from ``v``)
-    utc_hhmmss = property(lambda self: self.v[V_UTC])
-    utc_s = property(lambda self: self.v[V_UTC_S])
-    lat_deg = property(lambda self: self.v[V_LAT])
-    lon_deg = property(lambda self: self.v[V_LON])
-    lat_lo = property(lambda self: self.v[V_LAT_LO])
-    lon_lo = property(lambda self: self.v[V_LON_LO])
-    alt_msl_m = property(lambda self: self.v[V_ALT])
-    geoid_sep_m = property(lambda self: self.v[V_SEP])
-    hdop = property(lambda self: self.v[V_HDOP])
-    speed_mps = property(lambda self: self.v[V_SPEED])
-    course_deg = property(lambda self: self.v[V_COURSE])
-
-    def _keep(self, i):
-        """v[i] = sv[i]: a checked sentence's number."""
-        if _copy is None:
-            self.v[i] = self.sv[i]
-        else:
-            _copy(self.v, i, self.sv, i)
+        self.long = False               # the body overflowed the buffer (only its start is kept)
+        self.bst = array("i", [0] * 5)  # ``take_body``'s state for the kernel
 
     def feed(self, data, n=-1):
         """Feed ``n`` bytes of ``data`` (all when n < 0)."""
@@ -111,6 +77,27 @@ class NmeaParser:
             n = len(data)
         for i in range(n):
             self.byte(data[i])
+
+    def take_body(self, buf, k, n):
+        """Inside a sentence's body: bytes ``k``.. of ``buf`` (up to ``n``) as ``byte`` would take
+        them, up to the first that is not plain body ('$', '*', not printable: the state machine's),
+        at once by the Thumb assembler (``nmea_thumb.body``: ~15 instructions a byte, ``byte`` ~5 k).
+        Returns the offset of the first byte not taken (``k``: none, or not a board)."""
+        if self.state != 1 or _body is None:
+            return k
+        f = self.f
+        st = self.bst
+        st[0] = k
+        st[1] = n
+        st[2] = f.n
+        st[3] = self.ck
+        st[4] = 0
+        k = _body(buf, f.buf, st)
+        f.n = st[2]
+        self.ck = st[3]
+        if st[4]:
+            self.long = True
+        return k
 
     def byte(self, b):
         st = self.state
@@ -153,6 +140,56 @@ class NmeaParser:
                 self.bad_checksum += 1
             else:
                 self._sentence()
+
+
+class NmeaParser(NmeaFramer):
+    """Byte-fed NMEA receiver for GGA/RMC/VTG/GLL (any talker: GP, GN, GL, ...).
+
+    The sentences framed by ``NmeaFramer``.  A sentence of a type the driver does not use is skipped
+    (``skipped``) whatever its length and field count (long GSA, PUBX, PMTK...); one it
+    uses that is too long, truncated, or has a field that does not parse -- an impossible
+    time or date included -- is counted (``malformed``) and changes nothing: every field
+    is parsed and checked before any result is stored.
+    Numbers are parsed from the buffer in place (no substrings); latitude and
+    longitude as integer degrees + minutes/60 in double (thesis eq. 20).
+    Results: ``utc_hhmmss`` (as sent, hhmmss.ss), ``utc_s`` (seconds of day),
+    ``lat_deg``, ``lon_deg``, ``alt_msl_m``, ``geoid_sep_m``, ``quality``
+    (0 = no fix), ``num_sats``, ``hdop``, ``rmc_valid``, ``speed_mps``,
+    ``course_deg`` (None-free: ``course_ok`` says whether it was given);
+    ``new`` is a bit mask of NEW_GGA/NEW_RMC/NEW_VTG/NEW_GLL, cleared by the reader.
+    """
+
+    def __init__(self):
+        NmeaFramer.__init__(self)
+        self.good = 0
+        self.skipped = 0
+        self.new = 0
+        self.v = float_array(NV)        # the numbers (``V_*``): no float object per value
+        self.sv = float_array(NV)       # a sentence's, before it is checked
+        self.quality = 0
+        self.num_sats = 0
+        self.rmc_valid = False
+        self.course_ok = False
+
+    # the numbers by name (a host's reading; the firmware copies from ``v``)
+    utc_hhmmss = property(lambda self: self.v[V_UTC])
+    utc_s = property(lambda self: self.v[V_UTC_S])
+    lat_deg = property(lambda self: self.v[V_LAT])
+    lon_deg = property(lambda self: self.v[V_LON])
+    lat_lo = property(lambda self: self.v[V_LAT_LO])
+    lon_lo = property(lambda self: self.v[V_LON_LO])
+    alt_msl_m = property(lambda self: self.v[V_ALT])
+    geoid_sep_m = property(lambda self: self.v[V_SEP])
+    hdop = property(lambda self: self.v[V_HDOP])
+    speed_mps = property(lambda self: self.v[V_SPEED])
+    course_deg = property(lambda self: self.v[V_COURSE])
+
+    def _keep(self, i):
+        """v[i] = sv[i]: a checked sentence's number."""
+        if _copy is None:
+            self.v[i] = self.sv[i]
+        else:
+            _copy(self.v, i, self.sv, i)
 
     def _clock(self, k):
         """Field k as hhmmss.ss into sv[V_UTC] and its seconds of day into sv[V_UTC_S]; clears

@@ -15,8 +15,9 @@ from mcu_twin.twofloat import FLOAT32
 
 try:                                    # a Cortex-M4F board: the numbers on its FPU (nmea_thumb)
     from mcu_twin.drivers.nmea_thumb import angle as _angle, angle_lo as _angle_lo, dec as _dec, negate as _negate
+    from mcu_twin.drivers.nmea_thumb import digits as _digits, split as _split
 except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
-    _angle = _angle_lo = _dec = _negate = None
+    _angle = _angle_lo = _dec = _negate = _digits = _split = None
 
 NMEA_MAX = const(96)          # NMEA 0183 allows 82; u-blox high-precision modes a little more
 MAX_FIELDS = const(24)
@@ -37,6 +38,13 @@ class NmeaFields:
 
     def split(self):
         """Field offsets of the body; False when it has more than ``MAX_FIELDS`` fields."""
+        if _split is not None:                  # a board: the same scan in its assembler
+            nf = _split(self.buf, self.fs, self.fe, self.n)
+            if nf == 0:
+                return False
+            self.nf = nf
+            self.ok = True
+            return True
         buf = self.buf
         nf = 0
         start = 0
@@ -75,6 +83,11 @@ class NmeaFields:
         small integers, no float made; False (and ``ok`` cleared) when it does not parse.  More
         than 9 integer digits do not parse (no NMEA field has them; a board's small int holds 9);
         decimals past the 9th are dropped (1e-9 of the unit: below what a float32 or a fix holds)."""
+        if _digits is not None:                 # a board: the same rules in its assembler
+            if _digits(self.buf, self.ints, s, e):
+                return True
+            self.ok = False
+            return False
         buf = self.buf
         if s >= e:
             self.ok = False

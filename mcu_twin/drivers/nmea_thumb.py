@@ -116,3 +116,165 @@ def negate(r0, r1):
     vldr(s0, [r0, 0])
     vneg(s0, s0)
     vstr(s0, [r0, 0])
+
+
+@micropython.asm_thumb
+def body(r0, r1, r2):
+    """A sentence's body taken at once (``NmeaParser.take_body``): from ``src`` (r0) at st[0], up to
+    st[1], every byte that is plain body -- printable and neither '$' nor '*' -- appended to ``dst``
+    (r1, the 96 bytes of ``NmeaFields.buf``) at st[2] while there is room (else st[4] = 1: too long)
+    and XORed into the checksum st[3]; it stops at the first other byte, the state machine's.
+    r2: ``st`` (int32: offset, end, length, checksum, too long).  Returns the offset it stopped at."""
+    ldr(r3, [r2, 0])            # i
+    ldr(r4, [r2, 8])            # the body's length
+    ldr(r5, [r2, 12])           # the checksum
+    label(LOOP)
+    ldr(r6, [r2, 4])
+    cmp(r3, r6)
+    bge(DONE)
+    add(r6, r0, r3)
+    ldrb(r6, [r6, 0])
+    cmp(r6, 0x20)
+    blt(DONE)
+    cmp(r6, 0x7E)
+    bgt(DONE)
+    cmp(r6, 0x24)               # '$'
+    beq(DONE)
+    cmp(r6, 0x2A)               # '*'
+    beq(DONE)
+    eor(r5, r6)
+    cmp(r4, 96)                 # nmea_fields.NMEA_MAX
+    bge(LONG)
+    add(r7, r1, r4)
+    strb(r6, [r7, 0])
+    add(r4, r4, 1)
+    b(NEXT)
+    label(LONG)
+    mov(r7, 1)
+    str(r7, [r2, 16])
+    label(NEXT)
+    add(r3, r3, 1)
+    b(LOOP)
+    label(DONE)
+    str(r3, [r2, 0])
+    str(r4, [r2, 8])
+    str(r5, [r2, 12])
+    mov(r0, r3)
+
+
+@micropython.asm_thumb
+def split(r0, r1, r2, r3):
+    """``NmeaFields.split``'s scan: the start (``fs``, r1) and end (``fe``, r2; uint16) of each
+    ','-separated field of the body ``buf[0:n]`` (r0, r3).  Returns the number of fields, or 0 when
+    there are more than 24 (``nmea_fields.MAX_FIELDS``)."""
+    mov(r4, 0)                  # i
+    mov(r5, 0)                  # fields so far
+    mov(r6, 0)                  # this field's start
+    label(LOOP)
+    cmp(r4, r3)
+    bge(FIELD)                  # the body's end closes the last field
+    add(r7, r0, r4)
+    ldrb(r7, [r7, 0])
+    cmp(r7, 0x2C)               # ','
+    bne(NEXT)
+    label(FIELD)
+    cmp(r5, 24)
+    bge(FAIL)
+    lsl(r7, r5, 1)
+    add(r7, r1, r7)
+    strh(r6, [r7, 0])
+    lsl(r7, r5, 1)
+    add(r7, r2, r7)
+    strh(r4, [r7, 0])
+    add(r5, r5, 1)
+    add(r6, r4, 1)
+    cmp(r4, r3)
+    bge(END)
+    label(NEXT)
+    add(r4, r4, 1)
+    b(LOOP)
+    label(END)
+    mov(r0, r5)
+    b(RET)
+    label(FAIL)
+    mov(r0, 0)
+    label(RET)
+
+
+@micropython.asm_thumb
+def digits(r0, r1, r2, r3):
+    """``NmeaFields.digits``: ``buf[s:e]`` (r0, r2, r3) -- a '-', digits, one '.' -- into ``ints``
+    (r1, int32: whole, frac, scale, negative) by the bytecode's rules (more than 9 integer digits
+    do not parse, decimals past the 9th are dropped).  Returns 1, or 0 when it does not parse
+    (``ints`` unchanged)."""
+    cmp(r2, r3)
+    bge(FAIL)
+    add(r3, r0, r3)             # the end's address
+    add(r2, r0, r2)             # the byte's
+    mov(r0, 0)                  # flags: 1 negative, 2 a '.' seen, 4 a digit seen
+    ldrb(r7, [r2, 0])
+    cmp(r7, 0x2D)               # '-'
+    bne(START)
+    mov(r0, 1)
+    add(r2, r2, 1)
+    label(START)
+    mov(r4, 0)                  # whole
+    mov(r5, 0)                  # frac
+    mov(r6, 1)                  # scale
+    label(LOOP)
+    cmp(r2, r3)
+    bge(END)
+    ldrb(r7, [r2, 0])
+    add(r2, r2, 1)
+    cmp(r7, 0x2E)               # '.'
+    beq(DOT)
+    sub(r7, 0x30)
+    cmp(r7, 9)
+    bhi(FAIL)                   # not a digit (unsigned: below '0' too)
+    mov(r8, r7)
+    mov(r7, 4)
+    orr(r0, r7)
+    mov(r7, 2)
+    tst(r0, r7)
+    bne(FRAC)
+    movw(r7, 0xE100)
+    movt(r7, 0x05F5)            # 100000000
+    cmp(r4, r7)
+    bge(FAIL)
+    mov(r7, 10)
+    mul(r4, r7)
+    mov(r7, r8)
+    add(r4, r4, r7)
+    b(LOOP)
+    label(FRAC)
+    movw(r7, 0xCA00)
+    movt(r7, 0x3B9A)            # 1000000000
+    cmp(r6, r7)
+    bge(LOOP)
+    mov(r7, 10)
+    mul(r5, r7)
+    mul(r6, r7)
+    mov(r7, r8)
+    add(r5, r5, r7)
+    b(LOOP)
+    label(DOT)
+    mov(r7, 2)
+    tst(r0, r7)
+    bne(FAIL)                   # a second '.'
+    orr(r0, r7)
+    b(LOOP)
+    label(END)
+    mov(r7, 4)
+    tst(r0, r7)
+    beq(FAIL)                   # no digit
+    str(r4, [r1, 0])
+    str(r5, [r1, 4])
+    str(r6, [r1, 8])
+    mov(r7, 1)
+    and_(r0, r7)
+    str(r0, [r1, 12])
+    mov(r0, 1)
+    b(RET)
+    label(FAIL)
+    mov(r0, 0)
+    label(RET)
