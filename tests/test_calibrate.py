@@ -180,13 +180,16 @@ def test_the_18h_thermal_record_runs_on_the_sensors_alone(tmp_path):
 
 
 def test_loaded_into_the_unit_the_warm_up_drift_goes(warm_up, tmp_path):
-    """The fitted model as the JSD's temperature parameters on the same warm-up: the output's
-    std over it (the thesis' Tab. 7 "after") falls to the noise, y by ~100x."""
-    assert cli.main(["simulate", "--scenario", "static", "--duration", "600", "--params", str(warm_up / "temp.json"),
+    """The fitted model as the JSD's temperature parameters on the same warm-up's first 300 s (its
+    steepest part; CI's time): the output's std over them (the thesis' Tab. 7 "after") against the
+    uncorrected record's over the same 300 s falls to the noise, y by ~100x."""
+    assert cli.main(["simulate", "--scenario", "static", "--duration", "300", "--params", str(warm_up / "temp.json"),
                      "--can-log", str(tmp_path / "can.csv"), "--out", str(tmp_path), "--quiet"]) == 0
     assert cli.main(["calibrate", "export", str(tmp_path / "can.csv"), "--out", str(tmp_path)]) == 0
     before = calibrate.read_temperature(warm_up / "temperature.csv")
     after = calibrate.read_temperature(tmp_path / "temperature.csv")
+    before = before[before[:, 0] <= after[-1, 0]]                # the same window of the warm-up
+    assert abs(before[0, 0] - after[0, 0]) < 0.5 and abs(before[-1, 0] - after[-1, 0]) < 0.5
     for i in range(3):
         s0, s1 = np.std(before[:, 1 + i]), np.std(after[:, 1 + i])
         assert s1 < 2.5e-5, ("xyz"[i], s1)                       # ~1.8e-5 V: the 10 Hz noise, 80 ug

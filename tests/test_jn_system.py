@@ -296,7 +296,7 @@ def test_the_realistic_drive_through_the_tunnel_and_the_town_meets_the_issue_12_
     from tools import demo
     sc = scenarios.get("drive")
     assert sc.windows["urban"][0] + sc.windows["urban"][1] < REALISTIC_PREFIX_S < sc.default_duration_s
-    rep = demo.run(sc, REALISTIC_PREFIX_S, 5, str(tmp_path), progress=False, plot=False)
+    rep = demo.run(sc, REALISTIC_PREFIX_S, 5, str(tmp_path), progress=False, plot=False, can_log=False)
     assert rep["yaw_rmse_deg"] <= 0.3 and rep["yaw_rmse_deg"] < rep["mag_heading_rmse_deg"] / 5, rep
     assert rep["roll_rmse_deg"] <= 0.05 and rep["pitch_rmse_deg"] <= 0.05, rep
     assert rep["pos_h_over_gps_raw"] <= 0.8, rep
@@ -304,33 +304,3 @@ def test_the_realistic_drive_through_the_tunnel_and_the_town_meets_the_issue_12_
     assert rep["nees_in_bounds_frac"] >= 0.85, rep
     assert rep["zupt_updates"] > 0 and rep["nhc_updates"] > 0           # the stops and the car's constraint were used
     assert set(rep["rejected_by_source"]) == {"gps", "velocity", "mag", "zupt", "nhc"}
-
-
-def test_the_filter_learns_the_receivers_latency_from_motion():
-    """The unit configuration gives the GPS latency as a prior (0.10 +- 0.05 s, an assumption); this
-    receiver drew another (the realistic world: 30-120 ms, plus its jitter, the NMEA transmission
-    and the forwarding over CAN).  The latency that matters is fix epoch -> the JN's receipt of the
-    whole fix, measured here from the outside (the world's epochs against the receipts the filter
-    is handed); the filter's estimate, error state 21, comes within 3 of its sigmas (or 10 ms) of
-    it and closer than a third of the prior's error."""
-    sc = scenarios.drive_with(["gps"])
-    rig = SystemRig(sc, 1, jn_kwargs={"layout": "extended"}, parallel=False)
-    rig.connect("vcp", lambda t, d: None)
-    f = rig.jn.filter
-    prior = f.gps_latency
-    receipts = []
-    update = f.update_gps_deg
-
-    def spy(t_fix, *a, **k):                     # the receipt time the aiding worked t_fix out from
-        receipts.append(t_fix + f.gps_latency + rig.jn.epoch_ms / 1000.0)
-        return update(t_fix, *a, **k)
-    f.update_gps_deg = spy
-    rig.run(400.0)
-    rig.close()
-    epochs = np.array([e[0] for e in rig.world.gps_model.log])
-    rx = np.array(receipts)
-    true = float(np.mean(rx - epochs[np.searchsorted(epochs, rx) - 1]))
-    est, sig = f.gps_latency, f.sigma(21)
-    assert abs(prior - true) > 0.02, (prior, true)     # the drawn receiver is not the prior's
-    assert abs(est - true) < max(3 * sig, 0.01) and abs(est - true) < abs(prior - true) / 3, (est, sig, true, prior)
-    assert sig < 0.01

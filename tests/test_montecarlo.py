@@ -88,7 +88,7 @@ def test_a_failed_run_is_recorded_with_its_reason(tmp_path):
 
 def test_killed_and_resumed_no_run_lost_none_twice(tmp_path, cpu_for_processes):
     out = str(tmp_path / "mc")
-    cmd = [sys.executable, "-m", "tools.cli", "montecarlo", "--runs", "4", "--duration", "95", "--workers", "2",
+    cmd = [sys.executable, "-m", "tools.cli", "montecarlo", "--runs", "3", "--duration", "95", "--workers", "2",
            "--out", out, "--quiet"]
     p = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     t_end = time.monotonic() + 300
@@ -97,15 +97,15 @@ def test_killed_and_resumed_no_run_lost_none_twice(tmp_path, cpu_for_processes):
     os.killpg(p.pid, signal.SIGKILL)             # the campaign and its workers, mid-run
     p.wait()
     before = montecarlo.read_rows(out)
-    assert 2 <= len(before) < 4, len(before)
+    assert len(before) == 2, len(before)          # two workers: the first two finish, the third runs
     r = subprocess.run(cmd + ["--resume"], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     after = montecarlo.read_rows(out)
-    assert sorted(int(x["seed"]) for x in after) == [1, 2, 3, 4]                 # none lost, none twice
+    assert sorted(int(x["seed"]) for x in after) == [1, 2, 3]                    # none lost, none twice
     assert after[:len(before)] == before                                         # what finished was kept
-    assert "(%d this time)" % (4 - len(before)) in r.stdout, r.stdout
+    assert "(1 this time)" in r.stdout, r.stdout
     with open(os.path.join(out, "runs.csv"), newline="") as f:
-        assert len(list(csv.DictReader(f))) == 4
+        assert len(list(csv.DictReader(f))) == 3
 
 
 def test_bad_campaign_input_is_one_line(tmp_path, capsys, campaign):

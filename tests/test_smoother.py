@@ -113,6 +113,15 @@ def gps_drive(tmp_path_factory):
     rig.world.observers.append(truth)
     rec = Recorder()
     rig.connect("vcp", lambda t, data: rec.feed(data))
+    f = rig.jn.filter
+    prior = f.gps_latency
+    receipts = []
+    update = f.update_gps_deg
+
+    def spy(t_fix, *a, **k):                     # the receipt time the aiding worked t_fix out from
+        receipts.append(t_fix + f.gps_latency + rig.jn.epoch_ms / 1000.0)
+        return update(t_fix, *a, **k)
+    f.update_gps_deg = spy
     rig.run(400.0)
     rig.close()
     t = truth.save(str(d / "truth.mat"), {})
@@ -122,11 +131,28 @@ def gps_drive(tmp_path_factory):
     true_latency = float(np.mean(rx - epochs[np.searchsorted(epochs, rx) - 1]))
     log = rec.arrays()
     raw = metrics.raw_gps(rig.jsd_stats["gps_fix_errors"])
-    return record, log, t, true_latency, raw
+    rx_jn = np.array(receipts)
+    filter_latency = {"prior": prior, "est": f.gps_latency, "sigma": f.sigma(21),
+                      "true": float(np.mean(rx_jn - epochs[np.searchsorted(epochs, rx_jn) - 1]))}
+    return record, log, t, true_latency, raw, filter_latency
+
+
+def test_the_filter_learns_the_receivers_latency_from_motion(gps_drive):
+    """The unit configuration gives the GPS latency as a prior (0.10 +- 0.05 s, an assumption); this
+    receiver drew another (the realistic world: 30-120 ms, plus its jitter, the NMEA transmission
+    and the forwarding over CAN).  The latency that matters is fix epoch -> the JN's receipt of the
+    whole fix, measured here from the outside (the world's epochs against the receipts the filter
+    is handed); the filter's estimate, error state 21, comes within 3 of its sigmas (or 10 ms) of
+    it and closer than a third of the prior's error.  (The smoother's drive: one run for both.)"""
+    L = gps_drive[5]
+    prior, est, sig, true = L["prior"], L["est"], L["sigma"], L["true"]
+    assert abs(prior - true) > 0.02, (prior, true)     # the drawn receiver is not the prior's
+    assert abs(est - true) < max(3 * sig, 0.01) and abs(est - true) < abs(prior - true) / 3, (est, sig, true, prior)
+    assert sig < 0.01
 
 
 def test_the_smoother_beats_the_filter_and_finds_the_latency(gps_drive):
-    record, log, truth, true_latency, raw = gps_drive
+    record, log, truth, true_latency, raw, _ = gps_drive
     sm = smoother.Smoother(unit_config_default())
     sol = sm.batch(record.check(), smoother.guide_of(log))
     s = metrics.report(sol.log(), truth)
@@ -145,7 +171,7 @@ def test_the_smoother_beats_the_filter_and_finds_the_latency(gps_drive):
 
 
 def test_isam2_reaches_the_batch_solution(gps_drive):
-    record, log, truth, _, _ = gps_drive
+    record, log, truth, _, _, _ = gps_drive
     short = sensor_record.SensorRecord(*(_cut(x, 200.0) for x in (record.imu, record.gps, record.vel, record.mag,
                                                                       record.speed, record.temp)))
     b = smoother.Smoother(unit_config_default()).batch(short, smoother.guide_of(log), covariances=False)

@@ -39,16 +39,17 @@ NEES_FILE = "nees.npz"      # the EKF's NEES per epoch (t >= 90 s): t [s], nees,
 
 
 def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runtime="cpython", plot=True,
-        processes=2, unit_config=None, publisher=None):
+        processes=2, unit_config=None, publisher=None, can_log=True):
     """``processes=2``: the world's events and the JSD in a second process (the same bytes, ~1.2-1.35x
     faster on two cores); the MicroPython check needs one.  ``publisher``: a
-    ``mavlink_out.publisher.Publisher`` fed with the decoded stream (its clock: simulated time)."""
+    ``mavlink_out.publisher.Publisher`` fed with the decoded stream (its clock: simulated time).
+    ``can_log=False``: no ``can.csv`` (a caller that scores the run only: ~14 % faster)."""
     cap = os.path.join(out_dir, "capture.bin")
     jn_kw = {"layout": "extended", "mode": mode}
     mpy = mcu_runtime in ("micropython", "m4-float32")
     rig = SystemRig(scenario, seed, jn_kwargs=jn_kw, jsd_kwargs={"keep_can": False}, record_hal=mpy,
                     parallel=(processes > 1 and not mpy), unit_config=unit_config,
-                    can_log=os.path.join(out_dir, CAN_LOG))
+                    can_log=os.path.join(out_dir, CAN_LOG) if can_log else None)
     rec = Recorder(cap)                                   # the host end: what `tgins record` does on a port
     rig.connect("vcp", lambda t_ns, data: rec.feed(data, t_ns / 1e9))
     uart_cap = CaptureFile(os.path.join(out_dir, "uart_capture.bin"))
