@@ -48,7 +48,7 @@ from mcu_twin.nav import earth
 from mcu_twin.nav.attitude import euler_from_dcm, heading_of
 from mcu_twin.nav.ekf import EkfParams
 from mcu_twin.nav.mag_cal import MagCalibration
-from mcu_twin.nav.process_noise import TemperatureSteps
+from mcu_twin.nav.process_noise import ROT_WINDOW_S, TemperatureSteps, rotation_noise
 
 DEG = math.pi / 180.0
 G0 = 9.80665
@@ -283,7 +283,8 @@ class Smoother:
         # is the trapezoid of the two, as the EKF's mechanisation takes it
         gyr = np.concatenate([gyr[:1], 0.5 * (gyr[1:] + gyr[:-1])])
         acc = np.concatenate([acc[:1], 0.5 * (acc[1:] + acc[:-1])])
-        turn = np.abs(gyr) * np.diff(ti, prepend=ti[0])[:, None]    # |angle| each sample turns [rad]
+        turn = gyr * np.diff(ti, prepend=ti[0])[:, None]    # the angle each sample turns [rad]
+        rot = [0.0, 0.0, 0.0, 0.0]      # the net turn over the EKF's window and its time (process_noise.add)
         p = self.p
         thermal = TemperatureSteps()
         tt = rec.temp
@@ -299,7 +300,7 @@ class Smoother:
         for k in range(1, len(tk)):
             t_end = tk[k]
             j = int(np.searchsorted(ti, t_end, side="left"))      # samples i..j-1 end before t_end
-            rot = turn[i:min(j + 1, len(ti))].sum(axis=0)
+            dr = turn[i:min(j + 1, len(ti))].sum(axis=0)
             while it < len(tt["t_rx"]) and tt["t_rx"][it] <= t_end:
                 a = int(tt["axis"][it])
                 thermal.temperature(a, float(tt["c"][it]))
@@ -307,9 +308,13 @@ class Smoother:
                     u0[a] = float(tt["c"][it]) - p.t_ref
                 it += 1
             T = max(t_end - t_prev, 1e-6)
-            rh = rot[0] + rot[1]
-            q_h = p.sf2 * rh + p.mis2 * (rot[2] + rh)
-            q_v = p.sf2 * rot[2] + p.mis2 * rh
+            for a in range(3):
+                rot[a] += float(dr[a])
+            rot[3] += T
+            q_h = q_v = 0.0
+            if rot[3] >= ROT_WINDOW_S - 1e-6:
+                q_h, q_v = rotation_noise(p, rot)
+                rot[0] = rot[1] = rot[2] = rot[3] = 0.0
             w = walk[_slow(tk, t_prev)]
             for a in range(3):
                 if thermal.seen & (1 << a):

@@ -117,7 +117,7 @@ class Ekf:
         self.zupt_updates = self.nhc_updates = self.rejected = 0
         self.rejected_by = [0, 0, 0, 0, 0]      # gps, velocity, mag, zupt, nhc
         self.mount = [0.0, 0.0]                 # IMU-to-vehicle mounting estimate: pitch, yaw [rad]
-        self.rot = [0.0, 0.0, 0.0]              # |body rotation| per axis over the covariance interval [rad]
+        self.rot = [0.0, 0.0, 0.0, 0]           # body rotation per axis (signed) [rad] and the covariance steps it spans (process_noise.ROT_WINDOW_STEPS)
         self.lever_n = [0.0, 0.0, 0.0]          # the antenna lever arm in NED now [m]
         self.gps_latency = params.gps_lat0      # the GPS latency estimate [s]
         self.slope = [0.0, 0.0, 0.0]            # the accelerometers' thermal slope estimate [m/s^2/K]
@@ -173,9 +173,9 @@ class Ekf:
         acc[10] += fn[1] * dt
         acc[11] += fn[2] * dt
         rot = self.rot
-        rot[0] += abs(w_b[0]) * dt
-        rot[1] += abs(w_b[1]) * dt
-        rot[2] += abs(w_b[2]) * dt
+        rot[0] += w_b[0] * dt
+        rot[1] += w_b[1] * dt
+        rot[2] += w_b[2] * dt
         self.acc_T += dt
         self.acc_n += 1
         if self.acc_n >= COV_STEPS:

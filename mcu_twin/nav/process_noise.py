@@ -11,6 +11,8 @@ from mcu_twin.nav.covariance import IE, IL, IM, IT, N, thermal_shear
 from mcu_twin.nav.mechanisation import IA, IBA, IBG, IV
 
 TEMP_STEP_C = 0.05         # [K] the smallest temperature change that moves the bias
+ROT_WINDOW_S = 2.0         # [s] the window the body's net rotation is taken over (scale factor, misalignment)
+ROT_WINDOW_STEPS = 20      # that window in the EKF's covariance steps (10 IMU samples of 10 ms): counted, not summed in float32
 
 
 class TemperatureSteps:
@@ -44,17 +46,21 @@ class TemperatureSteps:
 def add(P, p, T, rot, thermal, phi_e, phi_m):
     """One covariance step of ``T`` [s]: the white noises and walks, the Gauss-Markov states'
     driving noise (``phi_e``, ``phi_m``: their one-step decays), and the gyros' scale-factor and
-    misalignment residuals -- an attitude error that grows with the angle turned (``rot``: |body
-    rotation| per axis over the step [rad], reset here), scale factor on the axis turned about,
+    misalignment residuals -- an attitude error that grows with the net angle turned (``rot``: the
+    body's signed rotation per axis [rad] and [3] the steps it spans, taken and reset at
+    ``ROT_WINDOW_STEPS``: ``rotation_noise``), scale factor on the axis turned about,
     misalignment on the others (a car's yaw turn leaks into roll and pitch): for the level car,
     body x, y ~ the horizontal errors, body z ~ the down one.  The accelerometers' bias walks by
     its instability; with no temperatures from the JSD (``thermal``: none seen) by the thermal
     residual too, over the warm-up time (with them, the slope states carry it: the caller's
     ``thermal_shear``)."""
-    rh = rot[0] + rot[1]
-    q_h = p.sf2 * rh + p.mis2 * (rot[2] + rh)
-    q_v = p.sf2 * rot[2] + p.mis2 * rh
-    rot[0] = rot[1] = rot[2] = 0.0
+    rot[3] += 1
+    if rot[3] >= ROT_WINDOW_STEPS:
+        q_h, q_v = rotation_noise(p, rot)
+        rot[0] = rot[1] = rot[2] = 0.0
+        rot[3] = 0
+    else:
+        q_h = q_v = 0.0
     for i in range(3):
         P[(IV + i) * N + IV + i] += p.q_a * T
         P[(IA + i) * N + IA + i] += p.q_g * T + (q_v if i == 2 else q_h)
@@ -69,6 +75,18 @@ def add(P, p, T, rot, thermal, phi_e, phi_m):
         P[(IT + i) * N + IT + i] += s * s * p.q_slope_rel * T
     P[IM * N + IM] += p.mag_sig_b * p.mag_sig_b * (1.0 - phi_m * phi_m)
     P[IL * N + IL] += p.q_lat * T
+
+
+def rotation_noise(p, rot):
+    """The attitude error variance [rad^2] the gyros' scale-factor and misalignment residuals add
+    over a window in which the body turned by ``rot`` (signed, per body axis [rad]): horizontal
+    (``q_h``), down (``q_v``).  The error follows the *net* angle turned -- a turn adds it, the
+    body's oscillation on its suspension and the engine's vibration, back and forth within the
+    window, do not (summing |rate| dt made 13 rad of roll/pitch "turning" of a 30 min drive, a
+    0.18 deg yaw sigma from a 0.05 deg misalignment that moves the yaw by ~0.0001 deg)."""
+    r0, r1, r2 = abs(rot[0]), abs(rot[1]), abs(rot[2])
+    rh = r0 + r1
+    return p.sf2 * rh + p.mis2 * (r2 + rh), p.sf2 * r2 + p.mis2 * rh
 
 
 def thermal_prior(P, p, thermal, sig_ba, slope):
