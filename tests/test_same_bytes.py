@@ -36,19 +36,25 @@ Then the machine: a fresh install (2026-12-17: numpy 2.4.6, scipy 1.17.1) draws 
 world's noise ~1e-7 relative differently from the one these were recorded with -- the same
 firmware gives other bytes (main at c49f24f and issue 17's allocation-free JSD give identical ones
 here); the ideal world's CAN log below did not move.  This run's horizontal RMSE 1.0517214 -> 1.0517225 m,
-the yaw 0.19627705 -> 0.19627712 deg."""
+the yaw 0.19627705 -> 0.19627712 deg.
+Then (issue 12's consistency, docs/ekf.md "the body's oscillation"): the navigation filter's attitude
+walk follows the gyros' net rotation over 2 s instead of |rate| dt summed, and the standstill updates
+count as correlated over 1 s (config/unit.json ``filter.zupt_corr_s``) -- the JN's output changed, the
+JSD's CAN output did not (the ideal world's CAN log below did not move): this 100 s run (10 s scored)
+horizontal 1.0517 -> 1.0133 m, yaw 0.196 -> 0.232 deg; on the whole drive, seeds 1-10, NEES in band
+>= 0.9 on 9 units (5 before)."""
 import hashlib
 import json
 
 from tools import cli
 
 # tgins demo --duration 100 --no-plots (seed 1, two processes)
-DEMO_CAPTURE = "597594a6aa41a5c993a87ea36ef44d0434fbc2e69ad061b5a5c49364e38b2393"
-DEMO_UART = "fd864c17d0f730c6ee006e8114205d63ffa09f71262b8e52d2169e8765c6f1e6"
+DEMO_CAPTURE = "040aeb8398eca926fc7b54ff257b9c1f8d9cd4bfac6b90bbc32923cc05adfb9f"
+DEMO_UART = "a3467b83c2ddaf46e764daf8e7b4651467f8664c5568d60072ed9e1f923389d1"
 DEMO_REPORT = {
-    "pos_h_rmse_m": 1.0517224837890407, "pos_v_rmse_m": 1.4917858959877468, "vel_rmse_mps": 0.05117980996615885,
-    "roll_rmse_deg": 0.051959536284189124, "pitch_rmse_deg": 0.022176124628438383,
-    "yaw_rmse_deg": 0.19627711636208506, "pos_h_max_m": 1.2562810130724507, "nees_in_bounds_frac": 1.0,
+    "pos_h_rmse_m": 1.0132818174743616, "pos_v_rmse_m": 1.4883699393668088, "vel_rmse_mps": 0.05363876593047557,
+    "roll_rmse_deg": 0.05389593877674276, "pitch_rmse_deg": 0.02441049744135762,
+    "yaw_rmse_deg": 0.23235799825939385, "pos_h_max_m": 1.1832973458553453, "nees_in_bounds_frac": 1.0,
     "data_messages": 3946, "gps_updates": 197, "heading_updates": 394, "speed_updates": 187, "zupt_updates": 0,
     "nhc_updates": 370, "rejected_updates": 0, "decoder_bad": 0, "capture_bytes": 576658,
     "status_messages": ["Waiting for data of sensors", "Start init 60 second", "EKF start"]}
