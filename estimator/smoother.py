@@ -284,7 +284,7 @@ class Smoother:
         gyr = np.concatenate([gyr[:1], 0.5 * (gyr[1:] + gyr[:-1])])
         acc = np.concatenate([acc[:1], 0.5 * (acc[1:] + acc[:-1])])
         turn = gyr * np.diff(ti, prepend=ti[0])[:, None]    # the angle each sample turns [rad]
-        rot = [0.0, 0.0, 0.0, 0.0]      # the net turn over the EKF's window and its time (process_noise.add)
+        rot = [0.0, 0.0, 0.0, 0.0]      # the net turn over the EKF's window [rad] and its time [s] (process_noise.rotation_noise)
         p = self.p
         thermal = TemperatureSteps()
         tt = rec.temp
@@ -314,7 +314,6 @@ class Smoother:
             q_h = q_v = 0.0
             if rot[3] >= ROT_WINDOW_S - 1e-6:
                 q_h, q_v = rotation_noise(p, rot)
-                rot[0] = rot[1] = rot[2] = rot[3] = 0.0
             w = walk[_slow(tk, t_prev)]
             for a in range(3):
                 if thermal.seen & (1 << a):

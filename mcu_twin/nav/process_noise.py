@@ -11,7 +11,9 @@ from mcu_twin.nav.covariance import IE, IL, IM, IT, N, thermal_shear
 from mcu_twin.nav.mechanisation import IA, IBA, IBG, IV
 
 TEMP_STEP_C = 0.05         # [K] the smallest temperature change that moves the bias
-ROT_WINDOW_S = 2.0         # [s] the window the body's net rotation is taken over (scale factor, misalignment)
+# [s] the window the body's net rotation is taken over (scale factor, misalignment): longer than a
+# car body's ride and pitch modes (~1-2 Hz), short against a turn
+ROT_WINDOW_S = 2.0
 ROT_WINDOW_STEPS = 20      # that window in the EKF's covariance steps (10 IMU samples of 10 ms): counted, not summed in float32
 
 
@@ -57,8 +59,6 @@ def add(P, p, T, rot, thermal, phi_e, phi_m):
     rot[3] += 1
     if rot[3] >= ROT_WINDOW_STEPS:
         q_h, q_v = rotation_noise(p, rot)
-        rot[0] = rot[1] = rot[2] = 0.0
-        rot[3] = 0
     else:
         q_h = q_v = 0.0
     for i in range(3):
@@ -79,12 +79,15 @@ def add(P, p, T, rot, thermal, phi_e, phi_m):
 
 def rotation_noise(p, rot):
     """The attitude error variance [rad^2] the gyros' scale-factor and misalignment residuals add
-    over a window in which the body turned by ``rot`` (signed, per body axis [rad]): horizontal
-    (``q_h``), down (``q_v``).  The error follows the *net* angle turned -- a turn adds it, the
+    over a window in which the body turned by ``rot`` (signed, per body axis [rad]; [3] the
+    window's span): horizontal (``q_h``), down (``q_v``); the window is taken -- ``rot`` reset to
+    zero.  The error follows the *net* angle turned -- a turn adds it, the
     body's oscillation on its suspension and the engine's vibration, back and forth within the
     window, do not (summing |rate| dt made 13 rad of roll/pitch "turning" of a 30 min drive, a
     0.18 deg yaw sigma from a 0.05 deg misalignment that moves the yaw by ~0.0001 deg)."""
     r0, r1, r2 = abs(rot[0]), abs(rot[1]), abs(rot[2])
+    rot[0] = rot[1] = rot[2] = 0.0
+    rot[3] = 0
     rh = r0 + r1
     return p.sf2 * rh + p.mis2 * (r2 + rh), p.sf2 * r2 + p.mis2 * rh
 
