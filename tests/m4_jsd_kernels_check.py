@@ -1,6 +1,6 @@
-# Runs INSIDE the float32 QEMU board (tests/test_m4_float32.py): the JSD's words-to-units, FIR output
-# and NMEA kernels (scale_thumb, fir_thumb.take_output, nmea_thumb) against the bytecode they replace,
-# on random inputs -- the same bits -- and with the heap locked (they make no object).
+# Runs INSIDE the float32 QEMU board (tests/test_m4_float32.py): the JSD's words-to-units, FIR output,
+# NMEA and lossless-frame kernels (scale_thumb, fir_thumb.take_output, nmea_thumb, twofloat_thumb)
+# against the bytecode they replace, on random inputs -- the same bits -- and with the heap locked (they make no object).
 from array import array
 import micropython
 import random
@@ -11,6 +11,8 @@ from mcu_twin.drivers import nmea_thumb as nk
 from mcu_twin.drivers.ads1282 import LSB_V, V_PER_G, HSCA_T, KELVIN_OFFSET
 from mcu_twin.drivers.dsp3100 import LSB_DPS
 from mcu_twin.dsp import tempcomp
+from mcu_twin import twofloat, twofloat_thumb as tk
+from mcu_twin.compat import byte_view
 
 
 def bits(a):
@@ -18,7 +20,8 @@ def bits(a):
 
 
 random.seed(11)
-same = {"acc3": 0, "scale3": 0, "temperature": 0, "rate": 0, "copy_add": 0, "take_output": 0, "dec": 0, "angle": 0}
+same = {"acc3": 0, "scale3": 0, "reading": 0, "copy_add": 0, "copy_pairs": 0, "f64_bits": 0, "take_output": 0, "dec": 0,
+        "angle": 0}
 N = 200
 coef = array("f", [c for d in tempcomp.THESIS_D for c in d])
 for n in range(N):
@@ -47,27 +50,55 @@ for n in range(N):
     tref = 0.313
     tcount = array("i", [random.randint(100000000, 200000000) for _ in range(3)])
     kt = array("f", [LSB_V, tref, HSCA_T, KELVIN_OFFSET])
-    tt = k.table(tau, tcount, coef, kt, dn, tc)
+    rr = array("f", [random.uniform(-1e-7, 1e-7) for _ in range(3)])
+    base = array("f", [random.uniform(-1e-3, 1e-3) for _ in range(3)])
+    dacc = array("f", [random.uniform(-1e-3, 1e-3) for _ in range(3)])
+    rr2, base2, dacc2 = array("f", rr), array("f", base), array("f", dacc)
+    tt = k.table(tau, tcount, coef, kt, dn, tc, rr, base, dacc)
     i = n % 3
+    flags = n % 4                       # 1: the rate from the base reading, 2: a new base
+    dt = random.randint(1000, 20000)
     micropython.heap_lock()
-    k.temperature(tt, i, 4)
+    k.reading(tt, i, 4 | flags << 8, dt)
     micropython.heap_unlock()
     tau2 = array("f", [tcount[i] * LSB_V])
     d2 = array("f", [tempcomp.delta_a(tempcomp.THESIS_D[i], tau2[0] - tref)])
     c2 = array("f", [tcount[i] * HSCA_T - KELVIN_OFFSET])
-    same["temperature"] += (bits(tau[i:i + 1]) == bits(tau2) and bits(dn[i:i + 1]) == bits(d2)
-                            and bits(tc[i:i + 1]) == bits(c2))
-    base = array("f", [random.uniform(-1e-3, 1e-3) for _ in range(3)])
-    rr = array("f", [0.0] * 3)
-    dt = random.randint(1000, 20000)
-    rt = k.table(rr, dn, base)
+    if flags & 1:
+        rr2[i] = (d2[0] - base2[i]) / dt
+    if flags & 2:
+        base2[i] = d2[0]
+    dacc2[i] = d2[0]
+    same["reading"] += (bits(tau[i:i + 1]) == bits(tau2) and bits(dn[i:i + 1]) == bits(d2)
+                        and bits(tc[i:i + 1]) == bits(c2) and bits(rr) == bits(rr2) and bits(base) == bits(base2)
+                        and bits(dacc) == bits(dacc2))
     micropython.heap_lock()
-    k.rate(rt, i, dt)                   # (its value: checked below)
     k.copy(base, (i + 1) % 3, dn, i)
     k.add(y, 0, dn, i | (((i + 1) % 3) << 8))
     micropython.heap_unlock()
     same["copy_add"] += bits(base[(i + 1) % 3:(i + 1) % 3 + 1]) == bits(dn[i:i + 1]) and \
         bits(y[0:1]) == bits(array("f", [dn[i] + dn[(i + 1) % 3]]))
+    src = array("f", [random.uniform(-100, 100) for _ in range(12)])
+    dst, dst2 = array("f", [0.0] * 10), array("f", [0.0] * 10)
+    pairs = bytes([4] + [random.randint(0, 9) if j % 2 == 0 else random.randint(0, 11) for j in range(8)])
+    micropython.heap_lock()
+    k.copy_pairs(dst, src, pairs)
+    micropython.heap_unlock()
+    for j in range(1, 9, 2):
+        dst2[pairs[j]] = src[pairs[j + 1]]
+    same["copy_pairs"] += bits(dst) == bits(dst2)
+    p2 = array("f", [0.0, 0.0])
+    a = random.uniform(-180, 180) if n % 5 else float(2 ** random.randint(-10, 10))
+    twofloat.set_pair(p2, a, a * random.uniform(-1, 1) * 10 ** -random.randint(6, 9) if n % 7 else 0.0)
+    if n % 31 == 0:
+        p2[0] = 0.0
+    f1, f2 = bytearray(8), bytearray(8)
+    twofloat.pack_f64_bits(f1, 0, byte_view(p2, 0, 8))
+    v2 = byte_view(p2, 0, 8)
+    micropython.heap_lock()
+    tk.f64_bits(f2, v2)
+    micropython.heap_unlock()
+    same["f64_bits"] += f1 == f2
     acc = array("f", [random.uniform(-2, 2) for _ in range(30)])
     a2 = array("f", acc)
     out, o2 = array("f", [0.0] * 6), array("f", [0.0] * 6)
@@ -95,14 +126,4 @@ for n in range(N):
     nk.angle(m, 0, d, sixty)
     micropython.heap_unlock()
     same["angle"] += bits(m) == bits(array("f", [d + m2 / 60.0]))
-# the temperature rate against the bytecode, on its own (above: the kernel ran with the heap locked)
-ok = 0
-for n in range(N):
-    dn = array("f", [random.uniform(-1e-3, 1e-3) for _ in range(3)])
-    base = array("f", [random.uniform(-1e-3, 1e-3) for _ in range(3)])
-    rr = array("f", [0.0] * 3)
-    dt = random.randint(1000, 20000)
-    k.rate(k.table(rr, dn, base), 1, dt)
-    ok += bits(rr[1:2]) == bits(array("f", [(dn[1] - base[1]) / dt]))
-same["rate"] = ok
 print("same", N, " ".join("%s=%d" % (name, same[name]) for name in sorted(same)))

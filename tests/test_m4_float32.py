@@ -62,12 +62,13 @@ def test_an_allocation_in_the_locked_steady_state_is_named(tmp_path, monkeypatch
 
 
 def test_the_jsd_kernels_run_bit_identical_to_the_bytecode_and_make_no_object():
-    """``scale_thumb`` (words to units, the temperature reading, copies), ``fir_thumb.take_output``
-    and ``nmea_thumb`` (a field's number, degrees from minutes) on random inputs on the board: the
+    """``scale_thumb`` (words to units, the temperature reading and the correction's state from it,
+    copies), ``fir_thumb.take_output``, ``nmea_thumb`` (a field's number, degrees from minutes) and
+    ``twofloat_thumb.f64_bits`` (the lossless frames' double) on random inputs on the board: the
     bytecode's bits, with the heap locked."""
     out = qemu.run(open(os.path.join(os.path.dirname(__file__), "m4_jsd_kernels_check.py")).read())
-    assert out == ["same 200 acc3=200 angle=200 copy_add=200 dec=200 rate=200 scale3=200 take_output=200 "
-                   "temperature=200"], out
+    assert out == ["same 200 acc3=200 angle=200 copy_add=200 copy_pairs=200 dec=200 f64_bits=200 reading=200 "
+                   "scale3=200 take_output=200"], out
 
 
 def test_the_nmea_receivers_kernels_take_what_its_bytecode_takes():

@@ -162,6 +162,11 @@ def print_budget(b, stream):
             h["alloc_max_bytes"], h.get("allocating_calls", 0), h.get("collected", 0)))
         st = h.get("steady", {})
         stream.write(" %13d %12.1f %11.1f\n" % (st["calls"], st["mean_kinsn"], st["max_kinsn"]) if locked else "\n")
+    timer = b["handlers"].get("T", {}).get("steady", {}).get("calls", 0)
+    if locked and timer:                # every handler's work per timer period, not only the tick's
+        load = sum(h["steady"]["calls"] * h["steady"]["mean_kinsn"] for h in b["handlers"].values()) / timer
+        stream.write("  load: %.1f k instructions per timer period in the steady state (all handlers' sum / "
+                     "%d timer calls)\n" % (load, timer))
     hp = b["heap"]
     stream.write("  heap: %d B in use after boot, %d after setup, %d at the end, of %d\n" % (
         hp["boot_bytes"], hp["after_setup_bytes"], hp["at_end_bytes"], hp["heap_bytes"]))

@@ -116,7 +116,7 @@ class Ads1282Bank:
     ADC has not answered for ``WATCHDOG_MS``, every ADC and the SPI are
     re-initialised (``reinits``).
     Results: ``acc_count``/``temp_count`` (raw codes), ``acc_new``/``temp_new``
-    bit masks, ``state``, ``failed``.
+    bit masks (and ``on_temperature(i)`` per temperature word, when set), ``state``, ``failed``.
     """
 
     def __init__(self, spi, reset_pin, n=3):
@@ -134,6 +134,7 @@ class Ads1282Bank:
         self.tries = bytearray(n)
         self.acc_new = 0
         self.temp_new = 0
+        self.on_temperature = None        # a hook(i) called with each temperature word (``temp_count``)
         self.failed = 0
         self.verified = 0
         self.state = S_RESET_LOW
@@ -235,10 +236,16 @@ class Ads1282Bank:
             return
         failed = self.failed
         last = self.last_answer_us
-        for i in range(self.n):
-            if not (failed >> i) & 1 and ticks_diff(now_us, last[i]) >= WATCHDOG_US:
+        if failed == 0 and self.n == 3:         # the usual bank, written out (issue 17: ~2 k a tick less)
+            if (ticks_diff(now_us, last[0]) >= WATCHDOG_US or ticks_diff(now_us, last[1]) >= WATCHDOG_US
+                    or ticks_diff(now_us, last[2]) >= WATCHDOG_US):
                 self.reinit()
                 return
+        else:
+            for i in range(self.n):
+                if not (failed >> i) & 1 and ticks_diff(now_us, last[i]) >= WATCHDOG_US:
+                    self.reinit()
+                    return
         ph = self.phase
         self.temp_wait_ms -= 1
         if ph == P_ACC and self.temp_wait_ms <= 0:
@@ -254,22 +261,38 @@ class Ads1282Bank:
             self.phase = P_ACC_SETTLE
         elif ph == P_ACC_SETTLE and ticks_diff(now_us, self.deadline_us) >= 0:
             self.phase = P_ACC
-        if self.phase == P_ACC:
-            self._rdata_all()
+        if self.phase == P_ACC:                 # RDATA to every working ADC (``_rdata_all``, written out)
+            spi, tx, rx = self.spi, self.tx1, self.rx1
+            tx[0] = CMD_RDATA
+            for i in range(self.n):
+                if not (failed >> i) & 1:
+                    spi.transfer(i, tx, rx, 1)
 
     def _mux_all(self, config1):
-        for i in range(self.n):
-            if self._working(i):
-                self._wreg(i, REG_CONFIG0, CONFIG0_RUN, config1)
-        self.deadline_us = ticks_add(self.now_us, SETTLE_WAIT_US)
-        for i in range(self.n):                   # switching is not silence: restart the watchdog
-            self.last_answer_us[i] = self.deadline_us
-
-    def _rdata_all(self):
+        """CONFIG0/CONFIG1 (``_wreg``'s bytes) to every working ADC: the input multiplexer."""
         failed = self.failed
+        spi, tx, rx = self.spi, self.tx4, self.rx4
+        tx[0] = CMD_WREG | REG_CONFIG0
+        tx[1] = 1
+        tx[2] = CONFIG0_RUN
+        tx[3] = config1
         for i in range(self.n):
             if not (failed >> i) & 1:
-                self._cmd(i, CMD_RDATA)
+                spi.transfer(i, tx, rx, 4)
+        dl = ticks_add(self.now_us, SETTLE_WAIT_US)
+        self.deadline_us = dl
+        last = self.last_answer_us
+        for i in range(self.n):                   # switching is not silence: restart the watchdog
+            last[i] = dl
+
+    def _rdata_all(self):
+        """RDATA to every working ADC (the 1 ms tick's transfers: no call per ADC but the port's)."""
+        failed = self.failed
+        spi, tx, rx = self.spi, self.tx1, self.rx1
+        tx[0] = CMD_RDATA
+        for i in range(self.n):
+            if not (failed >> i) & 1:
+                spi.transfer(i, tx, rx, 1)
 
     def on_drdy(self, i):
         """DRDY falling edge of ADC ``i``: clock out its 4-byte word."""
@@ -280,6 +303,8 @@ class Ads1282Bank:
         if self.phase == P_TEMP_READ:
             self.temp_count[i] = v
             self.temp_new |= 1 << i
+            if self.on_temperature is not None:
+                self.on_temperature(i)
         elif self.phase == P_ACC:
             self.acc_count[i] = v
             self.acc_new |= 1 << i

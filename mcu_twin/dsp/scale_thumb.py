@@ -89,14 +89,24 @@ def scale3(r0, r1, r2):
 
 
 @micropython.asm_thumb
-def temperature(r0, r1, r2):
+def reading(r0, r1, r2, r3):
     """One temperature reading of axis i (SPEC 4.1; thesis eq. 15-16 and the re-expanded
-    polynomial of ``tempcomp.delta_a``):
+    polynomial of ``tempcomp.delta_a``) and the accelerometer correction's state from it:
         tau[i] = count[i] * LSB_V                                   [V]
         d_new[i] = Horner: acc = 0; for c in coeffs[i]: acc = (acc + c) * (tau[i] - tau_ref)   [V]
         temp_c[i] = count[i] * HSCA_T - KELVIN_OFFSET               [degC]
-    r0: ``table(tau, count, coeffs, k, d_new, temp_c)`` -- int32 count, float32 coeffs (m per
-    axis, axis after axis), k float32 (LSB_V, tau_ref, HSCA_T, KELVIN_OFFSET); r1: i; r2: m."""
+        if flags & 1: d_rate[i] = (d_new[i] - d_base[i]) / dt_ms     [V/ms]
+        if flags & 2: d_base[i] = d_new[i]
+        d_acc[i] = d_new[i]
+    r0: ``table(tau, count, coeffs, k, d_new, temp_c, d_rate, d_base, d_acc)`` -- int32 count,
+    float32 coeffs (m per axis, axis after axis), k float32 (LSB_V, tau_ref, HSCA_T,
+    KELVIN_OFFSET), the rest float32; r1: i; r2: m | flags << 8; r3: dt_ms (int)."""
+    vmov(s7, r3)
+    vcvt_f32_s32(s7, s7)        # dt_ms
+    lsr(r7, r2, 8)
+    vmov(s8, r7)                # the flags, kept
+    mov(r7, 0xFF)
+    and_(r2, r7)                # m
     lsl(r3, r1, 2)              # i [bytes]
     ldr(r4, [r0, 4])
     add(r4, r4, r3)
@@ -137,26 +147,29 @@ def temperature(r0, r1, r2):
     ldr(r4, [r0, 20])
     add(r4, r4, r3)
     vstr(s5, [r4, 0])           # temp_c[i]
-
-
-@micropython.asm_thumb
-def rate(r0, r1, r2):
-    """d_rate[i] = (d_new[i] - d_base[i]) / dt_ms [V/ms].  r0: ``table(d_rate, d_new, d_base)``
-    (float32), r1: i, r2: dt_ms (int)."""
-    lsl(r1, r1, 2)
-    vmov(s2, r2)
-    vcvt_f32_s32(s2, s2)
-    ldr(r3, [r0, 4])
-    add(r3, r3, r1)
-    vldr(s0, [r3, 0])
-    ldr(r3, [r0, 8])
-    add(r3, r3, r1)
-    vldr(s1, [r3, 0])
-    vsub(s0, s0, s1)
-    vdiv(s0, s0, s2)
-    ldr(r3, [r0, 0])
-    add(r3, r3, r1)
-    vstr(s0, [r3, 0])
+    vmov(r7, s8)                # the flags
+    mov(r6, 1)
+    tst(r7, r6)
+    beq(NO_RATE)
+    ldr(r4, [r0, 28])
+    add(r4, r4, r3)
+    vldr(s1, [r4, 0])           # d_base[i]
+    vsub(s1, s3, s1)
+    vdiv(s1, s1, s7)
+    ldr(r4, [r0, 24])
+    add(r4, r4, r3)
+    vstr(s1, [r4, 0])           # d_rate[i]
+    label(NO_RATE)
+    mov(r6, 2)
+    tst(r7, r6)
+    beq(NO_BASE)
+    ldr(r4, [r0, 28])
+    add(r4, r4, r3)
+    vstr(s3, [r4, 0])           # d_base[i] = d_new[i]
+    label(NO_BASE)
+    ldr(r4, [r0, 32])
+    add(r4, r4, r3)
+    vstr(s3, [r4, 0])           # d_acc[i] = d_new[i]
 
 
 @micropython.asm_thumb
@@ -168,6 +181,30 @@ def copy(r0, r1, r2, r3):
     lsl(r1, r1, 2)
     add(r0, r0, r1)
     str(r3, [r0, 0])
+
+
+@micropython.asm_thumb
+def copy_pairs(r0, r1, r2):
+    """dst[i] = src[j] for each pair (i, j) of ``pairs`` (float32 arrays, no float object): one
+    call for a fix's values, not a call each.  r0: dst, r1: src, r2: pairs (bytes n, i0, j0, i1,
+    j1, ...)."""
+    ldrb(r3, [r2, 0])
+    add(r2, 1)
+    label(PAIR)
+    cmp(r3, 0)
+    beq(DONE)
+    ldrb(r4, [r2, 1])
+    lsl(r4, r4, 2)
+    add(r4, r1, r4)
+    ldr(r5, [r4, 0])
+    ldrb(r4, [r2, 0])
+    lsl(r4, r4, 2)
+    add(r4, r0, r4)
+    str(r5, [r4, 0])
+    add(r2, 2)
+    sub(r3, 1)
+    b(PAIR)
+    label(DONE)
 
 
 @micropython.asm_thumb

@@ -46,9 +46,10 @@ def prepare(params):
     return array("f", [s[0], s[1], s[2], b[0], b[1], b[2], a[0], a[1], a[2]])
 
 
-def apply_prepared(prepared, y, u, o=0):
-    """``apply`` with ``prepare``'s parameters: the FPU kernel on a board, ``apply`` elsewhere."""
-    if _apply9 is None:
+if _apply9 is None:
+    def apply_prepared(prepared, y, u, o):
+        """``apply`` with ``prepare``'s parameters into ``u[o:o+3]``: the FPU kernel itself on a
+        board (no call in between: the 1 ms tick runs it twice), ``apply`` elsewhere."""
         apply(prepared, y, u, o)
-    else:
-        _apply9(prepared, y, u, o * 4)
+else:
+    apply_prepared = _apply9

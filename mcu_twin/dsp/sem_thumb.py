@@ -16,7 +16,8 @@ import micropython  # noqa: E402
 @micropython.asm_thumb
 def apply9(r0, r1, r2, r3):
     """r0: the parameters as float32 [Sx, Sy, Sz, bx, by, bz, a_xy, a_zx, a_zy], r1: ``y``
-    (float32, 3), r2: ``u`` (float32), r3: the byte offset of the output in ``u``."""
+    (float32, 3), r2: ``u`` (float32), r3: the index of the output's first value in ``u``."""
+    lsl(r3, r3, 2)
     add(r2, r2, r3)
     vldr(s0, [r1, 0])           # y_x
     vldr(s1, [r0, 12])          # b_x

@@ -16,10 +16,11 @@ from mcu_twin.compat import byte_view, const, float_array
 from mcu_twin.drivers import nmea
 from mcu_twin.link import can_frames as cf
 
-try:                                    # a Cortex-M4F board: float32 words copied, not read (scale_thumb)
-    from mcu_twin.dsp.scale_thumb import add as _add, copy as _copy
+try:                                    # a Cortex-M4F board: float32 words copied, not read (scale_thumb),
+    from mcu_twin.dsp.scale_thumb import add as _add, copy as _copy, copy_pairs as _copy_pairs
+    from mcu_twin.twofloat_thumb import f64_bits as _f64_bits        # ... the double's bits in registers
 except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
-    _add = _copy = None
+    _add = _copy = _copy_pairs = _f64_bits = None
 
 SLOW_ORDER = (cf.SLOW_TEMP_X, cf.SLOW_TEMP_Y, cf.SLOW_TEMP_Z, cf.SLOW_GPS_TIME,
               cf.SLOW_LAT, cf.SLOW_LON, cf.SLOW_ALT, cf.SLOW_SPEED, cf.SLOW_STATUS, cf.SLOW_COURSE)
@@ -29,6 +30,21 @@ _S_FIX = 0b0001111000          # time, latitude, longitude, altitude
 _S_SPEED = 0b0010000000
 _S_COURSE = 0b1000000000
 RETRY_MS = const(100)
+# a fix's values (``nmea.NmeaParser.v``) into the slow items (time, latitude, longitude) and the
+# lossless frames' pairs: (count, then index in the destination, index in ``v``, ...)
+_FIX_SLOW = bytes((3, 3, nmea.V_UTC, 4, nmea.V_LAT, 5, nmea.V_LON))
+_FIX_POS = bytes((4, 0, nmea.V_LAT, 1, nmea.V_LAT_LO, 2, nmea.V_LON, 3, nmea.V_LON_LO))
+_SPEED = bytes((1, 7, nmea.V_SPEED))
+_SPEED_COURSE = bytes((2, 7, nmea.V_SPEED, 9, nmea.V_COURSE))
+
+
+if _copy_pairs is None:
+    def _copy_values(dst, src, pairs):
+        """dst[i] = src[j] for the pairs of ``pairs`` (``_FIX_SLOW``); a board does it in one call."""
+        for k in range(1, 2 * pairs[0], 2):
+            dst[pairs[k]] = src[pairs[k + 1]]
+else:
+    _copy_values = _copy_pairs
 
 
 class JsdCanTx:
@@ -90,69 +106,59 @@ class JsdCanTx:
             _copy(self.slow_val, k, arr, j)
         self.slow_pending |= 1 << k
 
-    def _set(self, dst, i, src, j):
-        if _copy is None:
-            dst[i] = src[j]
-        else:
-            _copy(dst, i, src, j)
-
     def gps_fix(self, v):
         """A new GPS fix from the receiver's numbers ``v`` (``nmea.NmeaParser.v``): time
         (hhmmss.ss), latitude, longitude [deg] (+ what a float32 board could not hold of them),
         ellipsoidal height [m] (above mean sea level + the geoid's separation)."""
         sv = self.slow_val
-        self._set(sv, 3, v, nmea.V_UTC)
-        self._set(sv, 4, v, nmea.V_LAT)
-        self._set(sv, 5, v, nmea.V_LON)
+        _copy_values(sv, v, _FIX_SLOW)
         if _add is None:
             sv[6] = v[nmea.V_ALT] + v[nmea.V_SEP]
         else:
             _add(sv, 6, v, nmea.V_ALT | (nmea.V_SEP << 8))
-        p = self.pos
-        self._set(p, 0, v, nmea.V_LAT)
-        self._set(p, 1, v, nmea.V_LAT_LO)
-        self._set(p, 2, v, nmea.V_LON)
-        self._set(p, 3, v, nmea.V_LON_LO)
+        _copy_values(self.pos, v, _FIX_POS)
         self.f64_pending = True
         self.slow_pending |= _S_FIX
 
     def gps_speed(self, v, course_ok):
         """A new speed over ground [m/s] from the receiver's numbers ``v`` and, when the receiver
         gave one (``course_ok``), the course [deg]."""
-        self._set(self.slow_val, 7, v, nmea.V_SPEED)
-        self.slow_pending |= _S_SPEED
         if course_ok:
-            self._set(self.slow_val, 9, v, nmea.V_COURSE)
-            self.slow_pending |= _S_COURSE
+            _copy_values(self.slow_val, v, _SPEED_COURSE)
+            self.slow_pending |= _S_SPEED | _S_COURSE
+        else:
+            _copy_values(self.slow_val, v, _SPEED)
+            self.slow_pending |= _S_SPEED
 
     def _pack_pos(self, f, k):
         """Frame 0x152 (k 0) or 0x153 (k 1): ``pos``'s latitude or longitude as a float64."""
         if self.v_pos is None:
             cf.pack_f64(f, self.pos[2 * k], self.pos[2 * k + 1])
+        elif _f64_bits is not None:
+            _f64_bits(f, self.v_pos[k])
         else:
             twofloat.pack_f64_bits(f, 0, self.v_pos[k])
 
-    def _send(self, can_id, data):
-        if not self.ok:
-            return False
-        if self.can.send(can_id, data, 8) and self.ok:
-            self.frames_sent += 1
-            return True
-        return False
-
     def send_cycle(self, run_ms):
         """One cycle: the decimated sample (the ``out`` array), the slow item, the run time
-        ``run_ms`` [ms since power-up], the magnetometer (``mag``), the lossless position."""
+        ``run_ms`` [ms since power-up], the magnetometer (``mag``), the lossless position.  A frame
+        counts as sent when the controller took it and no error came; after an error nothing more
+        is sent (``on_error``).  The sends are written out, not a method each: on a board a call
+        costs ~2 k instructions, a cycle has up to 9 frames (issue 17's 1 ms budget)."""
         self.cycles += 1
         if not self.ok:
             self.cycles_skipped += 1
             return
-        f = self.frame
+        can = self.can
         v = self.v_out
-        if not self._send(cf.ID_ACC_XY, v[0]):
+        if not (can.send(cf.ID_ACC_XY, v[0], 8) and self.ok):
             return
-        self._send(cf.ID_ACC_Z_GYR_X, v[1])
-        self._send(cf.ID_GYR_YZ, v[2])
+        n = 1
+        if can.send(cf.ID_ACC_Z_GYR_X, v[1], 8) and self.ok:
+            n += 1
+        if self.ok and can.send(cf.ID_GYR_YZ, v[2], 8) and self.ok:
+            n += 1
+        f = self.frame
         pend = self.slow_pending
         if self.imu_only:
             pend &= ~_S_GPS
@@ -161,18 +167,25 @@ class JsdCanTx:
             while not (pend >> k) & 1:
                 k += 1
             cf.pack_slow_view(f, SLOW_ORDER[k], self.v_slow[k])
-            if self._send(cf.ID_SLOW, f):
+            if self.ok and can.send(cf.ID_SLOW, f, 8) and self.ok:
+                n += 1
                 self.slow_pending &= ~(1 << k)
         cf.pack_time(f, run_ms)
-        self._send(cf.ID_TIME, f)
+        if self.ok and can.send(cf.ID_TIME, f, 8) and self.ok:
+            n += 1
         if not self.imu_only:
-            self._send(cf.ID_MAG_XY, self.v_mag_xy)
+            if self.ok and can.send(cf.ID_MAG_XY, self.v_mag_xy, 8) and self.ok:
+                n += 1
             f[0:4] = self.v_mag_z
             f[4:8] = self.v_mag_z           # the thesis' layout: z twice
-            self._send(cf.ID_MAG_ZZ, f)
+            if self.ok and can.send(cf.ID_MAG_ZZ, f, 8) and self.ok:
+                n += 1
         if self.f64_pending:
             self._pack_pos(f, 0)
-            self._send(cf.ID_LAT_F64, f)
+            if self.ok and can.send(cf.ID_LAT_F64, f, 8) and self.ok:
+                n += 1
             self._pack_pos(f, 1)
-            if self._send(cf.ID_LON_F64, f):
+            if self.ok and can.send(cf.ID_LON_F64, f, 8) and self.ok:
+                n += 1
                 self.f64_pending = False
+        self.frames_sent += n

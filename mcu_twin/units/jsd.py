@@ -24,6 +24,10 @@ the main loop and does the work.
   a 12 Hz 0.3 m/s^2 line locked to a 1 s schedule put -332 ug into the
   vertical, the realistic world's wandering lines a bias wandering over
   minutes (docs/jsd.md) -- and the temperature moves over minutes.
+* Work that is not every tick's is done where its data completes, not in the tick (issue 17:
+  the 1 ms tick's worst case is then the CAN cycle's): a temperature word in its DRDY callback
+  (``adc.on_temperature``), stamped with the tick that would have taken it, and a GPS fix in the
+  receive callback that parsed it -- the next tick's cycle sends what it sent before.
 * Every 10th tick: the decimated sample goes out as CAN frames 0x14B-0x151
   (SPEC 5.1, ``link.can_tx``), slow data on 0x14E one TYPE per cycle and only when new, and
   our lossless 0x152/0x153 latitude/longitude when a fix is new, our
@@ -55,14 +59,6 @@ except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython wit
     _scale = None
 
 BASE_MS = const(9500)      # [ms] the temperature correction's rate over at least this (the readings: 10 s)
-
-
-def _copy(dst, i, src):
-    """dst[i] = src[i] (float arrays; on a board without making a float object)."""
-    if _scale is None:
-        dst[i] = src[i]
-    else:
-        _scale.copy(dst, i, src, i)
 
 
 class Jsd:
@@ -98,6 +94,7 @@ class Jsd:
         self.g_count = array("i", [0] * 3)    # the gyros' counts [LSB] of this tick
         self.temp_c = array("f", [0.0] * 3)
         self.tx = JsdCanTx(ports.can, self.dec.out, None if self.mag is None else self.mag.mag_mgauss)
+        self.adc.on_temperature = self._temperature_word
         if _scale is not None:
             self.k_acc = array("f", [LSB_V, V_PER_G])
             self.k_gyro = array("f", [dsp3100.LSB_DPS])
@@ -108,11 +105,11 @@ class Jsd:
             self.temp_coeffs = array("f", [c for d in self.temp_d for c in (0.0,) * (m - len(d)) + d])
             self.k_temp = array("f", [ads1282.LSB_V, tau_ref, ads1282.HSCA_T, ads1282.KELVIN_OFFSET])
             self.temp_table = _scale.table(self.tau, self.adc.temp_count, self.temp_coeffs, self.k_temp,
-                                           self.d_new, self.temp_c)
-            self.rate_table = _scale.table(self.d_rate, self.d_new, self.d_base)
+                                           self.d_new, self.temp_c, self.d_rate, self.d_base, self.d_acc)
         self.booted = False
         self.boot_us = -1
         self.synced = False
+        self.gyros_seen = False
         self.tick_pending = 0
         self.ticks = 0
         self.temp_have = 0
@@ -141,7 +138,10 @@ class Jsd:
 
     def _gps_rx(self, buf, n):
         if self.booted:
-            self.gps.on_burst(buf, n)
+            gps = self.gps
+            gps.on_burst(buf, n)
+            if self.synced and gps.nmea.new:    # a fix to the CAN output once its sentences are parsed:
+                self._gps_update()              # the next tick's cycle takes it, as before (issue 17)
 
     def _tick(self, timer):
         self.tick_pending += 1
@@ -151,46 +151,49 @@ class Jsd:
         """One pass of the main loop at tick ``now_us`` [us] (``compat.ticks_us``: it wraps)."""
         self.now_us = now_us
         now_ms = self.up.update(now_us)         # run time since power-up [ms]: the CAN time stamp
-        if not self.booted:
-            if self.boot_us < 0:
-                self.boot_us = now_us
-            if ticks_diff(now_us, self.boot_us) >= self.boot_wait_us:
-                self.booted = True
-            return
-        if self.mag is not None and self.mag.state == hmr2300.ST_CONFIG:
-            self.mag.poll(now_ms)
-        if self.gps is not None and self.gps.state < neo6.G_RUNNING:
-            self.gps.poll(now_ms)
-        if not self.synced and self.adc.state != ads1282.S_RUN:
-            self.adc.poll(now_us)
+        if not self.quiet:                      # (quiet: booted, synced, the drivers running -- states
+            if not self.booted:                 # that only move forward, so these would do nothing)
+                if self.boot_us < 0:
+                    self.boot_us = now_us
+                if ticks_diff(now_us, self.boot_us) >= self.boot_wait_us:
+                    self.booted = True
+                return
+            if self.mag is not None and self.mag.state == hmr2300.ST_CONFIG:
+                self.mag.poll(now_ms)
+            if self.gps is not None and self.gps.state < neo6.G_RUNNING:
+                self.gps.poll(now_ms)
+            if not self.synced and self.adc.state != ads1282.S_RUN:
+                self.adc.poll(now_us)
         while self.tick_pending:
             self.tick_pending -= 1
             self._on_tick(now_us)
-        self.tx.retry(now_ms)
+        tx = self.tx
+        if not tx.ok:
+            tx.retry(now_ms)
         # nothing for the main loop to do until the next tick or a driver/CAN callback: a gyro
         # burst or DRDY edge alone changes no state the main loop serves (hosts may skip that pass)
-        self.quiet = (self.synced and self.tx.ok and (self.mag is None or self.mag.state != hmr2300.ST_CONFIG)
-                      and (self.gps is None or self.gps.state >= neo6.G_RUNNING))
+        if self.quiet:                          # of its conditions only CAN's can change back
+            self.quiet = tx.ok
+        else:
+            self.quiet = (self.synced and tx.ok and (self.mag is None or self.mag.state != hmr2300.ST_CONFIG)
+                          and (self.gps is None or self.gps.state >= neo6.G_RUNNING))
 
     def _on_tick(self, now_us):
         self.ticks += 1
         adc = self.adc
         adc.tick(now_us)
-        if adc.temp_new:
-            for i in range(3):
-                if (adc.temp_new >> i) & 1:
-                    self._temperature(i, adc)
-            self.temp_have |= adc.temp_new
-            adc.temp_new = 0
         if self.ticks % 1000 == 1:              # the status once a second (the temperatures: every 10 s)
             self.tx.slow(K_STATUS, self.status())
-        if self.gps is not None and self.gps.nmea.new:
+        if self.gps is not None and self.gps.nmea.new:      # a fix parsed before the tick started
             self._gps_update()
         working = 0b111 & ~adc.failed
-        g = self.gyro
-        if (adc.state != ads1282.S_RUN or (self.temp_have & working) != working
-                or g[0].good == 0 or g[1].good == 0 or g[2].good == 0):
+        if adc.state != ads1282.S_RUN or (self.temp_have & working) != working:
             return
+        g = self.gyro
+        if not self.gyros_seen:             # each gyro's first good frame (``good`` only counts up)
+            if g[0].good == 0 or g[1].good == 0 or g[2].good == 0:
+                return
+            self.gyros_seen = True
         x = self.x
         y3 = self.y3
         if _scale is None:
@@ -208,7 +211,7 @@ class Jsd:
             for i in range(3):
                 if not (working >> i) & 1:
                     y3[i] = bias[i]          # a failed axis adds nothing to the others through the SEM
-        sem.apply_prepared(self.sem_acc_p, y3, x)
+        sem.apply_prepared(self.sem_acc_p, y3, x, 0)
         if working != 0b111:
             for i in range(3):
                 if not (working >> i) & 1:
@@ -227,33 +230,42 @@ class Jsd:
         if self.dec.push(x):
             self.tx.send_cycle(self.up.ms)
 
-    def _temperature(self, i, adc):
-        """Axis i's temperature reading: tau [V], dA(tau) [V] (SPEC 4.1, ``tempcomp``) and its rate
-        since a reading ~10 s before (the first readings: since the first) -- between readings dA
-        goes on at that rate (the temperature moves over minutes; a 1 s base would make the
-        reading's noise a rate) -- and the temperature [degC] for the CAN slow data."""
-        now_ms = self.ticks
+    def _temperature_word(self, i):
+        """ADC i's temperature word (its DRDY, ``adc.on_temperature``): the reading taken at once,
+        stamped with the tick that would have taken it (the next), so the 1 ms tick carries none
+        of it -- the same numbers as taking it in that tick (issue 17)."""
+        adc = self.adc
+        self._temperature(i, adc, self.ticks + 1)
+        self.tx.slow_from(i, self.temp_c, i)
+        self.temp_have |= 1 << i
+        adc.temp_new &= ~(1 << i)
+
+    def _temperature(self, i, adc, now_ms):
+        """Axis i's temperature reading at tick ``now_ms`` [ms]: tau [V], dA(tau) [V] (SPEC 4.1,
+        ``tempcomp``) and its rate since a reading ~10 s before (the first readings: since the
+        first) -- between readings dA goes on at that rate (the temperature moves over minutes; a
+        1 s base would make the reading's noise a rate) -- and the temperature [degC] (``temp_c``)."""
+        rate = self.temp_have & (1 << i)  # a reading before this one
+        dt_ms = 1
+        base = True
+        if rate:
+            dt_ms = now_ms - self.d_base_at[i]
+            base = dt_ms >= BASE_MS
         if _scale is None:
             self.tau[i] = adc.temp_count[i] * ads1282.LSB_V
             self.d_new[i] = tempcomp.delta_a(self.temp_d[i], self.tau[i] - self.tau_ref)
             self.temp_c[i] = adc.temp_count[i] * ads1282.HSCA_T - ads1282.KELVIN_OFFSET
-        else:                               # the same on the FPU, no float objects
-            _scale.temperature(self.temp_table, i, self.temp_m)
-        if self.temp_have & (1 << i):     # a reading before this one
-            dt_ms = now_ms - self.d_base_at[i]
-            if _scale is None:
+            if rate:
                 self.d_rate[i] = (self.d_new[i] - self.d_base[i]) / dt_ms
-            else:
-                _scale.rate(self.rate_table, i, dt_ms)
-            if dt_ms >= BASE_MS:
-                _copy(self.d_base, i, self.d_new)
-                self.d_base_at[i] = now_ms
-        else:
-            _copy(self.d_base, i, self.d_new)
+            if base:
+                self.d_base[i] = self.d_new[i]
+            self.d_acc[i] = self.d_new[i]
+        else:                               # the same on the FPU in one call, no float objects
+            _scale.reading(self.temp_table, i, self.temp_m | (1 if rate else 0) << 8 | (2 if base else 0) << 8,
+                           dt_ms)
+        if base:
             self.d_base_at[i] = now_ms
-        _copy(self.d_acc, i, self.d_new)
         self.d_at[i] = now_ms
-        self.tx.slow_from(i, self.temp_c, i)
 
     def status(self):
         """Sensor failures as the bit mask of ``can_frames.STATUS_*``."""
