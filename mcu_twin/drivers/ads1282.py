@@ -236,17 +236,12 @@ class Ads1282Bank:
             return
         failed = self.failed
         last = self.last_answer_us
-        if failed == 0 and self.n == 3:         # the usual bank, written out (issue 17: ~2 k a tick less)
-            if (ticks_diff(now_us, last[0]) >= WATCHDOG_US or ticks_diff(now_us, last[1]) >= WATCHDOG_US
-                    or ticks_diff(now_us, last[2]) >= WATCHDOG_US):
+        for i in range(self.n):
+            if not (failed >> i) & 1 and ticks_diff(now_us, last[i]) >= WATCHDOG_US:
                 self.reinit()
                 return
-        else:
-            for i in range(self.n):
-                if not (failed >> i) & 1 and ticks_diff(now_us, last[i]) >= WATCHDOG_US:
-                    self.reinit()
-                    return
         ph = self.phase
+        read = False                            # the temperature word: RDATA once the input settled
         self.temp_wait_ms -= 1
         if ph == P_ACC and self.temp_wait_ms <= 0:
             self.n_temp += 1
@@ -255,13 +250,13 @@ class Ads1282Bank:
             self.phase = P_TEMP_SETTLE
         elif ph == P_TEMP_SETTLE and ticks_diff(now_us, self.deadline_us) >= 0:
             self.phase = P_TEMP_READ
-            self._rdata_all()
+            read = True
         elif ph == P_TEMP_READ:
             self._mux_all(CONFIG1_CH1)
             self.phase = P_ACC_SETTLE
         elif ph == P_ACC_SETTLE and ticks_diff(now_us, self.deadline_us) >= 0:
             self.phase = P_ACC
-        if self.phase == P_ACC:                 # RDATA to every working ADC (``_rdata_all``, written out)
+        if read or self.phase == P_ACC:         # RDATA to every working ADC (no call per ADC but the port's)
             spi, tx, rx = self.spi, self.tx1, self.rx1
             tx[0] = CMD_RDATA
             for i in range(self.n):
@@ -284,15 +279,6 @@ class Ads1282Bank:
         last = self.last_answer_us
         for i in range(self.n):                   # switching is not silence: restart the watchdog
             last[i] = dl
-
-    def _rdata_all(self):
-        """RDATA to every working ADC (the 1 ms tick's transfers: no call per ADC but the port's)."""
-        failed = self.failed
-        spi, tx, rx = self.spi, self.tx1, self.rx1
-        tx[0] = CMD_RDATA
-        for i in range(self.n):
-            if not (failed >> i) & 1:
-                spi.transfer(i, tx, rx, 1)
 
     def on_drdy(self, i):
         """DRDY falling edge of ADC ``i``: clock out its 4-byte word."""
