@@ -36,6 +36,8 @@ def test_the_jsd_runs_on_the_float32_board_without_allocating(tmp_path):
     assert r["budget"]["locked_calls"] == sum(x["steady"]["calls"] for x in h.values())
     assert h["V"]["mean_kinsn"] > 1.0 and h["V"]["max_kinsn"] >= h["V"]["mean_kinsn"]
     assert h["D"]["steady"]["max_kinsn"] < 30                   # no collection, no 1 ms clock glitch
+    # the 1 ms tick's budget (issue 17): an instruction count, the same on every run under -icount
+    assert h["V"]["steady"]["max_kinsn"] <= 100, h["V"]
     hp = r["budget"]["heap"]
     assert 0 < hp["after_setup_bytes"] < hp["heap_bytes"] <= 131_072
 
