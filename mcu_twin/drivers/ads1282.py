@@ -152,13 +152,17 @@ class Ads1282Bank:
         self.tx1[0] = c
         self.spi.transfer(i, self.tx1, self.rx1, 1)
 
-    def _wreg(self, i, addr, a, b):
+    def _wreg_frame(self, addr, a, b):
+        """WREG of the register pair at ``addr`` (values ``a``, ``b``) into ``tx4``; returns it."""
         tx = self.tx4
         tx[0] = CMD_WREG | addr
         tx[1] = 1
         tx[2] = a
         tx[3] = b
-        self.spi.transfer(i, tx, self.rx4, 4)
+        return tx
+
+    def _wreg(self, i, addr, a, b):
+        self.spi.transfer(i, self._wreg_frame(addr, a, b), self.rx4, 4)
 
     def _rreg(self, i, addr, count):
         tx = self.tx
@@ -264,13 +268,10 @@ class Ads1282Bank:
                     spi.transfer(i, tx, rx, 1)
 
     def _mux_all(self, config1):
-        """CONFIG0/CONFIG1 (``_wreg``'s bytes) to every working ADC: the input multiplexer."""
+        """CONFIG0/CONFIG1 to every working ADC (one frame, a transfer each): the input multiplexer."""
         failed = self.failed
-        spi, tx, rx = self.spi, self.tx4, self.rx4
-        tx[0] = CMD_WREG | REG_CONFIG0
-        tx[1] = 1
-        tx[2] = CONFIG0_RUN
-        tx[3] = config1
+        spi, rx = self.spi, self.rx4
+        tx = self._wreg_frame(REG_CONFIG0, CONFIG0_RUN, config1)
         for i in range(self.n):
             if not (failed >> i) & 1:
                 spi.transfer(i, tx, rx, 4)
