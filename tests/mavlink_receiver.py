@@ -1,6 +1,7 @@
 """A ground station in its own process for the MAVLink tests: pymavlink listening on
 udpin:127.0.0.1:PORT, every message to a JSON-lines file with its arrival time; until IDLE_S
-without a packet.  ``--gcs``: on the first heartbeat it also commands the vehicle as a ground
+without a packet once the first has come (up to FIRST_WAIT_S, 180 s, for that first one: a
+sender that boots a unit first may take long on a loaded machine).  ``--gcs``: on the first heartbeat it also commands the vehicle as a ground
 station might (arm, a parameter, a mode, the mission list) and sends fuzzed bytes: a unit that
 obeyed would change its output.
 usage: python tests/mavlink_receiver.py PORT OUT.jsonl IDLE_S [--gcs]"""
@@ -12,6 +13,8 @@ import time
 
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mav
+
+FIRST_WAIT_S = 180.0  # [s] how long the first packet may take
 
 
 def main():
@@ -27,10 +30,11 @@ def main():
         c.port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 23)
     print("READY", flush=True)
     out = open(out_path, "w")
-    last = time.monotonic()
+    start = time.monotonic()
+    last = None
     commanded = False
     n = 0
-    while time.monotonic() - last < idle:
+    while (time.monotonic() - last < idle) if last is not None else (time.monotonic() - start < FIRST_WAIT_S):
         m = c.recv_match(blocking=True, timeout=0.1)
         if m is None:
             continue
