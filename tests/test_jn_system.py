@@ -197,15 +197,18 @@ def test_demo_bad_input(tmp_path, capsys):
     assert len(err) == 2 and all(line.startswith("tgins: error:") for line in err)
 
 
-def test_both_units_in_micropython_on_90_s(tmp_path):
+def test_both_units_in_micropython_on_45_s(tmp_path):
+    """Both units in the WebAssembly MicroPython on 45 s of the ideal drive, the JN aligning for 15 s
+    (the thesis' 60 s is the default's: ``init_s``, as the other runtimes' tests; 90 s of it took
+    2.5 min of CI): the JSD's CAN frames and the JN's 30 s of messages as the CPython run's."""
     sc = scenarios.get("ideal")
-    kw = {"layout": "extended"}
+    kw = {"layout": "extended", "init_s": 15.0}
     rig = SystemRig(sc, 4, jn_kwargs=kw, record_hal=True)
-    rig.run(90.0)
+    rig.run(45.0)
     a = mpy_jsd.replay(rig.jsd, str(tmp_path / "jsd.bin"))
-    assert a["can_frames"] > 50000 and a["max_abs_diff"] <= 1e-6
+    assert a["can_frames"] > 25000 and a["max_abs_diff"] <= 1e-6
     b = mpy_jn.replay_jn(rig, str(tmp_path / "jn.bin"), unit_kwargs=kw)
-    assert b["within_float32"] and b["vcp_bytes"] > 400_000     # 30 s of 143-byte messages after the 60 s init
+    assert b["within_float32"] and b["vcp_bytes"] > 400_000     # 30 s of 143-byte messages after the 15 s init
     assert b["messages"] > 2900 and b["max_rel_diff"] <= 2.0 ** -23       # ~29.5 s of 100 Hz messages
 
 

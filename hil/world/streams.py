@@ -9,10 +9,13 @@ describes every stream (device, baud, bits per character, units).
 """
 import json
 import os
+import struct
 
 import numpy as np
 
 INDEX_DTYPE = np.dtype([("t_ns", "<i8"), ("offset", "<i8"), ("length", "<i4"), ("flags", "<i4")])
+_INDEX = struct.Struct("<qqii")         # one INDEX_DTYPE record (a burst at a time: numpy's array was
+assert _INDEX.size == INDEX_DTYPE.itemsize      # a third of a ``--can-log`` simulation's time)
 
 
 class StreamRecorder:
@@ -24,17 +27,31 @@ class StreamRecorder:
         self._idx = open(os.path.join(directory, name + ".idx"), "wb")
         self.offset = 0
         self.bursts = 0
+        self._pend_bin = bytearray()     # single bursts gathered until the next ``flush`` (the run's
+        self._pend_idx = bytearray()     # chunk) or SPILL_B: an SPI transfer is a few bytes
+
+    SPILL_B = 1 << 16
 
     def write(self, t_ns, data, flags=0):
         """Append one burst; UART streams put the burst's baud rate in ``flags``."""
-        rec = np.array([(t_ns, self.offset, len(data), flags)], dtype=INDEX_DTYPE)
-        self._bin.write(bytes(data))
-        self._idx.write(rec.tobytes())
-        self.offset += len(data)
+        n = len(data)
+        self._pend_bin += data
+        self._pend_idx += _INDEX.pack(t_ns, self.offset, n, flags)
+        self.offset += n
         self.bursts += 1
+        if len(self._pend_idx) > self.SPILL_B:
+            self._spill()
+
+    def _spill(self):
+        if self._pend_idx:
+            self._bin.write(self._pend_bin)
+            self._idx.write(self._pend_idx)
+            self._pend_bin = bytearray()
+            self._pend_idx = bytearray()
 
     def write_many(self, t_ns, blob, lengths, flags=None):
         """Vectorised append: bursts with start times ``t_ns`` and ``lengths`` concatenated in ``blob``."""
+        self._spill()
         n = len(t_ns)
         rec = np.empty(n, dtype=INDEX_DTYPE)
         rec["t_ns"] = t_ns
@@ -48,10 +65,12 @@ class StreamRecorder:
         self.bursts += n
 
     def flush(self):
+        self._spill()
         self._bin.flush()
         self._idx.flush()
 
     def close(self):
+        self._spill()
         self._bin.close()
         self._idx.close()
 
