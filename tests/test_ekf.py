@@ -68,6 +68,30 @@ def test_error_dynamics_match_finite_differences(seed):
     assert np.all(F[IP:IP + 3, IV:IV + 3] == np.eye(3)) and np.allclose(np.diag(F)[IE:IE + 3], -0.01)
 
 
+def test_error_dynamics_write_their_whole_pattern_so_a_reused_matrix_needs_no_clearing():
+    """``error_dynamics`` writes the pattern only (the board's step skips clearing F): on a matrix
+    that held another step's F, scaled as ``propagate`` leaves it, it gives the fresh matrix's F --
+    and its non-zeros lie inside ``transition_pattern``."""
+    from mcu_twin.nav.covariance import transition_pattern
+    rng = np.random.default_rng(4)
+
+    def args():
+        C = Rotation.from_euler("ZYX", rng.uniform(-3, 3, 3)).as_matrix()
+        return (tuple(tuple(r) for r in C), tuple(rng.normal(0, 5, 3)), tuple(rng.normal(0, 1e-4, 3)),
+                tuple(rng.normal(0, 1e-4, 3)), 100.0, 300.0)
+    used = array("f", [0.0] * (N * N))
+    error_dynamics(used, *args())
+    for i in range(N * N):
+        used[i] *= 0.1
+    a = args()
+    error_dynamics(used, *a)
+    fresh = array("f", [0.0] * (N * N))
+    error_dynamics(fresh, *a)
+    assert list(used) == list(fresh)
+    nzr = transition_pattern()
+    assert all(fresh[i * N + j] == 0.0 for i in range(N) for j in range(N) if j not in nzr[i])
+
+
 def _orth(M):
     u, _, vt = np.linalg.svd(M)
     return u @ vt

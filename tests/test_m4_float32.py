@@ -84,6 +84,15 @@ def test_the_nmea_receivers_kernels_take_what_its_bytecode_takes():
     assert good > 100 and malformed > 5 and out[0].endswith("acked 1536"), out     # both paths exercised
 
 
+def test_the_serial_frames_sums_run_on_the_board_as_its_bytecode_sums():
+    """``frames_thumb`` (a data message's CRC-16 and checksum) on random buffers and spans on the
+    board: the bytecode's sums, with the heap locked; CRC-16/CCITT-FALSE's check value 0x29b1."""
+    out = qemu.run(open(os.path.join(os.path.dirname(__file__), "m4_frames_kernels_check.py")).read())
+    assert out == ["thumb True same 300 crc16=300 checksum=300 check 0x29b1"], out
+    from mcu_twin.link import serial_frames
+    assert serial_frames._thumb is None                          # CPython: the bytecode
+
+
 def test_the_jn_runs_on_the_float32_board(tmp_path):
     kw = {"layout": "extended", "init_s": 4.0}
     srig = SystemRig(scenarios.get("drive"), 1, jn_kwargs=kw, record_hal=True)
@@ -93,6 +102,13 @@ def test_the_jn_runs_on_the_float32_board(tmp_path):
     assert r["pos_diff_m"] < 0.2 and r["max_abs_diff"]["YAW[deg]"] < 0.01, r     # cm level (4.3 m before the two-floats)
     h = r["budget"]["handlers"]
     assert {"V", "T", "K"} <= set(h) and h["V"]["max_kinsn"] > h["V"]["mean_kinsn"] > 0
+    import io
+    from tools.simulate import print_budget
+    out = io.StringIO()
+    print_budget(r["budget"], out)
+    load = [ln for ln in out.getvalue().splitlines() if ln.strip().startswith("load:")]
+    want = sum(x["calls"] * x["mean_kinsn"] for x in h.values()) / h["T"]["calls"]
+    assert len(load) == 1 and "over the run" in load[0] and abs(float(load[0].split()[1]) - want) < 0.06, load
 
 
 def test_without_qemu_the_runtime_is_told_in_one_line(tmp_path, capsys, monkeypatch):

@@ -167,6 +167,11 @@ def print_budget(b, stream):
         load = sum(h["steady"]["calls"] * h["steady"]["mean_kinsn"] for h in b["handlers"].values()) / timer
         stream.write("  load: %.1f k instructions per timer period in the steady state (all handlers' sum / "
                      "%d timer calls)\n" % (load, timer))
+    elif b["handlers"].get("T", {}).get("calls"):       # an unlocked run (the JN): over all of it, collections included
+        timer = b["handlers"]["T"]["calls"]
+        load = sum(h["calls"] * h["mean_kinsn"] for h in b["handlers"].values()) / timer
+        stream.write("  load: %.1f k instructions per timer period over the run (all handlers' sum / %d timer "
+                     "calls, the garbage collections included)\n" % (load, timer))
     hp = b["heap"]
     stream.write("  heap: %d B in use after boot, %d after setup, %d at the end, of %d\n" % (
         hp["boot_bytes"], hp["after_setup_bytes"], hp["at_end_bytes"], hp["heap_bytes"]))

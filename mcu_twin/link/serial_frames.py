@@ -18,6 +18,11 @@ from array import array
 from mcu_twin import twofloat
 from mcu_twin.compat import const
 
+try:                                    # a Cortex-M4 board: the sums in its assembler (frames_thumb)
+    from mcu_twin.link import frames_thumb as _thumb
+except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
+    _thumb = None
+
 ID_GET_INFO = const(1)
 ID_INFO = const(2)
 ID_GET_STATUS = const(3)
@@ -91,6 +96,8 @@ CRC_TABLE = _crc_table()
 def crc16(buf, start, end, crc=0xFFFF):
     """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection) of ``buf[start:end]``."""
     t = CRC_TABLE
+    if _thumb is not None and crc == 0xFFFF:
+        return _thumb.crc16(buf, start, end, t)
     for i in range(start, end):
         crc = ((crc << 8) & 0xFF00) ^ t[((crc >> 8) ^ buf[i]) & 0xFF]
     return crc
@@ -98,6 +105,8 @@ def crc16(buf, start, end, crc=0xFFFF):
 
 def checksum(buf, start, end):
     """Sum of ``buf[start:end]`` mod 256."""
+    if _thumb is not None:
+        return _thumb.checksum(buf, start, end)
     s = 0
     for i in range(start, end):
         s += buf[i]

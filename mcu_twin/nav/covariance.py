@@ -45,9 +45,10 @@ def error_dynamics(F, c_nb, f_n, w_in, w_cor, tc_e, tc_m):
     the time constants [s] of the GPS and magnetometer errors (first-order Gauss-Markov).
 
     c_nb: 3x3 (tuple of rows); f_n, w_in = w_ie + w_en, w_cor = 2 w_ie + w_en: NED 3-vectors.
+    Every entry of the model's pattern is written each call and no other: F's others must be
+    zero, as allocated -- ``propagate`` only scales F, so they stay so (clearing the 625 took
+    ~0.3 M instructions of a board's covariance step, issue 17).
     """
-    for i in range(N * N):
-        F[i] = 0.0
     for i in range(3):
         F[(IP + i) * N + IV + i] = 1.0
         F[(IE + i) * N + IE + i] = -1.0 / tc_e

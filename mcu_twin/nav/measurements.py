@@ -6,7 +6,7 @@ the sparse row of H (indices into the error state of ``nav.covariance``, values)
 """
 import math
 
-from mcu_twin.nav.attitude import heading_of, quat_to_dcm
+from mcu_twin.nav.attitude import quat_to_dcm
 from mcu_twin.nav.covariance import IBM
 from mcu_twin.nav.mechanisation import IA, IV
 
@@ -20,27 +20,39 @@ def mag_heading(nav, m_b, declination):
     the field in NED taken from the measurement (m_n = C m_b) and m_b(phi) = C^T (I - [phi x]) m_n."""
     c = quat_to_dcm(nav.q)
     r, p_, y = nav.euler()
-    mn = [c[i][0] * m_b[0] + c[i][1] * m_b[1] + c[i][2] * m_b[2] for i in range(3)]
-    z0 = heading_of(m_b, r, p_) + declination - y
+    sr, cr, sp, cp = math.sin(r), math.cos(r), math.sin(p_), math.cos(p_)     # ``heading_of``'s, once
+    m0, m1, m2 = (c[0][0] * m_b[0] + c[0][1] * m_b[1] + c[0][2] * m_b[2],
+                  c[1][0] * m_b[0] + c[1][1] * m_b[1] + c[1][2] * m_b[2],
+                  c[2][0] * m_b[0] + c[2][1] * m_b[1] + c[2][2] * m_b[2])
+    psi0 = _heading(m_b[0], m_b[1], m_b[2], sr, cr, sp, cp)
+    z0 = psi0 + declination - y
     z0 = math.atan2(math.sin(z0), math.cos(z0))
-    h = [0.0, 0.0, 0.0]
     eps = 1e-5
-    psi0 = heading_of(m_b, r, p_)
+    h = [0.0, 0.0, 0.0]
     for k in range(3):
-        zz = []
-        for sgn in (1.0, -1.0):
-            ph = [0.0, 0.0, 0.0]
-            ph[k] = sgn * eps
-            # (I - [phi x]) m_n, then back into the body with the estimated attitude
-            v = (mn[0] - (ph[1] * mn[2] - ph[2] * mn[1]),
-                 mn[1] - (ph[2] * mn[0] - ph[0] * mn[2]),
-                 mn[2] - (ph[0] * mn[1] - ph[1] * mn[0]))
-            mb = [c[0][i] * v[0] + c[1][i] * v[1] + c[2][i] * v[2] for i in range(3)]
-            d = heading_of(mb, r, p_) - psi0
-            zz.append(math.atan2(math.sin(d), math.cos(d)))
-        # z(phi) = psi_m(m_b(phi)) + D - psi(C): only the data move with the true attitude
-        h[k] = (zz[0] - zz[1]) / (2 * eps)
+        zp = 0.0
+        for e in (eps, -eps):
+            # (I - [phi x]) m_n, phi = e along axis k, then back into the body with the estimated attitude
+            if k == 0:
+                v0, v1, v2 = m0, m1 + e * m2, m2 - e * m1
+            elif k == 1:
+                v0, v1, v2 = m0 - e * m2, m1, m2 + e * m0
+            else:
+                v0, v1, v2 = m0 + e * m1, m1 - e * m0, m2
+            d = _heading(c[0][0] * v0 + c[1][0] * v1 + c[2][0] * v2, c[0][1] * v0 + c[1][1] * v1 + c[2][1] * v2,
+                         c[0][2] * v0 + c[1][2] * v1 + c[2][2] * v2, sr, cr, sp, cp) - psi0
+            d = math.atan2(math.sin(d), math.cos(d))
+            if e > 0.0:
+                zp = d
+            else:       # z(phi) = psi_m(m_b(phi)) + D - psi(C): only the data move with the true attitude
+                h[k] = (zp - d) / (2 * eps)
     return z0, h
+
+
+def _heading(x, y, z, sr, cr, sp, cp):
+    """``attitude.heading_of`` of the body vector (x, y, z) from its roll's and pitch's sines and
+    cosines: the same operations in the same order."""
+    return math.atan2(-(y * cr - z * sr), x * cp + (y * sr + z * cr) * sp)
 
 
 def lever_velocity(c, l, w_b):

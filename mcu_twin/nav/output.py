@@ -11,10 +11,12 @@ heading [deg] (``serial_frames.layout_fields``).
 import math
 
 from mcu_twin.link.jsd_data import IMU_DELAY_S, TIME_FRAME_DELAY_S
+from mcu_twin.nav.covariance import N
 from mcu_twin.nav.mechanisation import IA, IP, IV
 from mcu_twin.twofloat import FLOAT32
 
 DEG = math.pi / 180.0
+N1 = N + 1                      # the covariance's diagonal stride
 
 
 class NavOutput:
@@ -55,11 +57,13 @@ class NavOutput:
         v[17] = p_ / DEG
         v[18] = y / DEG % 360.0
         k = 19
-        if self.sigmas:
+        if self.sigmas:                 # the filter's ``sigma(i)`` without a call each (~2 k on a board)
+            P = filt.covariance()
+            sqrt = math.sqrt
             for i in range(3):
-                v[19 + i] = filt.sigma(IP + i)
-                v[22 + i] = filt.sigma(IV + i)
-                v[25 + i] = filt.sigma(IA + i) / DEG
+                v[19 + i] = sqrt(max(0.0, P[(IP + i) * N1]))
+                v[22 + i] = sqrt(max(0.0, P[(IV + i) * N1]))
+                v[25 + i] = sqrt(max(0.0, P[(IA + i) * N1])) / DEG
             k = 28
         v[k] = d.gps_course
         v[k + 1] = mag_heading_deg
