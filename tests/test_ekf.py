@@ -167,6 +167,30 @@ def test_magnetometer_jacobian_includes_the_tilt_coupling():
     assert heading_of(m_b, 0.0, 0.0) == 0.0
 
 
+def test_magnetometer_jacobian_is_the_derivative_of_the_heading_it_predicts():
+    """H (analytic: ``measurements.mag_heading``) against central differences of the model itself
+    -- the heading through the estimated tilt of the field a true attitude (I + [phi x]) C would
+    have made, m_b(phi) = C^T (I - [phi x]) C m_b -- on random attitudes and fields."""
+    from mcu_twin.nav.attitude import quat_from_euler, quat_to_dcm
+    from mcu_twin.nav.measurements import mag_heading
+    from mcu_twin.nav.mechanisation import Mechanisation
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        nav = Mechanisation()
+        r, p, y = rng.uniform(-0.4, 0.4), rng.uniform(-0.4, 0.4), rng.uniform(-3.1, 3.1)
+        nav.q = quat_from_euler(r, p, y)
+        m_b = rng.normal(0, 300, 3)
+        z0, h = mag_heading(nav, m_b, 0.0)
+        C = np.array(quat_to_dcm(nav.q))
+        m_n = C @ m_b
+        for k in range(3):
+            d = np.zeros(3)
+            d[k] = 1e-6
+            zz = [heading_of(C.T @ (m_n - np.cross(s * d, m_n)), r, p) for s in (1.0, -1.0)]
+            num = math.remainder(zz[0] - zz[1], 2 * math.pi) / 2e-6
+            assert h[k] == pytest.approx(num, rel=1e-5, abs=1e-6), (k, h, num)
+
+
 def _yaw_after_ramp(rate_of_t):
     """Yaw [rad] after 1 s of 100 Hz point samples of a body z rate (level, at rest, 50 deg N)."""
     e = Ekf(EkfParams(UnitConfig()))

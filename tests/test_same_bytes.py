@@ -42,17 +42,21 @@ walk follows the gyros' net rotation over 2 s instead of |rate| dt summed, and t
 count as correlated over 1 s (config/unit.json ``filter.zupt_corr_s``) -- the JN's output changed, the
 JSD's CAN output did not (the ideal world's CAN log below did not move): this 100 s run (10 s scored)
 horizontal 1.0517 -> 1.0133 m, yaw 0.196 -> 0.232 deg; on the whole drive, seeds 1-10, NEES in band
->= 0.9 on 9 units (5 before)."""
+>= 0.9 on 9 units (5 before).
+Then (issue 17, the JN's cycle on the board): the magnetometer heading's H analytic instead of by
+central differences (1e-7 relative apart): the VCP capture's float bits moved, the UART capture and
+every count did not; this run's horizontal RMSE 1.01328181747 -> 1.01328181748 m, the rest of the
+report to its last digit as it was; the whole drive on seed 1 NEES 0.6596 and seed 2 0.9183 as before."""
 import hashlib
 import json
 
 from tools import cli
 
 # tgins demo --duration 100 --no-plots (seed 1, two processes)
-DEMO_CAPTURE = "040aeb8398eca926fc7b54ff257b9c1f8d9cd4bfac6b90bbc32923cc05adfb9f"
+DEMO_CAPTURE = "ce94511c3fca9d07d562acc71a83b91c723e4f8989c36a79873cf6a2310c6f4b"
 DEMO_UART = "a3467b83c2ddaf46e764daf8e7b4651467f8664c5568d60072ed9e1f923389d1"
 DEMO_REPORT = {
-    "pos_h_rmse_m": 1.0132818174743616, "pos_v_rmse_m": 1.4883699393668088, "vel_rmse_mps": 0.05363876593047557,
+    "pos_h_rmse_m": 1.0132818174803369, "pos_v_rmse_m": 1.4883699393668088, "vel_rmse_mps": 0.05363876593047557,
     "roll_rmse_deg": 0.05389593877674276, "pitch_rmse_deg": 0.02441049744135762,
     "yaw_rmse_deg": 0.23235799825939385, "pos_h_max_m": 1.1832973458553453, "nees_in_bounds_frac": 1.0,
     "data_messages": 3946, "gps_updates": 197, "heading_updates": 394, "speed_updates": 187, "zupt_updates": 0,

@@ -16,43 +16,30 @@ def mag_heading(nav, m_b, declination):
     [rad], less the estimated yaw: (z, H on the three attitude errors).
 
     z = psi_m(m_b, C) - psi(C).  Tilt errors reach psi_m amplified by ~tan(inclination), so H is
-    the derivative of z with respect to all three attitude errors, by central differences with
-    the field in NED taken from the measurement (m_n = C m_b) and m_b(phi) = C^T (I - [phi x]) m_n."""
+    the derivative of z with respect to all three attitude errors -- analytic (docs/ekf.md): with
+    the field in NED taken from the measurement (m_n = C m_b), the body field the true attitude
+    implies is m_b(phi) = C^T (I - [phi x]) m_n = m_b + C^T [m_n x] phi, so with g = d psi_m / d m_b
+    (the levelled field's heading, ``_heading``) H = g C^T [m_n x] = (C g) x m_n.  (Until issue 17
+    central differences over six headings: 5.8 KB of float objects and ~155 k instructions on the
+    float32 board, whose 1e-5 rad steps its float32 headings resolved to ~0.3 %.)"""
     c = quat_to_dcm(nav.q)
     r, p_, y = nav.euler()
-    sr, cr, sp, cp = math.sin(r), math.cos(r), math.sin(p_), math.cos(p_)     # ``heading_of``'s, once
-    m0, m1, m2 = (c[0][0] * m_b[0] + c[0][1] * m_b[1] + c[0][2] * m_b[2],
-                  c[1][0] * m_b[0] + c[1][1] * m_b[1] + c[1][2] * m_b[2],
-                  c[2][0] * m_b[0] + c[2][1] * m_b[1] + c[2][2] * m_b[2])
-    psi0 = _heading(m_b[0], m_b[1], m_b[2], sr, cr, sp, cp)
-    z0 = psi0 + declination - y
+    sr, cr, sp, cp = math.sin(r), math.cos(r), math.sin(p_), math.cos(p_)
+    x0, x1, x2 = m_b[0], m_b[1], m_b[2]
+    n = x0 * cp + (x1 * sr + x2 * cr) * sp      # the levelled field: forward, right (``attitude.level``)
+    e = x1 * cr - x2 * sr
+    z0 = math.atan2(-e, n) + declination - y
     z0 = math.atan2(math.sin(z0), math.cos(z0))
-    eps = 1e-5
-    h = [0.0, 0.0, 0.0]
-    for k in range(3):
-        zp = 0.0
-        for e in (eps, -eps):
-            # (I - [phi x]) m_n, phi = e along axis k, then back into the body with the estimated attitude
-            if k == 0:
-                v0, v1, v2 = m0, m1 + e * m2, m2 - e * m1
-            elif k == 1:
-                v0, v1, v2 = m0 - e * m2, m1, m2 + e * m0
-            else:
-                v0, v1, v2 = m0 + e * m1, m1 - e * m0, m2
-            d = _heading(c[0][0] * v0 + c[1][0] * v1 + c[2][0] * v2, c[0][1] * v0 + c[1][1] * v1 + c[2][1] * v2,
-                         c[0][2] * v0 + c[1][2] * v1 + c[2][2] * v2, sr, cr, sp, cp) - psi0
-            d = math.atan2(math.sin(d), math.cos(d))
-            if e > 0.0:
-                zp = d
-            else:       # z(phi) = psi_m(m_b(phi)) + D - psi(C): only the data move with the true attitude
-                h[k] = (zp - d) / (2 * eps)
-    return z0, h
-
-
-def _heading(x, y, z, sr, cr, sp, cp):
-    """``attitude.heading_of`` of the body vector (x, y, z) from its roll's and pitch's sines and
-    cosines: the same operations in the same order."""
-    return math.atan2(-(y * cr - z * sr), x * cp + (y * sr + z * cr) * sp)
+    # g = d atan2(-e, n) / d m_b = (e dn - n de) / (n^2 + e^2); dn = (cp, sr sp, cr sp), de = (0, cr, -sr)
+    k = 1.0 / (n * n + e * e)
+    g0, g1, g2 = e * cp * k, (e * sr * sp - n * cr) * k, (e * cr * sp + n * sr) * k
+    u0 = c[0][0] * g0 + c[0][1] * g1 + c[0][2] * g2         # C g
+    u1 = c[1][0] * g0 + c[1][1] * g1 + c[1][2] * g2
+    u2 = c[2][0] * g0 + c[2][1] * g1 + c[2][2] * g2
+    m0 = c[0][0] * x0 + c[0][1] * x1 + c[0][2] * x2         # m_n = C m_b
+    m1 = c[1][0] * x0 + c[1][1] * x1 + c[1][2] * x2
+    m2 = c[2][0] * x0 + c[2][1] * x1 + c[2][2] * x2
+    return z0, [u1 * m2 - u2 * m1, u2 * m0 - u0 * m2, u0 * m1 - u1 * m0]
 
 
 def lever_velocity(c, l, w_b):
