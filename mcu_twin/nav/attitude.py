@@ -49,7 +49,12 @@ def euler_from_dcm(c):
 
 
 def euler_from_quat(q):
-    return euler_from_dcm(quat_to_dcm(q))
+    """``euler_from_dcm(quat_to_dcm(q))`` from the five DCM entries it reads (the same expressions,
+    so the same floats; the other four cost a board ~25 k instructions and ~400 B of float objects)."""
+    w, x, y, z = q
+    c20 = 2 * (x * z - w * y)
+    return (math.atan2(2 * (y * z + w * x), 1 - 2 * (x * x + y * y)), -math.asin(max(-1.0, min(1.0, c20))),
+            math.atan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z)))
 
 
 def level(v, sr, cr, sp, cp):

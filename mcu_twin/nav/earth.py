@@ -31,6 +31,23 @@ def gravity(lat, h):
     return g * (1.0 - 2.0 / A * (1.0 + F + M_RATIO - 2.0 * F * s2) * h + 3.0 * h * h / (A * A))
 
 
+def step_terms(lat, h, vn, ve):
+    """What a strapdown step needs of the Earth at (``lat``, ``h``) moving at (``vn``, ``ve``) [m/s]:
+    (R_M, R_N, cos(lat), w_ie, w_en, g) -- ``radii``, ``earth_rate_n``, ``transport_rate_n`` and
+    ``gravity`` by their own expressions, so the same floats, with each sine, cosine and radius
+    once (they were taken five, three and two times a step: on a board ~1 k instructions a call)."""
+    s = math.sin(lat)
+    c = math.cos(lat)
+    w = 1.0 - E2 * s * s
+    rn = A / math.sqrt(w)
+    rm = rn * (1.0 - E2) / w
+    s2 = s ** 2
+    g = GAMMA_E * (1.0 + K_SOMIGLIANA * s2) / math.sqrt(1.0 - E2 * s2)
+    g = g * (1.0 - 2.0 / A * (1.0 + F + M_RATIO - 2.0 * F * s2) * h + 3.0 * h * h / (A * A))
+    return (rm, rn, c, (OMEGA_E * c, 0.0, -OMEGA_E * s),
+            (ve / (rn + h), -vn / (rm + h), -ve * s / c / (rn + h)), g)
+
+
 def earth_rate_n(lat, omega=OMEGA_E):
     """Earth rate resolved in NED [rad/s] (``omega``: the rate in another unit, e.g. [deg/s])."""
     return (omega * math.cos(lat), 0.0, -omega * math.sin(lat))

@@ -19,7 +19,7 @@ from array import array
 from mcu_twin import twofloat
 from mcu_twin.compat import const
 from mcu_twin.nav import earth
-from mcu_twin.nav.attitude import euler_from_dcm, euler_from_quat, qmul, qnormalize, qrot, quat_from_euler, quat_to_dcm
+from mcu_twin.nav.attitude import euler_from_quat, qmul, qnormalize, qrot, quat_from_euler, quat_to_dcm
 
 HIST = const(128)          # nominal-state history: 1.28 s at 100 Hz
 DEG = math.pi / 180.0
@@ -96,10 +96,7 @@ class Mechanisation:
                 return 0.0
         self.t = t
         lat, h, v = self.lat, self.h, self.v
-        rm, rn = earth.radii(lat)
-        sl, cl = math.sin(lat), math.cos(lat)
-        wie = earth.earth_rate_n(lat)
-        wen = earth.transport_rate_n(lat, h, v[0], v[1])
+        rm, rn, cl, wie, wen, g = earth.step_terms(lat, h, v[0], v[1])
         # the samples are point values at their times (FIR-smoothed): over [t_prev, t] the mean is
         # the trapezoid of the two (a rectangle with the newer one would lead by dt/2 -- 5 ms of yaw in a turn)
         wp, fp = self.w_prev, self.f_prev
@@ -118,7 +115,6 @@ class Mechanisation:
               c[1][0] * fx + c[1][1] * fy + c[1][2] * fz,
               c[2][0] * fx + c[2][1] * fy + c[2][2] * fz)
         self.c, self.fn = c, fn
-        g = earth.gravity(lat, h)
         cx = 2 * wie[0] + wen[0]
         cy = 2 * wie[1] + wen[1]
         cz = 2 * wie[2] + wen[2]
@@ -253,5 +249,5 @@ class Mechanisation:
         twofloat.add(lon, self.v[1] * dt / ((rn + self.h) * math.cos(self.lat)) * R2D)
         bg = self.bg
         q = qmul(self.q, qrot((w_b[0] - bg[0]) * dt, (w_b[1] - bg[1]) * dt, (w_b[2] - bg[2]) * dt))
-        r, p, y = euler_from_dcm(quat_to_dcm(q))
+        r, p, y = euler_from_quat(q)
         return lat, lon, self.h - self.v[2] * dt, r, p, y
