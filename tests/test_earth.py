@@ -28,3 +28,18 @@ def test_gravity_and_radii():
                        [earth.gravity(0.2, 10.0), earth.gravity(0.87, 500.0)], rtol=0, atol=1e-12)
     rm, rn = trajectory.radii_np(lat)
     assert np.allclose(rm, [earth.radii(x)[0] for x in lat]) and np.allclose(rn, [earth.radii(x)[1] for x in lat])
+
+
+def test_a_steps_earth_terms_are_the_separate_functions_values_bit_for_bit():
+    """``step_terms`` (the strapdown's one call) gives exactly ``radii``, ``cos``, ``earth_rate_n``,
+    ``transport_rate_n`` and ``gravity``; ``attitude.euler_from_quat`` exactly the DCM's angles --
+    the firmware's output bytes rest on it (tests/test_same_bytes.py)."""
+    from mcu_twin.nav import attitude
+    rng = np.random.default_rng(5)
+    for _ in range(2000):
+        lat, h = float(rng.uniform(-1.5, 1.5)), float(rng.uniform(-400, 9000))
+        vn, ve = (float(x) for x in rng.normal(0, 30, 2))
+        assert earth.step_terms(lat, h, vn, ve) == (*earth.radii(lat), math.cos(lat), earth.earth_rate_n(lat),
+                                                    earth.transport_rate_n(lat, h, vn, ve), earth.gravity(lat, h))
+        q = attitude.qnormalize([float(x) for x in rng.normal(0, 1, 4)])
+        assert attitude.euler_from_quat(q) == attitude.euler_from_dcm(attitude.quat_to_dcm(q))

@@ -18,7 +18,10 @@ M_RATIO = OMEGA_E * OMEGA_E * A * A * B / GM
 
 def radii(lat):
     """(R_M meridian, R_N prime vertical) radii of curvature [m] at ``lat``."""
-    s = math.sin(lat)
+    return _radii_of_sin(math.sin(lat))
+
+
+def _radii_of_sin(s):
     w = 1.0 - E2 * s * s
     rn = A / math.sqrt(w)
     return rn * (1.0 - E2) / w, rn
@@ -26,26 +29,12 @@ def radii(lat):
 
 def gravity(lat, h):
     """WGS-84 normal gravity magnitude [m/s^2] (Somigliana + height terms); points down."""
-    s2 = math.sin(lat) ** 2
+    return _gravity_of_sin2(math.sin(lat) ** 2, h)
+
+
+def _gravity_of_sin2(s2, h):
     g = GAMMA_E * (1.0 + K_SOMIGLIANA * s2) / math.sqrt(1.0 - E2 * s2)
     return g * (1.0 - 2.0 / A * (1.0 + F + M_RATIO - 2.0 * F * s2) * h + 3.0 * h * h / (A * A))
-
-
-def step_terms(lat, h, vn, ve):
-    """What a strapdown step needs of the Earth at (``lat``, ``h``) moving at (``vn``, ``ve``) [m/s]:
-    (R_M, R_N, cos(lat), w_ie, w_en, g) -- ``radii``, ``earth_rate_n``, ``transport_rate_n`` and
-    ``gravity`` by their own expressions, so the same floats, with each sine, cosine and radius
-    once (they were taken five, three and two times a step: on a board ~1 k instructions a call)."""
-    s = math.sin(lat)
-    c = math.cos(lat)
-    w = 1.0 - E2 * s * s
-    rn = A / math.sqrt(w)
-    rm = rn * (1.0 - E2) / w
-    s2 = s ** 2
-    g = GAMMA_E * (1.0 + K_SOMIGLIANA * s2) / math.sqrt(1.0 - E2 * s2)
-    g = g * (1.0 - 2.0 / A * (1.0 + F + M_RATIO - 2.0 * F * s2) * h + 3.0 * h * h / (A * A))
-    return (rm, rn, c, (OMEGA_E * c, 0.0, -OMEGA_E * s),
-            (ve / (rn + h), -vn / (rm + h), -ve * s / c / (rn + h)), g)
 
 
 def earth_rate_n(lat, omega=OMEGA_E):
@@ -56,7 +45,23 @@ def earth_rate_n(lat, omega=OMEGA_E):
 def transport_rate_n(lat, h, vn, ve):
     """Rate of the NED frame relative to the Earth, resolved in NED [rad/s]."""
     rm, rn = radii(lat)
-    return (ve / (rn + h), -vn / (rm + h), -ve * math.sin(lat) / math.cos(lat) / (rn + h))
+    return _transport(math.sin(lat), math.cos(lat), rm, rn, h, vn, ve)
+
+
+def _transport(s, c, rm, rn, h, vn, ve):
+    return (ve / (rn + h), -vn / (rm + h), -ve * s / c / (rn + h))
+
+
+def step_terms(lat, h, vn, ve):
+    """What a strapdown step needs of the Earth at (``lat``, ``h``) moving at (``vn``, ``ve``) [m/s]:
+    (R_M, R_N, cos(lat), w_ie, w_en, g) -- the values of ``radii``, ``earth_rate_n``,
+    ``transport_rate_n`` and ``gravity`` (their own expressions), with each sine, cosine and
+    radius once (they were taken five, three and two times a step)."""
+    s = math.sin(lat)
+    c = math.cos(lat)
+    rm, rn = _radii_of_sin(s)
+    return (rm, rn, c, (OMEGA_E * c, 0.0, -OMEGA_E * s), _transport(s, c, rm, rn, h, vn, ve),
+            _gravity_of_sin2(s ** 2, h))
 
 
 def lla_to_ecef(lat, lon, h):
