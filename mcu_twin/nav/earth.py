@@ -39,7 +39,11 @@ def _gravity_of_sin2(s2, h):
 
 def earth_rate_n(lat, omega=OMEGA_E):
     """Earth rate resolved in NED [rad/s] (``omega``: the rate in another unit, e.g. [deg/s])."""
-    return (omega * math.cos(lat), 0.0, -omega * math.sin(lat))
+    return _earth_rate(math.sin(lat), math.cos(lat), omega)
+
+
+def _earth_rate(s, c, omega):
+    return (omega * c, 0.0, -omega * s)
 
 
 def transport_rate_n(lat, h, vn, ve):
@@ -60,7 +64,7 @@ def step_terms(lat, h, vn, ve):
     s = math.sin(lat)
     c = math.cos(lat)
     rm, rn = _radii_of_sin(s)
-    return (rm, rn, c, (OMEGA_E * c, 0.0, -OMEGA_E * s), _transport(s, c, rm, rn, h, vn, ve),
+    return (rm, rn, c, _earth_rate(s, c, OMEGA_E), _transport(s, c, rm, rn, h, vn, ve),
             _gravity_of_sin2(s ** 2, h))
 
 

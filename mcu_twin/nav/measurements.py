@@ -6,7 +6,7 @@ the sparse row of H (indices into the error state of ``nav.covariance``, values)
 """
 import math
 
-from mcu_twin.nav.attitude import quat_to_dcm
+from mcu_twin.nav.attitude import level, quat_to_dcm
 from mcu_twin.nav.covariance import IBM
 from mcu_twin.nav.mechanisation import IA, IV
 
@@ -19,15 +19,14 @@ def mag_heading(nav, m_b, declination):
     the derivative of z with respect to all three attitude errors -- analytic (docs/ekf.md): with
     the field in NED taken from the measurement (m_n = C m_b), the body field the true attitude
     implies is m_b(phi) = C^T (I - [phi x]) m_n = m_b + C^T [m_n x] phi, so with g = d psi_m / d m_b
-    (the levelled field's heading, ``_heading``) H = g C^T [m_n x] = (C g) x m_n.  (Until issue 17
+    (the heading of the levelled field, ``attitude.level``) H = g C^T [m_n x] = (C g) x m_n.  (Until issue 17
     central differences over six headings: 5.8 KB of float objects and ~155 k instructions on the
     float32 board, whose 1e-5 rad steps its float32 headings resolved to ~0.3 %.)"""
     c = quat_to_dcm(nav.q)
     r, p_, y = nav.euler()
     sr, cr, sp, cp = math.sin(r), math.cos(r), math.sin(p_), math.cos(p_)
     x0, x1, x2 = m_b[0], m_b[1], m_b[2]
-    n = x0 * cp + (x1 * sr + x2 * cr) * sp      # the levelled field: forward, right (``attitude.level``)
-    e = x1 * cr - x2 * sr
+    n, e = level(m_b, sr, cr, sp, cp)           # the levelled field: forward, right
     z0 = math.atan2(-e, n) + declination - y
     z0 = math.atan2(math.sin(z0), math.cos(z0))
     # g = d atan2(-e, n) / d m_b = (e dn - n de) / (n^2 + e^2); dn = (cp, sr sp, cr sp), de = (0, cr, -sr)
