@@ -178,7 +178,7 @@ def test_magnetometer_jacobian_is_the_derivative_of_the_heading_it_predicts():
     for _ in range(200):
         nav = Mechanisation()
         r, p, y = rng.uniform(-0.4, 0.4), rng.uniform(-0.4, 0.4), rng.uniform(-3.1, 3.1)
-        nav.q = quat_from_euler(r, p, y)
+        nav.set_q(quat_from_euler(r, p, y))
         m_b = rng.normal(0, 300, 3)
         z0, h = mag_heading(nav, m_b, 0.0)
         C = np.array(quat_to_dcm(nav.q))
@@ -220,8 +220,8 @@ def test_car_constraint_jacobian_matches_finite_differences():
     rng = np.random.default_rng(5)
     for _ in range(5):
         nav = Mechanisation()
-        nav.q = quat_from_euler(*rng.uniform([-0.1, -0.1, -3], [0.1, 0.1, 3]))
-        nav.v = list(rng.normal(0, 8, 3))
+        nav.set_q(quat_from_euler(*rng.uniform([-0.1, -0.1, -3], [0.1, 0.1, 3])))
+        nav.v[0], nav.v[1], nav.v[2] = rng.normal(0, 8, 3)
         mount = list(rng.normal(0, 0.01, 2))
 
         def v_vehicle(C, v, mu):

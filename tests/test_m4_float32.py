@@ -93,6 +93,21 @@ def test_the_serial_frames_sums_run_on_the_board_as_its_bytecode_sums():
     assert serial_frames._thumb is None                          # CPython: the bytecode
 
 
+def test_the_strapdown_kernel_runs_on_the_board_as_its_bytecode():
+    """``mechanisation_thumb.step`` against ``Mechanisation.advance`` on the board: 600 random steps
+    of a turning car with corrections between them and four rotations beyond the series (the
+    bytecode's steps) -- every word of the state and its history bit for bit -- and a twentieth of
+    the heap the bytecode's step takes (the Earth's terms every 10 steps, the interval, the height);
+    the covariance interval's sums (``covariance_thumb.accumulate``) as ``Ekf.predict``'s bytecode."""
+    out = qemu.run(open(os.path.join(os.path.dirname(__file__), "m4_strapdown_kernel_check.py")).read())
+    assert len(out) == 2 and out[0] == "sums same", out
+    assert out[1].startswith("thumb True steps 600 fast 4 differ None bytes/step "), out
+    kernel, bytecode = int(out[1].split()[-3]), int(out[1].split()[-1])
+    assert bytecode > 4000 and kernel < bytecode / 15, out
+    from mcu_twin.nav import mechanisation
+    assert mechanisation._thumb is None                          # CPython: the bytecode
+
+
 def test_the_jn_runs_on_the_float32_board(tmp_path):
     kw = {"layout": "extended", "init_s": 4.0}
     srig = SystemRig(scenarios.get("drive"), 1, jn_kwargs=kw, record_hal=True)

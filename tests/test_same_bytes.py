@@ -46,21 +46,32 @@ horizontal 1.0517 -> 1.0133 m, yaw 0.196 -> 0.232 deg; on the whole drive, seeds
 Then (issue 17, the JN's cycle on the board): the magnetometer heading's H analytic instead of by
 central differences (1e-7 relative apart): the VCP capture's float bits moved, the UART capture and
 every count did not; this run's horizontal RMSE 1.01328181747 -> 1.01328181748 m, the rest of the
-report to its last digit as it was; the whole drive on seed 1 NEES 0.6596 and seed 2 0.9183 as before."""
+report to its last digit as it was; the whole drive on seed 1 NEES 0.6596 and seed 2 0.9183 as before.
+Then (issue 17, the strapdown on the board's FPU, ``nav/mechanisation_thumb.py``, and the aiding in
+cycles of its own): a step's rotation quaternion from the series of cos(a/2) and sin(a/2)/a below
+0.05 rad (a double's rounding there); the Earth's terms (radii, gravity, Earth and transport rates)
+renewed every 10 steps instead of every step, the output's extrapolation taking its radii from them;
+the GPS fix, the magnetometer and standstill/the car's constraint fused in the 1st, 2nd and 3rd steps
+after a covariance step (``Ekf.in_slot``) with that step's covariance, instead of all in the
+covariance step's own cycle: both captures and two counts moved (heading 394 -> 395, car 370 -> 371
+updates: the slots come 10-30 ms later); this 100 s run's horizontal RMSE 1.01328 -> 1.00926 m, yaw
+0.2324 -> 0.2465 deg (10 s scored); the whole drive: seed 1 horizontal 1.040 -> 1.047 m, yaw
+0.0695 -> 0.0709 deg, NEES 0.6596 -> 0.6613, tunnel 1.50 -> 2.01 m, seed 2 0.917 -> 0.911 m, 0.0457 -> 0.0460 deg, NEES
+0.9183 -> 0.9189, tunnel 2.64 -> 2.57 m (the kernel and the Earth's terms alone: seeds 1 and 2 as before to the 4th digit)."""
 import hashlib
 import json
 
 from tools import cli
 
 # tgins demo --duration 100 --no-plots (seed 1, two processes)
-DEMO_CAPTURE = "ce94511c3fca9d07d562acc71a83b91c723e4f8989c36a79873cf6a2310c6f4b"
-DEMO_UART = "a3467b83c2ddaf46e764daf8e7b4651467f8664c5568d60072ed9e1f923389d1"
+DEMO_CAPTURE = "1c88707e23b94a3059e263e4013a5fae1dfe8bcfdb822c0e7256f5554a5cefbb"
+DEMO_UART = "09e8142bfb283519e8c07d8e099ebf3bb1562e6cafb7beb67320bbce73a3b5f3"
 DEMO_REPORT = {
-    "pos_h_rmse_m": 1.0132818174803369, "pos_v_rmse_m": 1.4883699393668088, "vel_rmse_mps": 0.05363876593047557,
-    "roll_rmse_deg": 0.05389593877674276, "pitch_rmse_deg": 0.02441049744135762,
-    "yaw_rmse_deg": 0.23235799825939385, "pos_h_max_m": 1.1832973458553453, "nees_in_bounds_frac": 1.0,
-    "data_messages": 3946, "gps_updates": 197, "heading_updates": 394, "speed_updates": 187, "zupt_updates": 0,
-    "nhc_updates": 370, "rejected_updates": 0, "decoder_bad": 0, "capture_bytes": 576658,
+    "pos_h_rmse_m": 1.0092612960579181, "pos_v_rmse_m": 1.4890367250253167, "vel_rmse_mps": 0.053531055263626504,
+    "roll_rmse_deg": 0.05377646701458832, "pitch_rmse_deg": 0.02429084481643939,
+    "yaw_rmse_deg": 0.24647030878925144, "pos_h_max_m": 1.1809028165210296, "nees_in_bounds_frac": 1.0,
+    "data_messages": 3946, "gps_updates": 197, "heading_updates": 395, "speed_updates": 187, "zupt_updates": 0,
+    "nhc_updates": 371, "rejected_updates": 0, "decoder_bad": 0, "capture_bytes": 576658,
     "status_messages": ["Waiting for data of sensors", "Start init 60 second", "EKF start"]}
 # tgins simulate --scenario ideal --no-noise --duration 30 --seed 5 --can-log can.log (1077538's until issue 12's temperature schedule; issue 18's settling margin)
 SIM_CAN_LOG = "2b9f4c5c6f04a1b5b101d034d8097a6e736d264f78771b70ac141fd2b723627d"

@@ -14,11 +14,26 @@ def qmul(a, b):
             a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]]
 
 
+# qrot's series below |r| = 0.05 rad (a strapdown step's rotation): cos(a/2) and sin(a/2)/a to a^6,
+# the next terms a^8/10321920 and a^8/185794560 below 4e-18 there -- a double's rounding, without
+# a sine (a board's strapdown kernel, ``mechanisation_thumb``, evaluates the same polynomials)
+QROT_SERIES_A2 = 0.0025
+QC1 = 1.0 / 8.0
+QC2 = 1.0 / 384.0
+QC3 = 1.0 / 46080.0
+QS0 = 0.5
+QS1 = 1.0 / 48.0
+QS2 = 1.0 / 3840.0
+QS3 = 1.0 / 645120.0
+
+
 def qrot(rx, ry, rz):
     """Quaternion of the rotation vector (rx, ry, rz) [rad]."""
-    a = math.sqrt(rx * rx + ry * ry + rz * rz)
-    if a < 1e-12:
-        return [1.0, 0.5 * rx, 0.5 * ry, 0.5 * rz]
+    a2 = rx * rx + ry * ry + rz * rz
+    if a2 < QROT_SERIES_A2:
+        s = QS0 - a2 * (QS1 - a2 * (QS2 - a2 * QS3))
+        return [1.0 - a2 * (QC1 - a2 * (QC2 - a2 * QC3)), rx * s, ry * s, rz * s]
+    a = math.sqrt(a2)
     s = math.sin(0.5 * a) / a
     return [math.cos(0.5 * a), rx * s, ry * s, rz * s]
 
@@ -33,6 +48,20 @@ def quat_to_dcm(q):
     return ((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
             (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
             (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
+
+
+def dcm_into(q, c):
+    """``quat_to_dcm(q)`` into ``c`` (9, row-major): the same expressions, no tuples."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    c[0] = 1 - 2 * (y * y + z * z)
+    c[1] = 2 * (x * y - w * z)
+    c[2] = 2 * (x * z + w * y)
+    c[3] = 2 * (x * y + w * z)
+    c[4] = 1 - 2 * (x * x + z * z)
+    c[5] = 2 * (y * z - w * x)
+    c[6] = 2 * (x * z - w * y)
+    c[7] = 2 * (y * z + w * x)
+    c[8] = 1 - 2 * (x * x + y * y)
 
 
 def quat_from_euler(roll, pitch, yaw):

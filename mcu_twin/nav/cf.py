@@ -46,6 +46,10 @@ class ComplementaryFilter:
         """Always: a fixed-gain filter has no covariance step to wait for."""
         return True
 
+    def in_slot(self, k):
+        """Always (``at_step``)."""
+        return True
+
     def temperature(self, i, t_c):
         """An accelerometer temperature (no use without a covariance)."""
 

@@ -16,6 +16,31 @@ try:                                    # a Cortex-M4F board: the products on it
 except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
     _thumb = None
 
+
+def thumb_table(*bufs):
+    """A board's argument table of ``bufs`` for ``accumulate``."""
+    return _thumb.table(*bufs) if _thumb else None
+
+
+def accumulate(acc, c, fn, rot, w_b, dt, table):
+    """The covariance interval's sums after a strapdown step of ``dt`` [s] (``Ekf.predict``):
+    ``acc`` += C_nb dt (9, ``c`` row-major), f_n dt (3), dt; ``rot`` += ``w_b`` dt (the body's
+    rotation).  A board: ``covariance_thumb.accumulate`` of ``table`` (``thumb_table(acc, c, fn,
+    rot, w, st)``, the step's w and dt in ``Mechanisation.w_in``, ``st``), the same operations."""
+    if table is not None:
+        _thumb.accumulate(table)
+        return
+    for k in range(9):
+        acc[k] += c[k] * dt
+    acc[9] += fn[0] * dt
+    acc[10] += fn[1] * dt
+    acc[11] += fn[2] * dt
+    acc[12] += dt
+    rot[0] += w_b[0] * dt
+    rot[1] += w_b[1] * dt
+    rot[2] += w_b[2] * dt
+
+
 IE = const(15)     # the GPS receiver's correlated position error (after the 15 navigation errors)
 IM = const(18)     # the magnetometer's heading error (residual iron, mounting, declination model)
 IBM = const(19)    # the IMU-to-vehicle mounting: pitch, yaw (constants; the car's constraint observes them)

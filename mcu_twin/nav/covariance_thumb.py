@@ -15,6 +15,8 @@ if sys.implementation.name != "micropython":        # a CPython "micropython" st
     raise ImportError("the Thumb assembler is MicroPython's")
 import micropython  # noqa: E402
 
+from mcu_twin.dsp.scale_thumb import table  # noqa: E402,F401  (``accumulate``'s argument table)
+
 
 @micropython.asm_thumb
 def phi_p(r0, r1, r2, r3):
@@ -362,3 +364,41 @@ def gain_and_state(r0, r1, r2, r3):
     sub(r7, r7, 1)
     cmp(r7, 0)
     bgt(L)
+
+
+@micropython.asm_thumb
+def accumulate(r0):
+    """The covariance interval's sums after a strapdown step (``Ekf.predict``), dt = st[0]:
+    acc[k] += c[k] dt (9), acc[9 + i] += fn[i] dt, rot[i] += w[i] dt (3), acc[12] += dt.
+    r0: ``scale_thumb.table(acc, c, fn, rot, w, st)`` (float32)."""
+    ldr(r1, [r0, 20])
+    vldr(s15, [r1, 0])          # dt
+    ldr(r1, [r0, 0])            # acc
+    ldr(r2, [r0, 4])            # c
+    mov(r3, 9)
+    bl(AXPY)
+    ldr(r2, [r0, 8])            # fn
+    mov(r3, 3)
+    bl(AXPY)
+    vldr(s1, [r1, 0])
+    vadd(s1, s1, s15)
+    vstr(s1, [r1, 0])           # acc[12] += dt
+    ldr(r1, [r0, 12])           # rot
+    ldr(r2, [r0, 16])           # w
+    mov(r3, 3)
+    bl(AXPY)
+    b(END)
+    # -- r1[i] += r2[i] dt for r3 entries; r1, r2 left past them
+    label(AXPY)
+    vldr(s0, [r2, 0])
+    vmul(s0, s0, s15)
+    vldr(s1, [r1, 0])
+    vadd(s1, s1, s0)
+    vstr(s1, [r1, 0])
+    add(r1, r1, 4)
+    add(r2, r2, 4)
+    sub(r3, r3, 1)
+    cmp(r3, 0)
+    bgt(AXPY)
+    bx(lr)
+    label(END)

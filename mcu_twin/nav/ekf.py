@@ -19,7 +19,7 @@ or None for a filter without one), ``sigma(i)``, the counters ``gps_updates``,
 import math
 from array import array
 
-from mcu_twin.compat import const
+from mcu_twin.compat import const, float_array
 from mcu_twin.nav import covariance as cov, earth, measurements as meas, process_noise
 from mcu_twin.nav.aiding.correlated import variance_factor
 from mcu_twin.nav.attitude import quat_to_dcm
@@ -27,6 +27,17 @@ from mcu_twin.nav.covariance import IBM, IE, IL, IM, IT, N
 from mcu_twin.nav.mechanisation import IA, IP, IV, Mechanisation
 
 COV_STEPS = const(10)      # covariance propagation every 10 IMU samples
+# the JN's aiding in the steps after a covariance step, each in a 10 ms cycle of its own (``in_slot``):
+# a GPS fix and its velocity, the magnetometer, then standstill or the car's constraint -- so that no
+# cycle carries the propagation and the updates together (issue 17: on a board ~1.4 M instructions
+# of the 1 M budget)
+SLOT_GPS = const(1)
+SLOT_MAG = const(2)
+SLOT_CAR = const(3)
+# an update within 3 steps (30 ms) of the covariance step takes that step's covariance (``flush``):
+# over 30 ms the transition is ~I and the process noise ~1e-4 of a fix's variance, and every
+# measurement is compared with the nominal state at its own epoch anyway
+LAG_STEPS = const(3)
 ACC_SPAN_S = 0.2           # [s] the span of the velocity history the acceleration at a GPS epoch is taken over
 
 DEG = math.pi / 180.0
@@ -110,19 +121,20 @@ class Ekf:
         self.x, self.ph, self.k = (array("f", [0.0] * N) for _ in range(3))
         self.nzr = cov.transition_pattern()
         self.e_gps, self.e_mag = [0.0, 0.0, 0.0], 0.0     # the GPS position and magnetometer heading errors' estimates [m, rad]
-        self.acc_T = 0.0                # the covariance interval so far [s], its steps, and the sums
-        self.acc_n = 0                  # of C_nb (9) and f_n (3) over it
-        self.acc = [0.0] * 12
+        self.acc_n = 0                  # the covariance interval's steps so far, and the sums over it
+        self.acc = float_array(13)      # of C_nb dt (9), f_n dt (3) [m/s] and dt (the interval [s])
         self.gps_updates = self.heading_updates = self.speed_updates = 0
         self.zupt_updates = self.nhc_updates = self.rejected = 0
         self.rejected_by = [0, 0, 0, 0, 0]      # gps, velocity, mag, zupt, nhc
         self.mount = [0.0, 0.0]                 # IMU-to-vehicle mounting estimate: pitch, yaw [rad]
-        self.rot = [0.0, 0.0, 0.0, 0]           # body rotation per axis (signed) [rad] and the covariance steps it spans (process_noise.ROT_WINDOW_STEPS)
+        self.rot = float_array(4)               # body rotation per axis (signed) [rad] and the covariance steps it spans (process_noise.ROT_WINDOW_STEPS)
         self.lever_n = [0.0, 0.0, 0.0]          # the antenna lever arm in NED now [m]
         self.gps_latency = params.gps_lat0      # the GPS latency estimate [s]
         self.slope = [0.0, 0.0, 0.0]            # the accelerometers' thermal slope estimate [m/s^2/K]
         self.sig_ba = [0.0, 0.0, 0.0]           # the accelerometer bias sigmas at the start [m/s^2]
         self.thermal = process_noise.TemperatureSteps()
+        n = self.nav                            # a board: the sums on its FPU (covariance_thumb.accumulate)
+        self.acc_table = None if n.kt is None else cov.thumb_table(self.acc, n.c, n.fn, self.rot, n.w_in, n.st)
 
     # ------------------------------------------------------------------ start
     def init(self, t, lat, lon, h, roll, pitch, yaw, bg, sig_pos, sig_vel, sig_att, mag_share=1.0, sig_bg=None):
@@ -152,7 +164,7 @@ class Ekf:
         P[IBM * N + IBM] = P[(IBM + 1) * N + IBM + 1] = p.sig_mount * p.sig_mount
         self.gps_latency = p.gps_lat0
         P[IL * N + IL] = p.sig_lat0 * p.sig_lat0
-        self.acc_T = 0.0
+        self.acc[12] = 0.0
         self.acc_n = 0
 
     # ------------------------------------------------------------------ prediction
@@ -163,20 +175,7 @@ class Ekf:
         if dt <= 0.0:
             return
         # accumulate the quantities of F over the covariance interval
-        acc, c, fn = self.acc, nav.c, nav.fn
-        k = 0
-        for i in range(3):
-            for j in range(3):
-                acc[k] += c[i][j] * dt
-                k += 1
-        acc[9] += fn[0] * dt
-        acc[10] += fn[1] * dt
-        acc[11] += fn[2] * dt
-        rot = self.rot
-        rot[0] += w_b[0] * dt
-        rot[1] += w_b[1] * dt
-        rot[2] += w_b[2] * dt
-        self.acc_T += dt
+        cov.accumulate(self.acc, nav.c, nav.fn, self.rot, w_b, dt, self.acc_table)
         self.acc_n += 1
         if self.acc_n >= COV_STEPS:
             self.propagate()
@@ -187,7 +186,7 @@ class Ekf:
 
     def propagate(self):
         """The covariance over the accumulated interval, with the interval's mean C_nb and f_n."""
-        T = self.acc_T
+        T = self.acc[12]
         if T <= 0.0:
             return
         acc = self.acc
@@ -196,9 +195,8 @@ class Ekf:
              (acc[3] * inv, acc[4] * inv, acc[5] * inv),
              (acc[6] * inv, acc[7] * inv, acc[8] * inv))
         fn = (acc[9] * inv, acc[10] * inv, acc[11] * inv)
-        for i in range(12):
+        for i in range(13):
             acc[i] = 0.0
-        self.acc_T = 0.0
         self.acc_n = 0
         nav = self.nav
         v = nav.v
@@ -225,9 +223,13 @@ class Ekf:
         covariance most of the JN's time)."""
         return self.acc_n == 0
 
+    def in_slot(self, k):
+        """This is the ``k``-th step after a covariance step (``SLOT_*``: the JN's aiding's cycles)."""
+        return self.acc_n == k
+
     def flush(self):
-        """Propagate the covariance to the present (before a measurement)."""
-        if self.acc_n:
+        """Propagate the covariance to the present before a measurement (unless <= LAG_STEPS old)."""
+        if self.acc_n > LAG_STEPS:
             self.propagate()
 
     # ------------------------------------------------------------------ updates

@@ -1,10 +1,12 @@
 """Strapdown mechanisation on WGS-84: the nominal navigation state both filters share (docs/ekf.md).
 
-State in Python floats: ``t`` [s], ``lat``, ``lon`` [rad] (for the trigonometry), ``h``
-[m], ``v`` (NED) [m/s], ``q`` (q_nb, Hamilton), gyro and accelerometer bias estimates ``bg``
-[rad/s], ``ba`` [m/s^2].  ``step`` advances it with one IMU sample -- time, body rate [rad/s],
-specific force [m/s^2], point values of the FIR-smoothed signals -- and keeps, for a covariance
-propagation, the interval's ``dt``, the DCM ``c`` and the specific force in NED ``fn`` it used.
+State: ``t`` [s], ``lat``, ``lon`` [rad] (for the trigonometry), ``h`` [m] as floats; ``v``
+(NED) [m/s], ``q`` (q_nb, Hamilton), gyro and accelerometer bias estimates ``bg`` [rad/s],
+``ba`` [m/s^2] in float storage changed in place (``compat.float_array``: float32 on a board,
+where ``mechanisation_thumb.step`` does a step on the FPU without a float object, issue 17).
+``step`` advances it with one IMU sample -- time, body rate [rad/s], specific force [m/s^2], point
+values of the FIR-smoothed signals -- and keeps, for a covariance propagation, the interval's
+``dt``, the DCM ``c`` (row-major) and the specific force in NED ``fn`` it used.
 A short history of position and horizontal velocity (``HIST`` samples) lets a measurement of an
 earlier epoch be compared with the state of that epoch (``position_at``, ``velocity_at``).
 
@@ -17,9 +19,15 @@ import math
 from array import array
 
 from mcu_twin import twofloat
-from mcu_twin.compat import const
+from mcu_twin.compat import const, float_array
 from mcu_twin.nav import earth
-from mcu_twin.nav.attitude import euler_from_quat, qmul, qnormalize, qrot, quat_from_euler, quat_to_dcm
+from mcu_twin.nav.attitude import QC1, QC2, QC3, QROT_SERIES_A2, QS1, QS2, QS3, dcm_into, euler_from_quat
+from mcu_twin.nav.attitude import qmul, qnormalize, qrot, quat_from_euler
+
+try:                                    # a Cortex-M4F board: the strapdown on its FPU (mechanisation_thumb)
+    from mcu_twin.nav import mechanisation_thumb as _thumb
+except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
+    _thumb = None
 
 HIST = const(128)          # nominal-state history: 1.28 s at 100 Hz
 DEG = math.pi / 180.0
@@ -31,50 +39,90 @@ IA = const(6)
 IBG = const(9)
 IBA = const(12)
 N_NAV = const(15)
+TERMS_STEPS = const(10)    # the Earth's terms renewed every 10 steps (``earth_terms``)
+# ``et``: the Earth's terms
+ET_RM = const(0)
+ET_RN = const(1)
+ET_CL = const(2)
+ET_G = const(3)
+ET_COR = const(4)          # 2 w_ie + w_en
+ET_ROT = const(7)          # w_ie + w_en
+ET_N = const(10)
+# ``st``: the kernel's scalars (``mechanisation_thumb.step`` reads them at these offsets)
+ST_DT = const(0)
+ST_H = const(1)
+ST_T = const(2)
+ST_K = const(3)            # ST_CONSTANTS from here, then the kernel's scratch
+ST_CONSTANTS = (0.5, 1.0, 2.0, R2D, QROT_SERIES_A2, QC1, QC2, QC3, QS1, QS2, QS3, DEG)
+ST_LAT = const(40)         # the kernel's lat, lon [rad] (``_sync``'s)
+ST_LON = const(41)
+ST_N = const(48)
 
 
 class Mechanisation:
     def __init__(self):
         self.t = 0.0
         self.lat = self.lon = self.h = 0.0
-        self.plat = [0.0, 0.0]              # [deg] two-floats: the position
-        self.plon = [0.0, 0.0]
+        self.plat = float_array(2)          # [deg] two-floats: the position
+        self.plon = float_array(2)
         self.xlat = [0.0, 0.0]              # [deg] ``extrapolate``'s results
         self.xlon = [0.0, 0.0]
-        self.v = [0.0, 0.0, 0.0]
-        self.q = [1.0, 0.0, 0.0, 0.0]
-        self.bg = [0.0, 0.0, 0.0]
-        self.ba = [0.0, 0.0, 0.0]
-        self.w_prev = [0.0, 0.0, 0.0]       # the previous IMU sample: body rate [rad/s], specific force [m/s^2]
-        self.f_prev = [0.0, 0.0, 0.0]
+        # the state in float storage, changed in place (a board's kernel writes it: no object a step)
+        self.v = float_array(3)
+        self.q = float_array(4)
+        self.bg = float_array(3)
+        self.ba = float_array(3)
+        self.w_prev = float_array(3)        # the previous IMU sample: body rate [rad/s], specific force [m/s^2]
+        self.f_prev = float_array(3)
+        self.w_in = float_array(3)          # this step's sample, copied for the kernel
+        self.f_in = float_array(3)
         self.have_prev = False
         self.running = False
-        self.c = None                       # the last step's C_nb (rows) and f_n [m/s^2]
-        self.fn = None
-        self.h_t = array("d", [0.0] * HIST)
-        self.h_lat = array("d", [0.0] * HIST)     # [deg] the two-floats' high ...
-        self.h_lon = array("d", [0.0] * HIST)
-        self.h_lat_lo = array("d", [0.0] * HIST)  # ... and low parts
-        self.h_lon_lo = array("d", [0.0] * HIST)
-        self.h_h = array("d", [0.0] * HIST)
+        self.c = float_array(9)             # the last step's C_nb (row-major) and f_n [m/s^2]
+        self.fn = float_array(3)
+        # the Earth's terms (``earth_terms``, every TERMS_STEPS steps): R_M, R_N [m], cos(lat), g [m/s^2],
+        # 2 w_ie + w_en (Coriolis), w_ie + w_en (the frame's rotation) [rad/s]
+        self.et = float_array(ET_N)
+        self.et_age = 0
+        self.st = float_array(ST_N)         # the kernel's scalars: dt, h, t, its constants, scratch
+        for i in range(len(ST_CONSTANTS)):
+            self.st[ST_K + i] = ST_CONSTANTS[i]
+        self.h_t = float_array(HIST)
+        self.h_lat = float_array(HIST)      # [deg] the two-floats' high ...
+        self.h_lon = float_array(HIST)
+        self.h_lat_lo = float_array(HIST)   # ... and low parts
+        self.h_lon_lo = float_array(HIST)
+        self.h_h = float_array(HIST)
         self.h_vn = array("f", [0.0] * HIST)
         self.h_ve = array("f", [0.0] * HIST)
         self.h_i = 0
         self.h_n = 0
+        self.kt = _thumb.table(self.st, self.w_in, self.f_in, self.w_prev, self.f_prev, self.bg, self.ba, self.v,
+                               self.q, self.c, self.fn, self.plat, self.plon, self.et, self.h_t, self.h_lat,
+                               self.h_lon, self.h_lat_lo, self.h_lon_lo, self.h_h, self.h_vn, self.h_ve,
+                               _thumb.DCM_PROGRAM) if _thumb else None
 
     def init(self, t, lat, lon, h, roll, pitch, yaw, bg):
         """Start at rest at time ``t`` [s] with the alignment's attitude [rad] and gyro bias [rad/s]."""
         self.t = t
         self.h = h
         self.set_position_deg(lat * R2D, 0.0, lon * R2D, 0.0)
-        self.v = [0.0, 0.0, 0.0]
-        self.q = quat_from_euler(roll, pitch, yaw)
-        self.bg = list(bg)
-        self.ba = [0.0, 0.0, 0.0]
+        self.set_q(quat_from_euler(roll, pitch, yaw))
+        for i in range(3):
+            self.v[i] = 0.0
+            self.bg[i] = bg[i]
+            self.ba[i] = 0.0
         self.h_n = 0
+        self.earth_terms()                  # for an output before the first step (renewed at it)
+        self.et_age = 0
         self.have_prev = False
         self.running = True
         self.push_history()
+
+    def set_q(self, q):
+        """The attitude q_nb (a 4-sequence), copied into the state."""
+        for i in range(4):
+            self.q[i] = q[i]
 
     def set_position_deg(self, lat_hi, lat_lo, lon_hi, lon_lo):
         """The position as two-floats [deg] (a fix's, on a float32 board to ~1e-14 deg)."""
@@ -86,6 +134,19 @@ class Mechanisation:
         self.lat = (self.plat[0] + self.plat[1]) * DEG
         self.lon = (self.plon[0] + self.plon[1]) * DEG
 
+    def earth_terms(self):
+        """The Earth's terms of the strapdown (``et``) at the present position and velocity.  Every
+        TERMS_STEPS steps: in 0.1 s a car moves them by less than a float32 resolves of them
+        (gravity ~3e-7 m/s^2 a metre of height, the transport rate 0.01 deg/h for 0.3 m/s of
+        speed), and they take the sines and roots."""
+        v = self.v
+        rm, rn, cl, wie, wen, g = earth.step_terms(self.lat, self.h, v[0], v[1])
+        et = self.et
+        et[ET_RM], et[ET_RN], et[ET_CL], et[ET_G] = rm, rn, cl, g
+        for i in range(3):
+            et[ET_COR + i] = 2 * wie[i] + wen[i]
+            et[ET_ROT + i] = wie[i] + wen[i]
+
     def step(self, t, w_b, f_b):
         """Advance to time ``t`` [s] with body rate ``w_b`` [rad/s] and specific force ``f_b`` [m/s^2];
         returns the interval [s] (0.0: a sample at the state's time, or the first one, only kept)."""
@@ -94,44 +155,24 @@ class Mechanisation:
             self.keep_sample(w_b, f_b)         # starts the next interval
             if dt <= 0.0:
                 return 0.0
+        if self.et_age == 0:
+            self.earth_terms()
+        self.et_age = self.et_age + 1 if self.et_age < TERMS_STEPS - 1 else 0
         self.t = t
-        lat, h, v = self.lat, self.h, self.v
-        rm, rn, cl, wie, wen, g = earth.step_terms(lat, h, v[0], v[1])
-        # the samples are point values at their times (FIR-smoothed): over [t_prev, t] the mean is
-        # the trapezoid of the two (a rectangle with the newer one would lead by dt/2 -- 5 ms of yaw in a turn)
-        wp, fp = self.w_prev, self.f_prev
-        wx = 0.5 * (w_b[0] + wp[0]) - self.bg[0]
-        wy = 0.5 * (w_b[1] + wp[1]) - self.bg[1]
-        wz = 0.5 * (w_b[2] + wp[2]) - self.bg[2]
-        fx = 0.5 * (f_b[0] + fp[0]) - self.ba[0]
-        fy = 0.5 * (f_b[1] + fp[1]) - self.ba[1]
-        fz = 0.5 * (f_b[2] + fp[2]) - self.ba[2]
-        self.keep_sample(w_b, f_b)
-        # the specific force in the mid-interval body frame: f + (theta x f) / 2, theta = w dt
-        hx, hy, hz = 0.5 * wx * dt, 0.5 * wy * dt, 0.5 * wz * dt
-        fx, fy, fz = fx + hy * fz - hz * fy, fy + hz * fx - hx * fz, fz + hx * fy - hy * fx
-        c = quat_to_dcm(self.q)
-        fn = (c[0][0] * fx + c[0][1] * fy + c[0][2] * fz,
-              c[1][0] * fx + c[1][1] * fy + c[1][2] * fz,
-              c[2][0] * fx + c[2][1] * fy + c[2][2] * fz)
-        self.c, self.fn = c, fn
-        cx = 2 * wie[0] + wen[0]
-        cy = 2 * wie[1] + wen[1]
-        cz = 2 * wie[2] + wen[2]
-        an = fn[0] - (cy * v[2] - cz * v[1])
-        ae = fn[1] - (cz * v[0] - cx * v[2])
-        ad = fn[2] - (cx * v[1] - cy * v[0]) + g
-        v_new = [v[0] + an * dt, v[1] + ae * dt, v[2] + ad * dt]
-        # attitude: body rotation then navigation-frame rotation
-        q = qmul(self.q, qrot(wx * dt, wy * dt, wz * dt))
-        q = qmul(qrot(-(wie[0] + wen[0]) * dt, -(wie[1] + wen[1]) * dt, -(wie[2] + wen[2]) * dt), q)
-        self.q = qnormalize(q)
-        # position (trapezoid in velocity), in degrees as two-floats
-        twofloat.add(self.plat, 0.5 * (v[0] + v_new[0]) / (rm + h) * dt * R2D)
-        twofloat.add(self.plon, 0.5 * (v[1] + v_new[1]) / ((rn + h) * cl) * dt * R2D)
+        kt = self.kt
+        if kt is not None:
+            st = self.st
+            st[ST_DT], st[ST_H], st[ST_T] = dt, self.h, t
+            for i in range(3):
+                self.w_in[i] = w_b[i]
+                self.f_in[i] = f_b[i]
+            if _thumb.step(kt, self.h_i * 4):  # 0: a rotation beyond the series (the bytecode below)
+                self.h = st[ST_H]
+                self.lat, self.lon = st[ST_LAT], st[ST_LON]
+                self._history_advanced()
+                return dt
+        advance(self, dt, w_b, f_b)
         self._sync()
-        self.h = h - 0.5 * (v[2] + v_new[2]) * dt
-        self.v = v_new
         self.push_history()
         return dt
 
@@ -155,7 +196,7 @@ class Mechanisation:
             self.v[i] += x[IV + i]
             self.bg[i] += x[IBG + i]
             self.ba[i] += x[IBA + i]
-        self.q = qnormalize(qmul(qrot(x[IA], x[IA + 1], x[IA + 2]), self.q))
+        self.set_q(qnormalize(qmul(qrot(x[IA], x[IA + 1], x[IA + 2]), self.q)))
 
     def rebase(self, shift_s):
         """Times counted from an origin ``shift_s`` [s] later: the state's and its history's."""
@@ -174,7 +215,11 @@ class Mechanisation:
         self.h_h[i] = self.h
         self.h_vn[i] = self.v[0]
         self.h_ve[i] = self.v[1]
-        self.h_i = (i + 1) % HIST
+        self._history_advanced()
+
+    def _history_advanced(self):
+        """The sample at ``h_i`` written (``push_history`` or the kernel): the ring moves on."""
+        self.h_i = (self.h_i + 1) % HIST
         if self.h_n < HIST:
             self.h_n += 1
 
@@ -241,13 +286,50 @@ class Mechanisation:
         ``w_b`` [rad/s] (the output at the output time, the state being at IMU time):
         (xlat, xlon [deg] two-floats (``self.xlat``/``xlon``, valid until the next call), h [m],
         roll, pitch, yaw [rad])."""
-        rm, rn = earth.radii(self.lat)
+        et = self.et                    # the radii and cos(lat) of the Earth's terms (<= 90 ms old)
         lat, lon = self.xlat, self.xlon
         lat[0], lat[1] = self.plat[0], self.plat[1]
         lon[0], lon[1] = self.plon[0], self.plon[1]
-        twofloat.add(lat, self.v[0] * dt / (rm + self.h) * R2D)
-        twofloat.add(lon, self.v[1] * dt / ((rn + self.h) * math.cos(self.lat)) * R2D)
+        twofloat.add(lat, self.v[0] * dt / (et[ET_RM] + self.h) * R2D)
+        twofloat.add(lon, self.v[1] * dt / ((et[ET_RN] + self.h) * et[ET_CL]) * R2D)
         bg = self.bg
         q = qmul(self.q, qrot((w_b[0] - bg[0]) * dt, (w_b[1] - bg[1]) * dt, (w_b[2] - bg[2]) * dt))
         r, p, y = euler_from_quat(q)
         return lat, lon, self.h - self.v[2] * dt, r, p, y
+
+
+def advance(m, dt, w_b, f_b):
+    """``m`` (a ``Mechanisation``) by the strapdown over ``dt`` [s]: ``step``'s arithmetic in bytecode (a
+    board's ``mechanisation_thumb.step`` does the same operations in the same order, float32 as the
+    bytecode rounds them)."""
+    et, v, q, c, fn = m.et, m.v, m.q, m.c, m.fn
+    h = m.h
+    # the samples are point values at their times (FIR-smoothed): over [t_prev, t] the mean is
+    # the trapezoid of the two (a rectangle with the newer one would lead by dt/2 -- 5 ms of yaw in a turn)
+    wp, fp, bg, ba = m.w_prev, m.f_prev, m.bg, m.ba
+    wx = 0.5 * (w_b[0] + wp[0]) - bg[0]
+    wy = 0.5 * (w_b[1] + wp[1]) - bg[1]
+    wz = 0.5 * (w_b[2] + wp[2]) - bg[2]
+    fx = 0.5 * (f_b[0] + fp[0]) - ba[0]
+    fy = 0.5 * (f_b[1] + fp[1]) - ba[1]
+    fz = 0.5 * (f_b[2] + fp[2]) - ba[2]
+    m.keep_sample(w_b, f_b)
+    # the specific force in the mid-interval body frame: f + (theta x f) / 2, theta = w dt
+    hx, hy, hz = 0.5 * wx * dt, 0.5 * wy * dt, 0.5 * wz * dt
+    fx, fy, fz = fx + hy * fz - hz * fy, fy + hz * fx - hx * fz, fz + hx * fy - hy * fx
+    dcm_into(q, c)
+    for i in range(3):
+        fn[i] = c[3 * i] * fx + c[3 * i + 1] * fy + c[3 * i + 2] * fz
+    cx, cy, cz = et[ET_COR], et[ET_COR + 1], et[ET_COR + 2]
+    v0, v1, v2 = v[0], v[1], v[2]
+    n0 = v0 + (fn[0] - (cy * v2 - cz * v1)) * dt
+    n1 = v1 + (fn[1] - (cz * v0 - cx * v2)) * dt
+    n2 = v2 + (fn[2] - (cx * v1 - cy * v0) + et[ET_G]) * dt
+    # attitude: body rotation then navigation-frame rotation
+    a = qmul(q, qrot(wx * dt, wy * dt, wz * dt))
+    m.set_q(qnormalize(qmul(qrot(-et[ET_ROT] * dt, -et[ET_ROT + 1] * dt, -et[ET_ROT + 2] * dt), a)))
+    # position (trapezoid in velocity), in degrees as two-floats
+    twofloat.add(m.plat, 0.5 * (v0 + n0) / (et[ET_RM] + h) * dt * R2D)
+    twofloat.add(m.plon, 0.5 * (v1 + n1) / ((et[ET_RN] + h) * et[ET_CL]) * dt * R2D)
+    m.h = h - 0.5 * (v2 + n2) * dt
+    v[0], v[1], v[2] = n0, n1, n2

@@ -13,6 +13,7 @@ import math
 
 from mcu_twin import twofloat
 from mcu_twin.link.jsd_data import IMU_DELAY_S
+from mcu_twin.nav.ekf import SLOT_GPS
 
 DEG = math.pi / 180.0
 
@@ -63,10 +64,10 @@ class GpsAiding:
 
     def fuse(self, nav, d, t, w_b):
         """A new fix and a new velocity of ``d`` into the filter ``nav``, whose state is at time ``t``;
-        ``w_b``: the body rate less the bias [rad/s] (the antenna's lever-arm velocity).  At the
-        filter's covariance steps only (``at_step``, 10 Hz): a fix waits up to 0.1 s, compared
-        with the filter's history at its epoch all the same."""
-        if not nav.at_step():
+        ``w_b``: the body rate less the bias [rad/s] (the antenna's lever-arm velocity).  In the
+        filter's GPS slot only (``in_slot(SLOT_GPS)``, the step after a covariance step, 10 Hz): a fix
+        waits up to 0.1 s, compared with the filter's history at its epoch all the same."""
+        if not nav.in_slot(SLOT_GPS):
             return
         if d.gps_new:
             d.gps_new = False

@@ -2,7 +2,7 @@
 
 Every 10th sample is taken with its epoch -- receipt minus the HMR-2300's latency, the
 sample being ~10 ms old on average -- and fused at the filter's first covariance step
-(``at_step``, 10 Hz) past that epoch, the yaw turned since then added to its heading.
+(``Ekf.in_slot(SLOT_MAG)``, 10 Hz) past that epoch, the yaw turned since then added to its heading.
 Its noise: the configuration's ``mag.heading_sigma_deg``, correlated over ``heading_corr_s`` (so
 each 10 Hz sample counts as sigma sqrt(corr x 10 Hz)), and the 0-10 ms jitter of the
 sample's age (it waits for the next JSD cycle: sigma 2.9 ms) times the yaw rate; its correlated
@@ -14,6 +14,7 @@ import math
 
 from mcu_twin.link.jsd_data import IMU_DELAY_S
 from mcu_twin.nav.attitude import heading_of
+from mcu_twin.nav.ekf import SLOT_MAG
 
 DEG = math.pi / 180.0
 AGE_JITTER_S = 0.0029       # [s] the magnetometer sample waits 0..10 ms for the next JSD cycle
@@ -51,7 +52,7 @@ class MagAiding:
             self.shown = True                       # the output's heading at the sample's epoch
             e = nav.nav.euler()
             self.heading_deg = (heading_of(self.m, e[0], e[1]) + self.declination) / DEG % 360.0
-        if self.shown and nav.at_step():
+        if self.shown and nav.in_slot(SLOT_MAG):
             self.pending = self.shown = False
             r, p_, _ = e if e is not None else nav.nav.euler()     # once, when both fall in one step
             # the sample's age jitters by one JSD cycle: at a yaw rate that is heading noise of its own

@@ -1,6 +1,6 @@
 """The car's non-holonomic constraint: its wheels do not move it sideways or up (docs/ekf.md).
 
-At the filter's covariance steps (``at_step``: 10 Hz), while the car moves (filter speed above
+In the filter's slot for the car (``Ekf.in_slot(SLOT_CAR)``: 10 Hz), while the car moves (filter speed above
 ``nhc_min_speed_mps``) and does not turn hard
 (|yaw rate| below ``nhc_max_yaw_rate_dps``: in a hard turn the tyres slip and the IMU, ahead of
 the rear axle, moves sideways), the velocity across and up in the vehicle frame is zero with
@@ -14,9 +14,10 @@ estimated by the filter (``Ekf.update_nhc``).  Thresholds: the unit configuratio
 import math
 
 from mcu_twin.nav.aiding.correlated import variance_factor
+from mcu_twin.nav.ekf import SLOT_CAR
 
 DEG = math.pi / 180.0
-STEP_S = 0.1               # [s] the constraint's cadence: the covariance steps (``at_step``, 10 Hz)
+STEP_S = 0.1               # [s] the constraint's cadence: the filter's slot for the car (10 Hz)
 
 
 class NhcAiding:
@@ -30,7 +31,7 @@ class NhcAiding:
 
     def fuse(self, nav, w_b):
         """One IMU sample; ``w_b`` the body rate less the bias [rad/s]."""
-        if not self.on or not nav.at_step():
+        if not self.on or not nav.in_slot(SLOT_CAR):
             return
         v = nav.nav.v
         if v[0] * v[0] + v[1] * v[1] > self.v_min * self.v_min and abs(w_b[2]) < self.w_max:

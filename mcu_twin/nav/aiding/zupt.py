@@ -5,7 +5,7 @@ The receiver says the car stands -- its latest speed, at most ``FRESH_S`` old, b
 ``zupt_gyro_dps`` of the filter's bias, and the horizontal specific force, smoothed over ~0.1 s,
 is within ``zupt_acc_g`` of its own ~2 s mean (pulling away changes it by the acceleration at
 once; an engine's vibration, smoothed, does not).  After ``WINDOW`` such IMU samples (0.5 s at
-100 Hz) the filter takes v = 0 at its covariance steps (``at_step``: 10 Hz), sigma
+100 Hz) the filter takes v = 0 in its slot for the car (``Ekf.in_slot(SLOT_CAR)``: 10 Hz), sigma
 ``zupt_sigma_mps`` inflated for an error correlated over ``zupt_corr_s`` (0: white, the default)
 as the car's constraint is.  Thresholds: the unit configuration.
 """
@@ -13,13 +13,14 @@ import math
 
 from mcu_twin.compat import const
 from mcu_twin.nav.aiding.correlated import variance_factor
+from mcu_twin.nav.ekf import SLOT_CAR
 
 WINDOW = const(50)
 FRESH_S = 0.5              # [s]
 K_FAST = 0.1               # smoothing per 100 Hz sample: ~0.1 s
 K_SLOW = 0.005             # ~2 s
 DEG = math.pi / 180.0
-STEP_S = 0.1               # [s] the updates' cadence: the covariance steps (``at_step``, 10 Hz)
+STEP_S = 0.1               # [s] the updates' cadence: the filter's slot for the car (10 Hz)
 
 
 class ZuptAiding:
@@ -53,5 +54,5 @@ class ZuptAiding:
                 quiet = False
         self.quiet = self.quiet + 1 if quiet else 0
         self.standing = self.quiet >= WINDOW and gps.slow(d, t, self.v_max, FRESH_S)
-        if self.standing and nav.at_step():
+        if self.standing and nav.in_slot(SLOT_CAR):
             nav.update_zero_velocity(self.sigma)

@@ -1,0 +1,76 @@
+# Runs INSIDE the float32 QEMU board (tests/test_m4_float32.py): the strapdown kernel
+# (nav.mechanisation_thumb.step) against the bytecode it replaces (Mechanisation.advance), step by
+# step on a random drive -- every state word bit for bit -- and the heap it takes a step; the
+# covariance interval's sums (nav.covariance_thumb.accumulate) against Ekf.predict's bytecode.
+import gc
+import random
+from mcu_twin.compat import float_array
+from mcu_twin.nav import covariance as cov
+from mcu_twin.nav import mechanisation as mech
+
+random.seed(17)
+DEG = mech.DEG
+a, b = mech.Mechanisation(), mech.Mechanisation()
+b.kt = None                                  # the bytecode
+for m in (a, b):
+    m.init(0.0, 50.0 * DEG, 14.4 * DEG, 300.0, 0.01, -0.02, 1.3, (1e-6, -2e-6, 3e-6))
+NAMES = ("v", "q", "bg", "ba", "w_prev", "f_prev", "c", "fn", "plat", "plon", "h_t", "h_lat", "h_lon",
+         "h_lat_lo", "h_lon_lo", "h_h", "h_vn", "h_ve")
+
+
+def same(x, y):
+    for n in NAMES:
+        p, q = getattr(x, n), getattr(y, n)
+        for i in range(len(p)):
+            if p[i] != q[i]:
+                return n
+    return None if (x.h == y.h and x.t == y.t and x.lat == y.lat and x.lon == y.lon and x.h_i == y.h_i) else "h/t/lat/lon"
+
+
+N = 600
+bad = None
+fast = 0
+w, f = [0.0, 0.0, 0.0], [0.0, 0.0, -9.81]
+for k in range(1, N + 1):
+    t = k * 0.01
+    if k % 150 == 0:                          # a rotation beyond the series: the bytecode's step
+        w = [6.0, 0.0, 0.0]
+        fast += 1
+    else:
+        w = [random.uniform(-0.3, 0.3), random.uniform(-0.3, 0.3), random.uniform(-1.0, 1.0)]
+    f = [random.uniform(-3.0, 3.0), random.uniform(-1.0, 1.0), random.uniform(-11.0, -8.5)]
+    if k % 40 == 0:
+        for m in (a, b):
+            m.correct([0.1, -0.2, 0.05, 0.01, 0.0, -0.01, 1e-4, -1e-4, 2e-4, 0.0, 0.0, 0.0, 1e-4, 0.0, 0.0])
+    da, db = a.step(t, w, f), b.step(t, w, f)
+    bad = bad or (None if da == db else "dt") or same(a, b)
+    if bad:
+        bad = "%s at %d" % (bad, k)
+        break
+
+
+def heap_per_step(m, k0, n=5):
+    """Bytes a step takes of the heap (``n`` steps, a collection first so none runs between)."""
+    ts = [(k0 + i) * 0.01 for i in range(n)]
+    gc.collect()
+    before = gc.mem_alloc()
+    for t in ts:
+        m.step(t, w, f)
+    return (gc.mem_alloc() - before) // n
+
+
+w = [0.05, -0.02, 0.3]                       # a car's turn
+per_step = heap_per_step(a, N + 1)
+per_step_b = heap_per_step(b, N + 1)
+# the sums: acc, rot of the kernel (after each of ``a``'s steps) and of the bytecode
+acc, rot, acc2, rot2 = float_array(13), float_array(4), float_array(13), float_array(4)
+tab = cov.thumb_table(acc, a.c, a.fn, rot, a.w_in, a.st)
+sums_same = True
+for k in range(N + 10, N + 60):
+    w = [random.uniform(-0.3, 0.3), random.uniform(-0.3, 0.3), random.uniform(-1.0, 1.0)]
+    dt = a.step(k * 0.01, w, f)
+    cov.accumulate(acc, a.c, a.fn, rot, w, dt, tab)          # the kernel
+    cov.accumulate(acc2, a.c, a.fn, rot2, w, dt, None)       # the bytecode
+    sums_same = sums_same and all(acc[i] == acc2[i] for i in range(13)) and all(rot[i] == rot2[i] for i in range(3))
+print("sums", "same" if sums_same and acc[12] != 0.0 else "differ")
+print("thumb", a.kt is not None, "steps", N, "fast", fast, "differ", bad, "bytes/step", per_step, "bytecode", per_step_b)
