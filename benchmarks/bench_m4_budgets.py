@@ -67,6 +67,9 @@ def main():
             h, name = h["steady"], name + ", steady state"
         print(f"  {name:48s} mean {h['mean_kinsn']:8.1f}  worst {h['max_kinsn']:8.1f}  target <= {goal:g}  "
               f"({'met' if h['max_kinsn'] <= goal else 'missed by %.1fx' % (h['max_kinsn'] / goal)})")
+    h = b["budget"]["handlers"]["V"]
+    print(f"  {'JN 10 ms cycle, the passes without a collection':48s}                worst {h['max_kinsn_no_gc']:8.1f}  "
+          f"target <= 1000  ({'met' if h['max_kinsn_no_gc'] <= 1000 else 'missed'}; {h['collected']} passes collected)")
     print(f"  JSD steady state with the heap locked: {a['budget']['locked_calls']} handler calls, none allocated")
     for unit, r in (("JSD", a), ("JN", b)):
         allocs = {t: h["alloc_bytes_per_call"] for t, h in r["budget"]["handlers"].items()}

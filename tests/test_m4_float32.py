@@ -117,6 +117,9 @@ def test_the_jn_runs_on_the_float32_board(tmp_path):
     assert r["pos_diff_m"] < 0.2 and r["max_abs_diff"]["YAW[deg]"] < 0.01, r     # cm level (4.3 m before the two-floats)
     h = r["budget"]["handlers"]
     assert {"V", "T", "K"} <= set(h) and h["V"]["max_kinsn"] > h["V"]["mean_kinsn"] > 0
+    # a pass that collects no garbage stays in the 10 ms cycle's 1 M instructions (the covariance step
+    # and each aiding source in cycles of their own, the strapdown on the FPU: ~0.73 M worst)
+    assert h["V"]["mean_kinsn"] < h["V"]["max_kinsn_no_gc"] <= min(1000, h["V"]["max_kinsn"]), h["V"]
     import io
     from tools.simulate import print_budget
     out = io.StringIO()

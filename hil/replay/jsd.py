@@ -86,8 +86,9 @@ M4_INSN_PER_COUNT = 40      # hil/replay/mpy/m4_main.INSN_PER_COUNT (that module
 def run_m4(unit, log_bytes, unit_kw_src, config_json=None, lock=False):
     """Replay ``log_bytes`` into the float32 QEMU board (``hil.replay.qemu``), ``unit`` "jsd" or
     "jn"; returns {"out": the unit's output bytes (CAN frames / VCP), "records", "heap": {...},
-    "handlers": {tag letter: {calls, mean_kinsn, max_kinsn, alloc_bytes_per_call, alloc_max_bytes,
-    collected, allocating_calls, steady: {calls, mean_kinsn, max_kinsn}}}, "locked_calls"} -- the costs
+    "handlers": {tag letter: {calls, mean_kinsn, max_kinsn, max_kinsn_no_gc (the worst call that did
+    not collect), alloc_bytes_per_call, alloc_max_bytes, collected, allocating_calls, steady: {calls,
+    mean_kinsn, max_kinsn}}}, "locked_calls"} -- the costs
     in thousands of guest instructions (``steady``: the calls run with the heap locked).
     ``lock``: the steady state's handlers run with the heap locked (``m4_main``); a handler that
     allocates there raises ``ReplayMismatch`` naming it; ``lock`` a string of record tags: only
@@ -116,9 +117,10 @@ def run_m4(unit, log_bytes, unit_kw_src, config_json=None, lock=False):
         if kind in ("C", "O"):
             out += bytes.fromhex(rest)
         elif kind == "N":
-            tag, n, tot, mx, asum, amax, gcs, acalls, sn, stot, smx = (int(x) for x in rest.split())
+            tag, n, tot, mx, asum, amax, gcs, acalls, sn, stot, smx, nmx = (int(x) for x in rest.split())
             k = M4_INSN_PER_COUNT / 1000.0          # [thousand instructions per count of the board's timer]
             handlers[chr(tag)] = {"calls": n, "mean_kinsn": tot * k / n, "max_kinsn": mx * k,
+                                  "max_kinsn_no_gc": nmx * k,
                                   "alloc_bytes_per_call": asum / max(n - gcs, 1), "alloc_max_bytes": amax,
                                   "collected": gcs, "allocating_calls": acalls,
                                   "steady": {"calls": sn, "mean_kinsn": stot * k / sn if sn else 0.0,

@@ -4,6 +4,7 @@ unit configuration as ``unit.json`` beside it).
 MicroPython runs it after boot: the configuration read from ``unit.json`` (all the unit knows of
 itself: ``mcu_twin.config``), the ports bound to ``pyb`` (``boards.stm32f4``), the unit started
 (its 100 Hz TIM2 and the first status message), then the main loop for ever."""
+import gc
 import json
 import time
 
@@ -20,6 +21,7 @@ def main(hw=None, config_file=CONFIG_FILE, until=None):
         import pyb as hw
     with open(config_file) as f:
         cfg = config.UnitConfig(json.load(f))
+    gc.collect()            # the imports' compile garbage gone before the filter's large buffers are made
     board, ports = stm32f4.jn(hw)
     unit = Jn(ports, cfg, power_up_us=time.ticks_us())
     unit.start()

@@ -57,6 +57,7 @@ class Budget:
         self.ssum = [0] * 128
         self.smax = [0] * 128
         self.smax_at = [0] * 128            # the record of each worst steady call
+        self.nmax = [0] * 128               # the worst call during which no collection ran
 
     def call(self, tag, f, a, b=None, c=None):
         lock = self.steady is not None and (self.lock_tags is None or tag in self.lock_tags) and self.steady()
@@ -92,6 +93,8 @@ class Budget:
         if dm < 0:
             self.gcs[tag] += 1
         else:
+            if dt > self.nmax[tag]:
+                self.nmax[tag] = dt
             self.asum[tag] += dm
             if dm > self.amax[tag]:
                 self.amax[tag] = dm
@@ -100,7 +103,8 @@ class Budget:
         for tag in range(128):
             if self.calls[tag]:
                 print("N", tag, self.calls[tag], self.sum[tag], self.max[tag], self.asum[tag], self.amax[tag],
-                      self.gcs[tag], self.acalls[tag], self.scalls[tag], self.ssum[tag], self.smax[tag])
+                      self.gcs[tag], self.acalls[tag], self.scalls[tag], self.ssum[tag], self.smax[tag],
+                      self.nmax[tag])
 
 
 TIMER0 = 0x40000000              # the MPS2's CMSDK APB timer 0: a 25 MHz down-counter (QEMU mps2-an386)
