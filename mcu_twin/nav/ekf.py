@@ -9,7 +9,7 @@ to CAN frames (ROADMAP).  Every noise figure comes from the unit configuration
 
 The navigation-filter interface (``Ekf`` and ``cf.ComplementaryFilter``; the unit and the aiding
 modules use only this): ``nav`` (the nominal state), ``init``, ``predict``, ``update_gps``,
-``update_velocity``, ``update_zero_velocity``, ``update_mag``, ``update_nhc``, ``at_step``,
+``update_velocity``, ``update_zero_velocity``, ``update_mag``, ``update_nhc``, ``at_step``, ``in_slot``,
 ``temperature``, ``gps_latency`` (a GPS fix's age at the JN's receipt [s], the filter's estimate),
 ``covariance()`` (the N x N flat P,
 or None for a filter without one), ``sigma(i)``, the counters ``gps_updates``,

@@ -70,6 +70,7 @@ class Mechanisation:
         # the state in float storage, changed in place (a board's kernel writes it: no object a step)
         self.v = float_array(3)
         self.q = float_array(4)
+        self.q[0] = 1.0
         self.bg = float_array(3)
         self.ba = float_array(3)
         self.w_prev = float_array(3)        # the previous IMU sample: body rate [rad/s], specific force [m/s^2]
