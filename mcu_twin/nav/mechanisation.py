@@ -98,10 +98,13 @@ class Mechanisation:
         self.h_ve = array("f", [0.0] * HIST)
         self.h_i = 0
         self.h_n = 0
-        self.kt = _thumb.table(self.st, self.w_in, self.f_in, self.w_prev, self.f_prev, self.bg, self.ba, self.v,
-                               self.q, self.c, self.fn, self.plat, self.plon, self.et, self.h_t, self.h_lat,
-                               self.h_lon, self.h_lat_lo, self.h_lon_lo, self.h_h, self.h_vn, self.h_ve,
-                               _thumb.DCM_PROGRAM) if _thumb else None
+        self.kt = self.kt_src = None        # a board: the kernel's argument table (and the history's sources)
+        if _thumb:
+            self.kt_src = _thumb.history_sources(self.st, self.plat, self.plon, self.v)
+            self.kt = _thumb.table(self.st, self.w_in, self.f_in, self.w_prev, self.f_prev, self.bg, self.ba, self.v,
+                                   self.q, self.c, self.fn, self.plat, self.plon, self.et, self.h_t, self.h_lat,
+                                   self.h_lon, self.h_lat_lo, self.h_lon_lo, self.h_h, self.h_vn, self.h_ve,
+                                   _thumb.DCM_PROGRAM, self.kt_src)
 
     def init(self, t, lat, lon, h, roll, pitch, yaw, bg):
         """Start at rest at time ``t`` [s] with the alignment's attitude [rad] and gyro bias [rad/s]."""

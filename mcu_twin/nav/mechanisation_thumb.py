@@ -10,7 +10,7 @@ the bytecode takes that step.
 
 ``step(table, i4)``: ``table`` = ``scale_thumb.table`` of the arrays (in this order) st, w_in, f_in,
 w_prev, f_prev, bg, ba, v, q, c, fn, plat, plon, et, h_t, h_lat, h_lon, h_lat_lo, h_lon_lo, h_h,
-h_vn, h_ve (``Mechanisation``; float32), DCM_PROGRAM; ``i4``: the history slot [bytes].  ``st`` as
+h_vn, h_ve (``Mechanisation``; float32), DCM_PROGRAM, ``history_sources``; ``i4``: the history slot [bytes].  ``st`` as
 ``mechanisation.ST_*``: [0] dt, [1] h (in and out), [2] t, [3..14] 0.5, 1.0, 2.0, R2D, the
 series' bound and coefficients QC1-3, QS1-3, DEG, [16..] scratch: w 64, f 76, the body rotation 88,
 q . that 104, the frame's rotation 120, the new velocity 136 [bytes]; out: lat, lon [rad] 160, 164.
@@ -21,11 +21,23 @@ if sys.implementation.name != "micropython":        # a CPython "micropython" st
     raise ImportError("the Thumb assembler is MicroPython's")
 import micropython  # noqa: E402
 
+from array import array  # noqa: E402
+
+from mcu_twin.boards.memory import addressof  # noqa: E402
 from mcu_twin.dsp.scale_thumb import table  # noqa: E402,F401  (the argument table's maker)
 
 # C_nb's entries (attitude.dcm_into) for ``step``: per entry the byte offsets in q of a, b, c, d and
 # the flags (1: q_a q_b - q_c q_d, else +; 2: 1 - 2 (...), else 2 (...)); q = (w, x, y, z)
 _W, _X, _Y, _Z = 0, 4, 8, 12
+
+
+def history_sources(st, plat, plon, v):
+    """The addresses of the words ``step`` writes into the history's arrays, in their order: t,
+    lat hi, lon hi, lat lo, lon lo, h (the new ones: ``st``'s), v_N, v_E (``table``'s last entry)."""
+    s, a, o, w = addressof(st), addressof(plat), addressof(plon), addressof(v)
+    return array("I", [s + 8, a, o, a + 4, o + 4, s + 4, w, w + 4])
+
+
 DCM_PROGRAM = bytearray((_Y, _Y, _Z, _Z, 2, _X, _Y, _W, _Z, 1, _X, _Z, _W, _Y, 0,
                          _X, _Y, _W, _Z, 0, _X, _X, _Z, _Z, 2, _Y, _Z, _W, _X, 1,
                          _X, _Z, _W, _Y, 1, _Y, _Z, _W, _X, 0, _X, _X, _Y, _Y, 2))
@@ -303,41 +315,25 @@ def step(r0, r1):
     vstr(s0, [r3, 4])
     vldr(s0, [r2, 144])
     vstr(s0, [r3, 8])
-    # the history at slot r1: t, lat hi, lon hi, lat lo, lon lo, h, v_N, v_E
-    ldr(r4, [r0, 44])
-    ldr(r5, [r0, 48])
-    vldr(s0, [r2, 8])
-    ldr(r6, [r0, 56])
+    # the history at slot r1: each of its arrays (table 56..84) from its source word (table 92)
+    ldr(r3, [r0, 92])
+    mov(r5, r0)
+    add(r5, 56)
+    mov(r7, 8)
+    label(HL)
+    ldr(r6, [r3, 0])
+    vldr(s0, [r6, 0])
+    ldr(r6, [r5, 0])
     add(r6, r6, r1)
     vstr(s0, [r6, 0])
-    vldr(s0, [r4, 0])
-    ldr(r6, [r0, 60])
-    add(r6, r6, r1)
-    vstr(s0, [r6, 0])
-    vldr(s0, [r5, 0])
-    ldr(r6, [r0, 64])
-    add(r6, r6, r1)
-    vstr(s0, [r6, 0])
-    vldr(s0, [r4, 4])
-    ldr(r6, [r0, 68])
-    add(r6, r6, r1)
-    vstr(s0, [r6, 0])
-    vldr(s0, [r5, 4])
-    ldr(r6, [r0, 72])
-    add(r6, r6, r1)
-    vstr(s0, [r6, 0])
-    ldr(r6, [r0, 76])
-    add(r6, r6, r1)
-    vstr(s3, [r6, 0])
-    vldr(s0, [r3, 0])
-    ldr(r6, [r0, 80])
-    add(r6, r6, r1)
-    vstr(s0, [r6, 0])
-    vldr(s0, [r3, 4])
-    ldr(r6, [r0, 84])
-    add(r6, r6, r1)
-    vstr(s0, [r6, 0])
+    add(r3, r3, 4)
+    add(r5, r5, 4)
+    sub(r7, r7, 1)
+    cmp(r7, 0)
+    bgt(HL)
     # lat, lon [rad] = (hi + lo) DEG into st 160, 164 (``Mechanisation._sync``)
+    ldr(r4, [r0, 44])           # plat
+    ldr(r5, [r0, 48])           # plon
     vldr(s1, [r2, 56])          # DEG
     vldr(s0, [r4, 0])
     vldr(s2, [r4, 4])
