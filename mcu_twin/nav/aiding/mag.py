@@ -1,8 +1,9 @@
 """Magnetometer heading aiding (SPEC 6): the field at 10 Hz, fused once the filter has reached its time.
 
 Every 10th sample is taken with its epoch -- receipt minus the HMR-2300's latency, the
-sample being ~10 ms old on average -- and fused at the filter's first covariance step
-(``Ekf.in_slot(SLOT_MAG)``, 10 Hz) past that epoch, the yaw turned since then added to its heading.
+sample being ~10 ms old on average -- and fused in the filter's first magnetometer slot
+(``Ekf.in_slot(SLOT_MAG)``, 20 ms after a covariance step, 10 Hz) past that epoch, the yaw turned
+since then added to its heading.
 Its noise: the configuration's ``mag.heading_sigma_deg``, correlated over ``heading_corr_s`` (so
 each 10 Hz sample counts as sigma sqrt(corr x 10 Hz)), and the 0-10 ms jitter of the
 sample's age (it waits for the next JSD cycle: sigma 2.9 ms) times the yaw rate; its correlated
