@@ -81,6 +81,14 @@ def byte_view(buf, start, n):
     return memoryview(buf).cast("B")[start:start + n]
 
 
+if IS_MICROPYTHON:
+    from gc import collect as collect_garbage  # noqa: F401
+else:
+    def collect_garbage():
+        """A garbage collection at a time the firmware chooses (MicroPython's ``gc.collect``, issue
+        17): CPython's own collector needs no schedule."""
+
+
 def set_ticks_period(period):
     """CPython only, for tests: a shorter tick period (a power of two) makes a short run wrap often.
     MicroPython's period is fixed by its port."""

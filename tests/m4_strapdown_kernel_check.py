@@ -7,6 +7,7 @@ import random
 from mcu_twin.compat import float_array
 from mcu_twin.nav import covariance as cov
 from mcu_twin.nav import mechanisation as mech
+from mcu_twin.nav.mechanisation import IA
 
 random.seed(17)
 DEG = mech.DEG
@@ -74,3 +75,58 @@ for k in range(N + 10, N + 60):
     sums_same = sums_same and all(acc[i] == acc2[i] for i in range(13)) and all(rot[i] == rot2[i] for i in range(3))
 print("sums", "same" if sums_same and acc[12] != 0.0 else "differ")
 print("thumb", a.kt is not None, "steps", N, "fast", fast, "differ", bad, "bytes/step", per_step, "bytecode", per_step_b)
+
+# the output's extrapolation (step(table, -1)) against its bytecode, on the same state: bit for bit
+xa = xb = 0
+for k in range(40):
+    dt = random.uniform(0.0, 0.04)
+    w = (random.uniform(-0.5, 0.5), random.uniform(-0.5, 0.5), random.uniform(-1.5, 1.5))
+    if k == 20:
+        w = (0.0, 0.0, 3.0)                   # |w dt| beyond the series for dt > 0.017 s: the bytecode's
+    ra = a.extrapolate(dt, w)
+    ra = (ra[0][0], ra[0][1], ra[1][0], ra[1][1]) + ra[2:]
+    kt, a.kt = a.kt, None
+    rb = a.extrapolate(dt, w)
+    a.kt = kt
+    rb = (rb[0][0], rb[0][1], rb[1][0], rb[1][1]) + rb[2:]
+    if ra == rb:
+        xa += 1
+    else:
+        print("extrapolation differs", k, ra, rb)
+w = (0.05, -0.02, 0.3)
+a.extrapolate(0.03, w)
+gc.collect()
+before = gc.mem_alloc()
+for k in range(5):
+    a.extrapolate(0.03, w)
+per_x = (gc.mem_alloc() - before) // 5
+print("extrapolations", xa, "of 40 the same; bytes each", per_x)
+
+# the correction (step(table, -2, x), Ekf._inject's) against its bytecode, from the same state
+from array import array
+b2 = mech.Mechanisation()
+b2.kt = None
+ca = 0
+for k in range(30):
+    x = array("f", [random.uniform(-0.5, 0.5), random.uniform(-0.5, 0.5), random.uniform(-0.2, 0.2),
+                    random.uniform(-0.05, 0.05), random.uniform(-0.05, 0.05), random.uniform(-0.05, 0.05),
+                    random.uniform(-1e-3, 1e-3), random.uniform(-1e-3, 1e-3), random.uniform(-3e-3, 3e-3),
+                    1e-6, -1e-6, 2e-6, 1e-4, -1e-4, 2e-4] + [0.0] * 10)
+    if k == 15:
+        x[IA] = 0.2                            # beyond the series: the bytecode's
+    for n in NAMES:                            # b2 := a
+        p, q = getattr(a, n), getattr(b2, n)
+        for i in range(len(p)):
+            q[i] = p[i]
+    b2.h, b2.t, b2.lat, b2.lon, b2.h_i = a.h, a.t, a.lat, a.lon, a.h_i
+    a.correct(x)
+    b2.correct(x)
+    if same(a, b2) is None:
+        ca += 1
+    else:
+        print("correction differs", k, same(a, b2))
+gc.collect()
+before = gc.mem_alloc()
+for k in range(5):
+    a.correct(x)
+print("corrections", ca, "of 30 the same; bytes each", (gc.mem_alloc() - before) // 5)

@@ -100,10 +100,14 @@ def test_the_strapdown_kernel_runs_on_the_board_as_its_bytecode():
     the heap the bytecode's step takes (the Earth's terms every 10 steps, the interval, the height);
     the covariance interval's sums (``covariance_thumb.accumulate``) as ``Ekf.predict``'s bytecode."""
     out = qemu.run(open(os.path.join(os.path.dirname(__file__), "m4_strapdown_kernel_check.py")).read())
-    assert len(out) == 2 and out[0] == "sums same", out
+    assert len(out) == 4 and out[0] == "sums same", out
     assert out[1].startswith("thumb True steps 600 fast 4 differ None bytes/step "), out
     kernel, bytecode = int(out[1].split()[-3]), int(out[1].split()[-1])
     assert bytecode > 4000 and kernel < bytecode / 15, out
+    # the output's extrapolation on the FPU: the bytecode's numbers, ~2.4 KB -> < 0.5 KB of float objects
+    assert out[2].startswith("extrapolations 40 of 40 the same; bytes each ") and int(out[2].split()[-1]) < 500, out
+    # and a correction (the filter's injection): ~2.5 KB -> < 0.4 KB
+    assert out[3].startswith("corrections 30 of 30 the same; bytes each ") and int(out[3].split()[-1]) < 400, out
     from mcu_twin.nav import mechanisation
     assert mechanisation._thumb is None                          # CPython: the bytecode
 
@@ -117,9 +121,12 @@ def test_the_jn_runs_on_the_float32_board(tmp_path):
     assert r["pos_diff_m"] < 0.2 and r["max_abs_diff"]["YAW[deg]"] < 0.01, r     # cm level (4.3 m before the two-floats)
     h = r["budget"]["handlers"]
     assert {"V", "T", "K"} <= set(h) and h["V"]["max_kinsn"] > h["V"]["mean_kinsn"] > 0
-    # a pass that collects no garbage stays in the 10 ms cycle's 1 M instructions (the covariance step
-    # and each aiding source in cycles of their own, the strapdown on the FPU: ~0.73 M worst)
-    assert h["V"]["mean_kinsn"] < h["V"]["max_kinsn_no_gc"] <= min(1000, h["V"]["max_kinsn"]), h["V"]
+    # every pass stays in the 10 ms cycle's 1 M instructions, the garbage collections included: the
+    # covariance step and each aiding source in cycles of their own, the strapdown, the output's
+    # extrapolation and the corrections on the FPU, the collections in the cycles that have the time
+    # (``ekf.SLOT_IDLE_*``: twice an interval, ~0.4 M each with the firmware frozen) -- ~0.8 M worst
+    assert h["V"]["mean_kinsn"] < h["V"]["max_kinsn_no_gc"] <= h["V"]["max_kinsn"] <= 1000, h["V"]
+    assert h["V"]["collected"] >= 50, h["V"]            # 4 s of the filter: ~80 scheduled collections
     import io
     from tools.simulate import print_budget
     out = io.StringIO()
@@ -127,6 +134,41 @@ def test_the_jn_runs_on_the_float32_board(tmp_path):
     load = [ln for ln in out.getvalue().splitlines() if ln.strip().startswith("load:")]
     want = sum(x["calls"] * x["mean_kinsn"] for x in h.values()) / h["T"]["calls"]
     assert len(load) == 1 and "over the run" in load[0] and abs(float(load[0].split()[1]) - want) < 0.06, load
+
+
+def test_the_jn_collects_its_garbage_in_the_cycles_that_have_the_time(monkeypatch):
+    """The collections' schedule (CPython's ``collect_garbage`` does nothing; counted here): every 5
+    alignment samples, then only in the two idle cycles of each covariance interval."""
+    from mcu_twin.nav import ekf
+    from mcu_twin.units import jn as jn_mod
+    calls = []
+    kw = {"init_s": 4.0}
+    srig = SystemRig(scenarios.get("drive"), 1, jn_kwargs=kw)
+    unit = srig.jn
+    monkeypatch.setattr(jn_mod, "collect_garbage",
+                        lambda: calls.append((unit.state, getattr(unit.filter, "acc_n", None))))
+    srig.run(8.0)
+    init = [c for c in calls if c[0] == jn_mod.ST_INIT]
+    run = [c for c in calls if c[0] == jn_mod.ST_RUN]
+    assert 70 <= len(init) <= 81, len(init)                     # 4 s of alignment, every 5th sample
+    assert 60 <= len(run) <= 82, len(run)                       # ~4 s of the filter, twice in 0.1 s
+    assert {c[1] for c in run} == {ekf.SLOT_IDLE_A, ekf.SLOT_IDLE_B}
+    busy = {ekf.SLOT_GPS, ekf.SLOT_GPS_VEL, ekf.SLOT_MAG, ekf.SLOT_CAR, 0}
+    assert not busy & {ekf.SLOT_IDLE_A, ekf.SLOT_IDLE_B} and len(busy) == 5
+
+
+def test_the_frozen_firmware_is_rebuilt_when_its_sources_or_flags_change(tmp_path, monkeypatch):
+    src = tmp_path / "m.py"
+    src.write_text("x = 1\n")
+    monkeypatch.setattr(qemu, "_sources", lambda: [("mcu_twin/m.py", str(src)), ("hil/h.py", str(src))])
+    b = qemu.Board("m", "B", "build-x", 0, ("A=1",), frozen=("mcu_twin",))
+    s0 = qemu._build_stamp(b)
+    src.write_text("x = 2\n")
+    s1 = qemu._build_stamp(b)
+    flags, frozen = s1.split()
+    assert s0.split()[0] == flags and s0.split()[1] != frozen            # the sources moved
+    assert qemu._build_stamp(qemu.Board("m", "B", "build-x", 0, ("A=2",), frozen=("mcu_twin",))).split()[0] != flags
+    assert qemu._build_stamp(qemu.Board("m", "B", "build-x", 0, ("A=1",))).split()[1] != frozen   # none frozen
 
 
 def test_without_qemu_the_runtime_is_told_in_one_line(tmp_path, capsys, monkeypatch):

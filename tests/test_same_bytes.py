@@ -57,19 +57,27 @@ covariance step's own cycle: both captures and two counts moved (heading 394 -> 
 updates: the slots come 10-30 ms later); this 100 s run's horizontal RMSE 1.01328 -> 1.00926 m, yaw
 0.2324 -> 0.2465 deg (10 s scored); the whole drive: seed 1 horizontal 1.040 -> 1.047 m, yaw
 0.0695 -> 0.0709 deg, NEES 0.6596 -> 0.6613, tunnel 1.50 -> 2.01 m, seed 2 0.917 -> 0.911 m, 0.0457 -> 0.0460 deg, NEES
-0.9183 -> 0.9189, tunnel 2.64 -> 2.57 m (the kernel and the Earth's terms alone: seeds 1 and 2 as before to the 4th digit)."""
+0.9183 -> 0.9189, tunnel 2.64 -> 2.57 m (the kernel and the Earth's terms alone: seeds 1 and 2 as before to the 4th digit).
+Then (issue 17, no 10 ms cycle over 1 M instructions on a board): the GPS fix's velocity fused in a
+slot of its own (``ekf.SLOT_GPS_VEL``, 20 ms after the covariance step; the magnetometer 30 ms, the
+car's constraint 40 ms, ``LAG_STEPS`` 3 -> 4) instead of with the fix: both captures moved, no count
+did; this run's horizontal RMSE 1.00926 -> 1.00448 m, yaw 0.2465 -> 0.2616 deg (10 s scored); the
+whole drive, seeds 1-5: horizontal 1.047 / 0.911 / 2.067 / 1.167 / 1.533 -> 1.045 / 0.913 / 2.063 /
+1.172 / 1.543 m, NEES 0.6613 / 0.9189 / 0.9443 / 0.9663 / 0.9680 -> 0.6613 / 0.9195 / 0.9449 / 0.9657
+/ 0.9692.  (The output's extrapolation and the corrections on the board's FPU give its bytecode's
+numbers: nothing moved by them.)"""
 import hashlib
 import json
 
 from tools import cli
 
 # tgins demo --duration 100 --no-plots (seed 1, two processes)
-DEMO_CAPTURE = "1c88707e23b94a3059e263e4013a5fae1dfe8bcfdb822c0e7256f5554a5cefbb"
-DEMO_UART = "09e8142bfb283519e8c07d8e099ebf3bb1562e6cafb7beb67320bbce73a3b5f3"
+DEMO_CAPTURE = "201150eb74fa38b935e5bae09a682984430956c0aebb99040081c8c30049b988"
+DEMO_UART = "214781c930f3f24a7938290b5ac78ae21c5d437c3e3981969692a60430c426bc"
 DEMO_REPORT = {
-    "pos_h_rmse_m": 1.0092612960579181, "pos_v_rmse_m": 1.4890367250253167, "vel_rmse_mps": 0.053531055263626504,
-    "roll_rmse_deg": 0.05377646701458832, "pitch_rmse_deg": 0.02429084481643939,
-    "yaw_rmse_deg": 0.24647030878925144, "pos_h_max_m": 1.1809028165210296, "nees_in_bounds_frac": 1.0,
+    "pos_h_rmse_m": 1.0044792534003224, "pos_v_rmse_m": 1.4864337532621252, "vel_rmse_mps": 0.05353770259744937,
+    "roll_rmse_deg": 0.05354227235476393, "pitch_rmse_deg": 0.024213661065396613,
+    "yaw_rmse_deg": 0.2616119458759511, "pos_h_max_m": 1.1766230035319916, "nees_in_bounds_frac": 1.0,
     "data_messages": 3946, "gps_updates": 197, "heading_updates": 395, "speed_updates": 187, "zupt_updates": 0,
     "nhc_updates": 371, "rejected_updates": 0, "decoder_bad": 0, "capture_bytes": 576658,
     "status_messages": ["Waiting for data of sensors", "Start init 60 second", "EKF start"]}

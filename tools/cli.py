@@ -196,6 +196,7 @@ def _m4_ready(runtime):
     from hil.replay import qemu
     try:
         qemu.firmware()
+        qemu.firmware(board=qemu.M4_FROZEN)
         qemu.romfs()
     except (qemu.M4Unavailable, ImportError) as e:
         raise CliError(str(e) if not isinstance(e, ImportError) else f"--mcu-runtime m4-float32 needs {e.name} "

@@ -65,13 +65,27 @@ def check_tools(build=True):
 class Board:
     """One QEMU machine and the MicroPython build for it."""
 
-    def __init__(self, machine, board, build, romfs_addr, make_args=()):
+    def __init__(self, machine, board, build, romfs_addr, make_args=(), psram=False, frozen=()):
+        """``psram``: the machine has the PSRAM the port log is loaded into; ``frozen``: packages of
+        this checkout compiled into the firmware (rebuilt when their sources change)."""
         self.machine, self.board, self.build, self.romfs_addr = machine, board, build, romfs_addr
         self.make_args = tuple(make_args)
+        self.psram, self.frozen = psram, tuple(frozen)
 
 
 # The float32 board of the budgets (an MPS2 with 128 KiB of heap, ulab, the ROMFS and the log in PSRAM)
-M4 = Board(MACHINE, BOARD, "build-tgins", ROMFS_ADDR, (f"MICROPY_HEAP_SIZE={HEAP_BYTES}", "USER_C_MODULES={ulab}"))
+# The garbage collector's mark stack 256 deep (MicroPython's default 64): the JN's objects overflowed
+# it, and each overflow re-scans every marked block -- a collection 0.74 M instructions instead of
+# 0.40 M with the JN's 66 KB live (1 KB of static RAM; docs/board.md)
+GC_STACK = "CFLAGS_EXTRA=-DMICROPY_ALLOC_GC_STACK_SIZE=256"
+M4 = Board(MACHINE, BOARD, "build-tgins", ROMFS_ADDR, (f"MICROPY_HEAP_SIZE={HEAP_BYTES}", "USER_C_MODULES={ulab}",
+                                                      GC_STACK), psram=True)
+# The same board with ``mcu_twin`` frozen into its firmware, as a production board build freezes its
+# firmware (``FROZEN_MANIFEST``): the modules' code, constants and names stay in flash, where from
+# the ROMFS their names, constants and code structures are made in RAM -- 40.9 KB live after
+# importing the JN against 17.4 KB frozen, and every garbage collection scans them (0.47 M against
+# 0.10 M instructions; docs/board.md).  The JN's budgets are measured on it
+M4_FROZEN = Board(MACHINE, BOARD, "build-tgins-frozen", ROMFS_ADDR, M4.make_args, psram=True, frozen=("mcu_twin",))
 # The STM32F405 (netduinoplus2): its 128 KiB SRAM (112 KiB heap), the ROMFS in the upper half of
 # its 1 MiB flash; SysTick at the chip's 168 MHz so ticks_us counts microseconds (docs/board.md)
 F405_ROMFS_ADDR = 0x08080000
@@ -81,10 +95,21 @@ F405 = Board("netduinoplus2", "NETDUINOPLUS2", "build-f405", F405_ROMFS_ADDR,
 
 
 def firmware(build=True, log=None, board=M4):
-    """Path of ``board``'s float32 firmware ELF, built first if it is not in the cache."""
+    """Path of ``board``'s float32 firmware ELF, built first if it is not in the cache or was built
+    with other make arguments or other frozen sources (its ``.stamp``)."""
     elf = os.path.join(cache_dir(), "micropython", "ports", "qemu", board.build, "firmware.elf")
-    check_tools(build=not os.path.exists(elf))
-    if os.path.exists(elf) or not build:
+    stamp = _build_stamp(board)
+
+    def built():
+        """The stamp of the build in the cache ('' if none)."""
+        if not os.path.exists(elf):
+            return ""
+        with contextlib.suppress(OSError), open(elf + ".stamp") as f:
+            return f.read()
+        return "?"
+
+    check_tools(build=built() != stamp)
+    if built() == stamp or not build:
         if not os.path.exists(elf):
             raise M4Unavailable(f"no m4-float32 firmware at {elf}")
         return elf
@@ -92,9 +117,29 @@ def firmware(build=True, log=None, board=M4):
     os.makedirs(cache_dir(), exist_ok=True)
     with open(os.path.join(cache_dir(), ".build.lock"), "w") as lock:    # one build at a time (pytest -n 2)
         fcntl.flock(lock, fcntl.LOCK_EX)
-        if os.path.exists(elf):
+        old = built()
+        if old == stamp:
             return elf
-        return _build(board, elf)
+        if old and old.split()[0] != stamp.split()[0]:        # other flags: make would keep the objects
+            shutil.rmtree(os.path.dirname(elf), ignore_errors=True)
+        _build(board, elf)
+        with open(elf + ".stamp", "w") as f:
+            f.write(stamp)
+        return elf
+
+
+def _frozen_files(board):
+    return [(rel, p) for rel, p in _sources() if rel.split("/")[0] in board.frozen]
+
+
+def _build_stamp(board):
+    """What ``board``'s build is made of: the hashes of its make arguments and of its frozen sources."""
+    h = hashlib.sha256()
+    for rel, p in _frozen_files(board):
+        h.update(rel.encode())
+        with open(p, "rb") as f:
+            h.update(f.read())
+    return "%s %s" % (hashlib.sha256(repr(board.make_args).encode()).hexdigest()[:16], h.hexdigest()[:16])
 
 
 def _build(board, elf):
@@ -115,10 +160,22 @@ def _build(board, elf):
         os.makedirs(ulab, exist_ok=True)
         with tarfile.open(tars[1]) as tf:
             tf.extractall(ulab, filter="data")
+    manifest, env = "", None
+    if board.frozen:
+        try:
+            import mpy_cross
+        except ImportError:
+            raise M4Unavailable("freezing the firmware needs mpy-cross: pip install -e \".[board]\"") from None
+        manifest = os.path.join(root, board.build + "-manifest.py")
+        with open(manifest, "w") as f:      # MicroPython's manifest language (tools/makemanifest.py)
+            f.write("".join("package(%r, base_path=%r)\n" % (pkg, REPO) for pkg in board.frozen))
+        mpy_cross.fix_perms()
+        env = dict(os.environ, MICROPY_MPYCROSS=mpy_cross.mpy_cross)    # the mpy-cross of the ROMFS, not a build
     cmd = ["make", "-C", os.path.join(root, "micropython", "ports", "qemu"), f"BOARD={board.board}",
-           "FROZEN_MANIFEST=", f"BUILD={board.build}", f"-j{os.cpu_count() or 2}"]
+           "FROZEN_MANIFEST=" + manifest, "MICROPY_MPYCROSS_DEPENDENCY=", f"BUILD={board.build}",
+           f"-j{os.cpu_count() or 2}"]
     cmd += [a.replace("{ulab}", os.path.join(ulab, "code")) for a in board.make_args]
-    r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     if r.returncode != 0 or not os.path.exists(elf):
         tail = r.stdout.strip().splitlines()[-1:] or ["?"]
         raise M4Unavailable(f"building the {board.board} MicroPython failed: {tail[0]}")
@@ -186,7 +243,7 @@ def run(code, log_bytes=b"", timeout_s=3600.0, icount=True, board=M4, image=None
     if len(log_bytes) > MAX_LOG:
         raise M4Unavailable(f"the port traffic ({len(log_bytes) / 1e6:.1f} MB) exceeds the board's "
                             f"{MAX_LOG / 1e6:.0f} MB for it: replay a shorter run")
-    if log_bytes and board is not M4:
+    if log_bytes and not board.psram:
         raise ValueError("a port log needs the M4 board's PSRAM")
     elf = firmware(board=board)
     img = image or romfs()
@@ -196,7 +253,7 @@ def run(code, log_bytes=b"", timeout_s=3600.0, icount=True, board=M4, image=None
         for sb in serials:
             cmd += ["-serial", sb]
         cmd += ["-kernel", elf, "-device", f"loader,file={img},addr={board.romfs_addr:#x},force-raw=on"]
-        if board is M4:
+        if board.psram:
             lp = os.path.join(d, "log.bin")
             with open(lp, "wb") as f:
                 f.write(bytes(log_bytes) or b"\0")

@@ -81,9 +81,13 @@ def euler_from_quat(q):
     """``euler_from_dcm(quat_to_dcm(q))`` from the five DCM entries it reads (the same expressions,
     so the same floats; the other four cost a board ~25 k instructions and ~400 B of float objects)."""
     w, x, y, z = q
-    c20 = 2 * (x * z - w * y)
-    return (math.atan2(2 * (y * z + w * x), 1 - 2 * (x * x + y * y)), -math.asin(max(-1.0, min(1.0, c20))),
-            math.atan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z)))
+    return euler_from_entries(2 * (y * z + w * x), 1 - 2 * (x * x + y * y), 2 * (x * z - w * y),
+                              2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
+
+
+def euler_from_entries(c21, c22, c20, c10, c00):
+    """(roll, pitch, yaw) [rad] from C_nb's entries c21, c22, c20, c10, c00 (``euler_from_dcm``)."""
+    return math.atan2(c21, c22), -math.asin(max(-1.0, min(1.0, c20))), math.atan2(c10, c00)
 
 
 def level(v, sr, cr, sp, cp):

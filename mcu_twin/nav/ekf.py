@@ -28,16 +28,24 @@ from mcu_twin.nav.mechanisation import IA, IP, IV, Mechanisation
 
 COV_STEPS = const(10)      # covariance propagation every 10 IMU samples
 # the JN's aiding in the steps after a covariance step, each in a 10 ms cycle of its own (``in_slot``):
-# a GPS fix and its velocity, the magnetometer, then standstill or the car's constraint -- so that no
-# cycle carries the propagation and the updates together (issue 17: on a board ~1.4 M instructions
-# of the 1 M budget)
+# a GPS fix, its velocity, the magnetometer, then standstill or the car's constraint -- so that no
+# cycle carries the propagation and the updates together, nor a fix with its velocity (issue 17: on
+# a board ~1.4 M and ~1.04 M instructions of the 1 M budget).  The velocity right after the fix: it
+# is compared with the velocity history at the fix's epoch, which the corrections since do not reach
+# (after the car's constraint it was refused 3-4x as often)
 SLOT_GPS = const(1)
-SLOT_MAG = const(2)
-SLOT_CAR = const(3)
-# an update within 3 steps (30 ms) of the covariance step takes that step's covariance (``flush``):
-# over 30 ms the transition is ~I and the process noise ~1e-4 of a fix's variance, and every
+SLOT_GPS_VEL = const(2)
+SLOT_MAG = const(3)
+SLOT_CAR = const(4)
+# the steps with no filter work but the strapdown, where the JN collects its garbage (issue 17: a
+# collection is ~0.4 M instructions on a board, so not in a cycle that propagates or fuses; twice in
+# the interval, as its 10 cycles allocate a good part of what a 128 KiB heap has free)
+SLOT_IDLE_A = const(5)
+SLOT_IDLE_B = const(9)
+# an update within 4 steps (40 ms) of the covariance step takes that step's covariance (``flush``):
+# over 40 ms the transition is ~I and the process noise ~1e-4 of a fix's variance, and every
 # measurement is compared with the nominal state at its own epoch anyway
-LAG_STEPS = const(3)
+LAG_STEPS = const(4)
 ACC_SPAN_S = 0.2           # [s] the span of the velocity history the acceleration at a GPS epoch is taken over
 
 DEG = math.pi / 180.0

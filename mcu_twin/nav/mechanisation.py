@@ -21,8 +21,8 @@ from array import array
 from mcu_twin import twofloat
 from mcu_twin.compat import const, float_array
 from mcu_twin.nav import earth
-from mcu_twin.nav.attitude import QC1, QC2, QC3, QROT_SERIES_A2, QS1, QS2, QS3, dcm_into, euler_from_quat
-from mcu_twin.nav.attitude import qmul, qnormalize, qrot, quat_from_euler
+from mcu_twin.nav.attitude import QC1, QC2, QC3, QROT_SERIES_A2, QS1, QS2, QS3, dcm_into, euler_from_entries
+from mcu_twin.nav.attitude import euler_from_quat, qmul, qnormalize, qrot, quat_from_euler
 
 try:                                    # a Cortex-M4F board: the strapdown on its FPU (mechanisation_thumb)
     from mcu_twin.nav import mechanisation_thumb as _thumb
@@ -56,7 +56,14 @@ ST_K = const(3)            # ST_CONSTANTS from here, then the kernel's scratch
 ST_CONSTANTS = (0.5, 1.0, 2.0, R2D, QROT_SERIES_A2, QC1, QC2, QC3, QS1, QS2, QS3, DEG)
 ST_LAT = const(40)         # the kernel's lat, lon [rad] (``_sync``'s)
 ST_LON = const(41)
-ST_N = const(48)
+ST_CR = const(56)          # the correction's (``correct``): R_M, R_N, cos(lat) in
+ST_XDT = const(56)         # the extrapolation's (``extrapolate``): dt, the body rate (3) in,
+ST_XW = const(57)
+ST_XLAT = const(60)        # lat, lon [deg] two-floats, h, the Euler angles' five C_nb entries out
+ST_XLON = const(62)
+ST_XH = const(64)
+ST_XE = const(65)
+ST_N = const(70)
 
 
 class Mechanisation:
@@ -170,7 +177,7 @@ class Mechanisation:
             for i in range(3):
                 self.w_in[i] = w_b[i]
                 self.f_in[i] = f_b[i]
-            if _thumb.step(kt, self.h_i * 4):  # 0: a rotation beyond the series (the bytecode below)
+            if _thumb.step(kt, self.h_i * 4, 0):  # 0: a rotation beyond the series (the bytecode below)
                 self.h = st[ST_H]
                 self.lat, self.lon = st[ST_LAT], st[ST_LON]
                 self._history_advanced()
@@ -190,8 +197,11 @@ class Mechanisation:
     def correct(self, x):
         """Apply an error-state estimate ``x`` (its first 15 entries, the layout ``IP``..``IBA``:
         position [m] N/E/D, velocity [m/s], attitude error [rad] with C_true = (I + [phi x]) C,
-        gyro and accelerometer bias errors)."""
+        gyro and accelerometer bias errors); on a board with ``x`` a float32 array, the arithmetic
+        on its FPU (``mechanisation_thumb``, the same operations)."""
         rm, rn = earth.radii(self.lat)
+        if self.kt is not None and isinstance(x, array) and _fpu_correct(self, x, rm, rn):
+            return
         twofloat.add(self.plat, x[IP] / (rm + self.h) * R2D)
         twofloat.add(self.plon, x[IP + 1] / ((rn + self.h) * math.cos(self.lat)) * R2D)
         self._sync()
@@ -290,8 +300,12 @@ class Mechanisation:
         ``w_b`` [rad/s] (the output at the output time, the state being at IMU time):
         (xlat, xlon [deg] two-floats (``self.xlat``/``xlon``, valid until the next call), h [m],
         roll, pitch, yaw [rad])."""
-        et = self.et                    # the radii and cos(lat) of the Earth's terms (<= 90 ms old)
+        if self.kt is not None:         # a board: the arithmetic on its FPU, the same operations
+            r = _fpu_extrapolate(self, dt, w_b)
+            if r:
+                return r
         lat, lon = self.xlat, self.xlon
+        et = self.et                    # the radii and cos(lat) of the Earth's terms (<= 90 ms old)
         lat[0], lat[1] = self.plat[0], self.plat[1]
         lon[0], lon[1] = self.plon[0], self.plon[1]
         twofloat.add(lat, self.v[0] * dt / (et[ET_RM] + self.h) * R2D)
@@ -300,6 +314,32 @@ class Mechanisation:
         q = qmul(self.q, qrot((w_b[0] - bg[0]) * dt, (w_b[1] - bg[1]) * dt, (w_b[2] - bg[2]) * dt))
         r, p, y = euler_from_quat(q)
         return lat, lon, self.h - self.v[2] * dt, r, p, y
+
+
+def _fpu_extrapolate(m, dt, w_b):
+    """``m.extrapolate`` on a board's FPU (``mechanisation_thumb.step(kt, -1, 0)``: the bytecode's
+    operations): its results, or None beyond the rotation's series (the bytecode's then)."""
+    st = m.st
+    st[ST_XDT], st[ST_H] = dt, m.h
+    st[ST_XW], st[ST_XW + 1], st[ST_XW + 2] = w_b
+    if not _thumb.step(m.kt, -1, 0):
+        return None
+    lat, lon = m.xlat, m.xlon
+    lat[0], lat[1], lon[0], lon[1] = st[ST_XLAT], st[ST_XLAT + 1], st[ST_XLON], st[ST_XLON + 1]
+    return (lat, lon, st[ST_XH]) + euler_from_entries(st[ST_XE], st[ST_XE + 1], st[ST_XE + 2], st[ST_XE + 3],
+                                                      st[ST_XE + 4])
+
+
+def _fpu_correct(m, x, rm, rn):
+    """``m.correct(x)`` on a board's FPU (``mechanisation_thumb.step(kt, -2, x)``, ``x`` float32; the
+    radii ``rm``, ``rn`` [m] the bytecode's): False beyond the rotation's series (nothing changed)."""
+    st = m.st
+    st[ST_CR], st[ST_CR + 1], st[ST_CR + 2], st[ST_H] = rm, rn, math.cos(m.lat), m.h
+    if not _thumb.step(m.kt, -2, x):
+        return False
+    m.h = st[ST_H]
+    m.lat, m.lon = st[ST_LAT], st[ST_LON]
+    return True
 
 
 def advance(m, dt, w_b, f_b):

@@ -8,12 +8,18 @@ is bit-identical to its bytecode's; and no float object is made (the bytecode ma
 a rotation beyond it (|w dt| >= 0.05 rad, 5 rad/s) returns 0 before anything is written, and
 the bytecode takes that step.
 
-``step(table, i4)``: ``table`` = ``scale_thumb.table`` of the arrays (in this order) st, w_in, f_in,
+``step(table, i4, 0)``: ``table`` = ``scale_thumb.table`` of the arrays (in this order) st, w_in, f_in,
 w_prev, f_prev, bg, ba, v, q, c, fn, plat, plon, et, h_t, h_lat, h_lon, h_lat_lo, h_lon_lo, h_h,
 h_vn, h_ve (``Mechanisation``; float32), DCM_PROGRAM, ``history_sources``; ``i4``: the history slot [bytes].  ``st`` as
 ``mechanisation.ST_*``: [0] dt, [1] h (in and out), [2] t, [3..14] 0.5, 1.0, 2.0, R2D, the
 series' bound and coefficients QC1-3, QS1-3, DEG, [16..] scratch: w 64, f 76, the body rotation 88,
 q . that 104, the frame's rotation 120, the new velocity 136 [bytes]; out: lat, lon [rad] 160, 164.
+``step(table, -2, x)``: ``Mechanisation.correct``'s arithmetic with the error state ``x``
+(float32), st 224 R_M, 228 R_N, 232 cos(lat) in (the bytecode's); 0 (nothing written) beyond the
+series.  ``step(table, -1, 0)``: the output's extrapolation (``Mechanisation.extrapolate``, the same
+operations): in st 224 dt, 228 the body rate; scratch 192, 208; out 240 lat, 248 lon [deg]
+two-floats, 256 h, 260 the five C_nb entries the Euler angles take (their atan2/asin stay the
+bytecode's); 0 beyond the series.
 """
 import sys
 
@@ -44,8 +50,11 @@ DCM_PROGRAM = bytearray((_Y, _Y, _Z, _Z, 2, _X, _Y, _W, _Z, 1, _X, _Z, _W, _Y, 0
 
 
 @micropython.asm_thumb
-def step(r0, r1):
+def step(r0, r1, r2):
+    mov(r3, r2)                 # ``correct``'s error state
     ldr(r2, [r0, 0])            # st
+    cmp(r1, 0)
+    blt_w(EXTRA)                # r1 < 0: the output's extrapolation or a correction, not a step
     vldr(s15, [r2, 0])          # dt
     vldr(s14, [r2, 12])         # 0.5
     # w = 0.5 (w_in + w_prev) - bg, f = 0.5 (f_in + f_prev) - ba (the trapezoid less the bias)
@@ -252,26 +261,8 @@ def step(r0, r1):
     ldr(r5, [r0, 32])
     bl(QMUL)
     ldr(r3, [r0, 32])
-    vldr(s0, [r3, 0])
-    vldr(s1, [r3, 4])
-    vldr(s2, [r3, 8])
-    vldr(s3, [r3, 12])
-    vmul(s4, s0, s0)
-    vmul(s5, s1, s1)
-    vadd(s4, s4, s5)
-    vmul(s5, s2, s2)
-    vadd(s4, s4, s5)
-    vmul(s5, s3, s3)
-    vadd(s4, s4, s5)
-    vsqrt(s4, s4)
-    vdiv(s0, s0, s4)
-    vdiv(s1, s1, s4)
-    vdiv(s2, s2, s4)
-    vdiv(s3, s3, s4)
-    vstr(s0, [r3, 0])
-    vstr(s1, [r3, 4])
-    vstr(s2, [r3, 8])
-    vstr(s3, [r3, 12])
+    mov(r4, r3)
+    bl(NORM)
     # the position: plat += 0.5 (v0 + n0) / (R_M + h) dt R2D, plon += 0.5 (v1 + n1) / ((R_N + h) cos) dt R2D
     ldr(r3, [r0, 28])           # v
     ldr(r5, [r0, 52])           # et
@@ -331,7 +322,12 @@ def step(r0, r1):
     sub(r7, r7, 1)
     cmp(r7, 0)
     bgt(HL)
-    # lat, lon [rad] = (hi + lo) DEG into st 160, 164 (``Mechanisation._sync``)
+    bl(SYNC)
+    mov(r0, 1)
+    b(END)
+
+    # -- lat, lon [rad] = (hi + lo) DEG into st 160, 164 (``Mechanisation._sync``)
+    label(SYNC)
     ldr(r4, [r0, 44])           # plat
     ldr(r5, [r0, 48])           # plon
     vldr(s1, [r2, 56])          # DEG
@@ -345,8 +341,46 @@ def step(r0, r1):
     vadd(s0, s0, s2)
     vmul(s0, s0, s1)
     vstr(s0, [r2, 164])
-    mov(r0, 1)
-    b(END)
+    bx(lr)
+
+    # -- attitude.qnormalize(r3) into r4 (may be r3)
+    label(NORM)
+    vldr(s0, [r3, 0])
+    vldr(s1, [r3, 4])
+    vldr(s2, [r3, 8])
+    vldr(s3, [r3, 12])
+    vmul(s4, s0, s0)
+    vmul(s5, s1, s1)
+    vadd(s4, s4, s5)
+    vmul(s5, s2, s2)
+    vadd(s4, s4, s5)
+    vmul(s5, s3, s3)
+    vadd(s4, s4, s5)
+    vsqrt(s4, s4)
+    vdiv(s0, s0, s4)
+    vdiv(s1, s1, s4)
+    vdiv(s2, s2, s4)
+    vdiv(s3, s3, s4)
+    vstr(s0, [r4, 0])
+    vstr(s1, [r4, 4])
+    vstr(s2, [r4, 8])
+    vstr(s3, [r4, 12])
+    bx(lr)
+
+    # -- r4[i] += r5[i], i < 3
+    label(ADD3)
+    mov(r7, 3)
+    label(A3L)
+    vldr(s0, [r4, 0])
+    vldr(s1, [r5, 0])
+    vadd(s0, s0, s1)
+    vstr(s0, [r4, 0])
+    add(r4, r4, 4)
+    add(r5, r5, 4)
+    sub(r7, r7, 1)
+    cmp(r7, 0)
+    bgt(A3L)
+    bx(lr)
 
     # -- r6[i] = 0.5 (r3[i] + r4[i]) - r5[i], i < 3
     label(TRAPEZOID)
@@ -472,4 +506,177 @@ def step(r0, r1):
     vstr(s11, [r4, 4])
     vstr(s10, [r4, 0])
     bx(lr)
+
+    # -- ``Mechanisation.extrapolate``'s arithmetic (r1 < 0): st 224 dt, 228 the body rate in; out:
+    # 240 lat, 248 lon [deg] two-floats, 256 h, 260.. the five C_nb entries of the Euler angles
+    label(EXTRA)
+    vldr(s14, [r2, 12])         # 0.5 (the series' QS0)
+    add(r1, 1)
+    cmp(r1, 0)
+    blt_w(CORRECT)              # -2: a correction
+    vldr(s15, [r2, 224])        # dt
+    ldr(r3, [r0, 20])           # bg
+    vldr(s0, [r2, 228])
+    vldr(s1, [r3, 0])
+    vsub(s0, s0, s1)
+    vmul(s0, s0, s15)
+    vldr(s1, [r2, 232])
+    vldr(s2, [r3, 4])
+    vsub(s1, s1, s2)
+    vmul(s1, s1, s15)
+    vldr(s2, [r2, 236])
+    vldr(s3, [r3, 8])
+    vsub(s2, s2, s3)
+    vmul(s2, s2, s15)
+    mov(r6, r2)
+    add(r6, 192)
+    bl(QROT)                    # qrot((w - bg) dt) into st 192, or back to the bytecode
+    cmp(r7, 0)
+    bne(XGO)
+    mov(r0, 0)
+    b(END)
+    label(XGO)
+    ldr(r3, [r0, 32])
+    mov(r4, r2)
+    add(r4, 192)
+    mov(r5, r2)
+    add(r5, 208)
+    bl(QMUL)                    # q . that into st 208
+    # lat, lon = the position + v dt / (R_M + h) R2D, v dt / ((R_N + h) cos) R2D
+    ldr(r4, [r0, 44])           # plat
+    ldr(r5, [r0, 48])           # plon
+    vldr(s0, [r4, 0])
+    vstr(s0, [r2, 240])
+    vldr(s0, [r4, 4])
+    vstr(s0, [r2, 244])
+    vldr(s0, [r5, 0])
+    vstr(s0, [r2, 248])
+    vldr(s0, [r5, 4])
+    vstr(s0, [r2, 252])
+    ldr(r3, [r0, 28])           # v
+    ldr(r5, [r0, 52])           # et
+    vldr(s3, [r2, 4])           # h
+    vldr(s4, [r2, 24])          # R2D
+    vldr(s0, [r3, 0])
+    vmul(s0, s0, s15)
+    vldr(s2, [r5, 0])
+    vadd(s2, s2, s3)
+    vdiv(s0, s0, s2)
+    vmul(s0, s0, s4)
+    mov(r4, r2)
+    add(r4, 240)
+    bl(TWOSUM)
+    vldr(s0, [r3, 4])
+    vmul(s0, s0, s15)
+    vldr(s2, [r5, 4])
+    vadd(s2, s2, s3)
+    vldr(s1, [r5, 8])
+    vmul(s2, s2, s1)
+    vdiv(s0, s0, s2)
+    vmul(s0, s0, s4)
+    mov(r4, r2)
+    add(r4, 248)
+    bl(TWOSUM)
+    vldr(s0, [r3, 8])
+    vmul(s0, s0, s15)
+    vsub(s0, s3, s0)
+    vstr(s0, [r2, 256])         # h - v_D dt
+    # attitude.euler_from_quat's five entries of C_nb: 2 (yz + wx), 1 - 2 (xx + yy), 2 (xz - wy),
+    # 2 (xy + wz), 1 - 2 (yy + zz)
+    vldr(s12, [r2, 20])         # 2.0
+    vldr(s13, [r2, 16])         # 1.0
+    vldr(s0, [r2, 208])
+    vldr(s1, [r2, 212])
+    vldr(s2, [r2, 216])
+    vldr(s3, [r2, 220])
+    vmul(s4, s2, s3)
+    vmul(s5, s0, s1)
+    vadd(s4, s4, s5)
+    vmul(s4, s12, s4)
+    vstr(s4, [r2, 260])
+    vmul(s4, s1, s1)
+    vmul(s5, s2, s2)
+    vadd(s4, s4, s5)
+    vmul(s4, s12, s4)
+    vsub(s4, s13, s4)
+    vstr(s4, [r2, 264])
+    vmul(s4, s1, s3)
+    vmul(s5, s0, s2)
+    vsub(s4, s4, s5)
+    vmul(s4, s12, s4)
+    vstr(s4, [r2, 268])
+    vmul(s4, s1, s2)
+    vmul(s5, s0, s3)
+    vadd(s4, s4, s5)
+    vmul(s4, s12, s4)
+    vstr(s4, [r2, 272])
+    vmul(s4, s2, s2)
+    vmul(s5, s3, s3)
+    vadd(s4, s4, s5)
+    vmul(s4, s12, s4)
+    vsub(s4, s13, s4)
+    vstr(s4, [r2, 276])
+    mov(r0, 1)
+    b(END)
+
+    # -- ``Mechanisation.correct``'s arithmetic (r1 = -2; r3: the error state x, float32): st 224
+    # R_M, 228 R_N, 232 cos(lat) in (the bytecode's); the position, h, v, the biases, q and lat/lon
+    label(CORRECT)
+    mov(r1, r3)
+    vldr(s0, [r1, 24])          # x[IA..IA+2]
+    vldr(s1, [r1, 28])
+    vldr(s2, [r1, 32])
+    mov(r6, r2)
+    add(r6, 192)
+    bl(QROT)                    # qrot(phi) into st 192, or back to the bytecode
+    cmp(r7, 0)
+    bne(CGO)
+    mov(r0, 0)
+    b(END)
+    label(CGO)
+    vldr(s3, [r2, 4])           # h
+    vldr(s4, [r2, 24])          # R2D
+    vldr(s0, [r1, 0])
+    vldr(s2, [r2, 224])
+    vadd(s2, s2, s3)
+    vdiv(s0, s0, s2)
+    vmul(s0, s0, s4)
+    ldr(r4, [r0, 44])
+    bl(TWOSUM)                  # plat += x0 / (R_M + h) R2D
+    vldr(s0, [r1, 4])
+    vldr(s2, [r2, 228])
+    vadd(s2, s2, s3)
+    vldr(s1, [r2, 232])
+    vmul(s2, s2, s1)
+    vdiv(s0, s0, s2)
+    vmul(s0, s0, s4)
+    ldr(r4, [r0, 48])
+    bl(TWOSUM)                  # plon += x1 / ((R_N + h) cos) R2D
+    vldr(s0, [r1, 8])
+    vsub(s3, s3, s0)
+    vstr(s3, [r2, 4])           # h -= x2
+    ldr(r4, [r0, 28])
+    mov(r5, r1)
+    add(r5, 12)
+    bl(ADD3)                    # v += x[IV..]
+    ldr(r4, [r0, 20])
+    mov(r5, r1)
+    add(r5, 36)
+    bl(ADD3)                    # bg += x[IBG..]
+    ldr(r4, [r0, 24])
+    mov(r5, r1)
+    add(r5, 48)
+    bl(ADD3)                    # ba += x[IBA..]
+    mov(r3, r2)
+    add(r3, 192)
+    ldr(r4, [r0, 32])
+    mov(r5, r2)
+    add(r5, 208)
+    bl(QMUL)                    # qrot(phi) . q into st 208
+    mov(r3, r2)
+    add(r3, 208)
+    ldr(r4, [r0, 32])
+    bl(NORM)                    # normalised, into q
+    bl(SYNC)
+    mov(r0, 1)
     label(END)

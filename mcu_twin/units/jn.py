@@ -25,7 +25,7 @@ frame's values (``link.jsd_data``); ``service(now_us)`` is one pass of the main 
 """
 import math
 
-from mcu_twin.compat import const, ticks_diff
+from mcu_twin.compat import collect_garbage, const, ticks_diff
 from mcu_twin.link import serial_frames as sf
 from mcu_twin.link.host_link import HostLink
 from mcu_twin.link.jsd_data import JsdData
@@ -35,7 +35,7 @@ from mcu_twin.nav.aiding.nhc import NhcAiding
 from mcu_twin.nav.aiding.zupt import ZuptAiding
 from mcu_twin.nav.align import Align
 from mcu_twin.nav.cf import ComplementaryFilter
-from mcu_twin.nav.ekf import Ekf, EkfParams
+from mcu_twin.nav.ekf import SLOT_IDLE_A, SLOT_IDLE_B, Ekf, EkfParams
 from mcu_twin.nav.mag_cal import MagCalibration
 from mcu_twin.nav.output import NavOutput
 from mcu_twin.uptime import Uptime
@@ -47,6 +47,7 @@ ST_WAITING = const(0)
 ST_INIT = const(1)
 ST_RUN = const(2)
 ST_LOST = const(3)
+INIT_COLLECT_STEPS = const(5)   # during the alignment a garbage collection every 5 samples (issue 17)
 EPOCH_STEP_S = 100              # [s]: whole ms (an exact shift)
 EPOCH_MOVE_AT_S = 150.0         # [s]: the shift is exact in double for times in [50, 200] s (Sterbenz)
 
@@ -146,6 +147,8 @@ class Jn:
             # falls either side of init_s (the board started a tick after CPython, issue 18)
             if d.jsd_ms - self.init_ms >= self.init_ms_needed:
                 self._start_filter(t)
+            elif self.align.n % INIT_COLLECT_STEPS == 0:     # the start's pass then finds the heap free
+                collect_garbage()
             return
         g, a = d.gyr, d.acc
         f.predict(t, (g[0] * DEG, g[1] * DEG, g[2] * DEG), (a[0] * G0, a[1] * G0, a[2] * G0))
@@ -157,6 +160,8 @@ class Jn:
         if not self.zupt.standing:
             self.nhc.fuse(f, w)
         self._output()
+        if f.in_slot(SLOT_IDLE_A) or f.in_slot(SLOT_IDLE_B):    # the garbage, in the cycles that have the time
+            collect_garbage()
 
     def _start_filter(self, t):
         lat, lon, h, sig_pos = self.gps.initial_position(self.cfg.get("gps", "cep_m"))

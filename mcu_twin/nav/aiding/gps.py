@@ -13,7 +13,7 @@ import math
 
 from mcu_twin import twofloat
 from mcu_twin.link.jsd_data import IMU_DELAY_S
-from mcu_twin.nav.ekf import SLOT_GPS
+from mcu_twin.nav.ekf import SLOT_GPS, SLOT_GPS_VEL
 
 DEG = math.pi / 180.0
 
@@ -65,18 +65,20 @@ class GpsAiding:
     def fuse(self, nav, d, t, w_b):
         """A new fix and a new velocity of ``d`` into the filter ``nav``, whose state is at time ``t``;
         ``w_b``: the body rate less the bias [rad/s] (the antenna's lever-arm velocity).  In the
-        filter's GPS slot only (``in_slot(SLOT_GPS)``, the step after a covariance step, 10 Hz): a fix
-        waits up to 0.1 s, compared with the filter's history at its epoch all the same."""
-        if not nav.in_slot(SLOT_GPS):
+        filter's GPS slots only (``in_slot``: the fix ``SLOT_GPS``, the step after a covariance step,
+        its velocity ``SLOT_GPS_VEL``, 10 Hz): a fix waits up to 0.1 s, compared with the filter's
+        history at its epoch all the same."""
+        if nav.in_slot(SLOT_GPS):
+            if d.gps_new:
+                d.gps_new = False
+                t_fix = t + IMU_DELAY_S - d.age_s(d.gps_rx_us) - nav.gps_latency
+                self.t_fix = t_fix
+                nav.update_gps_deg(t_fix, d.gps_lat, d.gps_lat_lo, d.gps_lon, d.gps_lon_lo, d.gps_alt)
+            if d.speed_new and self.t_fix is not None:
+                d.speed_new = False
+                self.t_speed = self.t_fix
+        if not nav.in_slot(SLOT_GPS_VEL):
             return
-        if d.gps_new:
-            d.gps_new = False
-            t_fix = t + IMU_DELAY_S - d.age_s(d.gps_rx_us) - nav.gps_latency
-            self.t_fix = t_fix
-            nav.update_gps_deg(t_fix, d.gps_lat, d.gps_lat_lo, d.gps_lon, d.gps_lon_lo, d.gps_alt)
-        if d.speed_new and self.t_fix is not None:
-            d.speed_new = False
-            self.t_speed = self.t_fix
         if d.course_new and self.t_fix is not None:
             d.course_new = False               # the speed and course belong to the epoch of the last fix
             s = d.gps_speed

@@ -2,7 +2,7 @@
 
 Every 10th sample is taken with its epoch -- receipt minus the HMR-2300's latency, the
 sample being ~10 ms old on average -- and fused in the filter's first magnetometer slot
-(``Ekf.in_slot(SLOT_MAG)``, 20 ms after a covariance step, 10 Hz) past that epoch, the yaw turned
+(``Ekf.in_slot(SLOT_MAG)``, 30 ms after a covariance step, 10 Hz) past that epoch, the yaw turned
 since then added to its heading.
 Its noise: the configuration's ``mag.heading_sigma_deg``, correlated over ``heading_corr_s`` (so
 each 10 Hz sample counts as sigma sqrt(corr x 10 Hz)), and the 0-10 ms jitter of the
