@@ -92,6 +92,9 @@ F405_ROMFS_ADDR = 0x08080000
 F405 = Board("netduinoplus2", "NETDUINOPLUS2", "build-f405", F405_ROMFS_ADDR,
              (f"MICROPY_HW_ROMFS_PART0_START={F405_ROMFS_ADDR:#x}", "MICROPY_HW_ROMFS_PART0_SIZE=0x80000",
               "CFLAGS_EXTRA=-DCPU_FREQ_HZ=168000000u"))
+# ... with ``mcu_twin`` frozen, for the JN (as its production build, docs/board.md): from the ROMFS its
+# imports leave too little of the 112 KiB in one piece for the filter's matrices
+F405_FROZEN = Board(F405.machine, F405.board, "build-f405-frozen", F405_ROMFS_ADDR, F405.make_args, frozen=("mcu_twin",))
 
 
 def firmware(build=True, log=None, board=M4):
