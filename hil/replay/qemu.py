@@ -95,6 +95,7 @@ F405 = Board("netduinoplus2", "NETDUINOPLUS2", "build-f405", F405_ROMFS_ADDR,
 # ... with ``mcu_twin`` frozen, for the JN (as its production build, docs/board.md): from the ROMFS its
 # imports leave too little of the 112 KiB in one piece for the filter's matrices
 F405_FROZEN = Board(F405.machine, F405.board, "build-f405-frozen", F405_ROMFS_ADDR, F405.make_args, frozen=("mcu_twin",))
+BOARDS = (M4, M4_FROZEN, F405, F405_FROZEN)     # every build the tests use (``.ci/run`` makes them first)
 
 
 def firmware(build=True, log=None, board=M4):
