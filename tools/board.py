@@ -325,9 +325,8 @@ def qemu_check(unit, run_s=3.0, boot_wait_s=0.5, gyros=True, unit_config=None):
         code = GUEST.format(unit=unit, run_us=int(run_s * 1e6), kw=kw, extra=extra)
         try:
             # the JN on the firmware with ``mcu_twin`` frozen (the deploy's main.py and unit.json from
-            # the ROMFS), as a JN board's firmware is built (docs/board.md); the JSD from the ROMFS
-            lines = qemu.run(code, board=qemu.F405_FROZEN if unit == "jn" else qemu.F405, image=img,
-                             serials=serials)
+            # the ROMFS), as a JN board's firmware is built (docs/board.md)
+            lines = qemu.run(code, board=qemu.board_for(unit, qemu.F405), image=img, serials=serials)
         finally:
             if feeder is not None:
                 feeder[1].set()

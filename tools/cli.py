@@ -195,8 +195,8 @@ def _m4_ready(runtime):
         return
     from hil.replay import qemu
     try:
-        qemu.firmware()
-        qemu.firmware(board=qemu.M4_FROZEN)
+        for unit in ("jsd", "jn"):
+            qemu.firmware(board=qemu.board_for(unit))
         qemu.romfs()
     except (qemu.M4Unavailable, ImportError) as e:
         raise CliError(str(e) if not isinstance(e, ImportError) else f"--mcu-runtime m4-float32 needs {e.name} "

@@ -99,9 +99,7 @@ def run_m4(unit, log_bytes, unit_kw_src, config_json=None, lock=False):
             "m4_main.%s(%s, _h, %r, %r)\n" % (unit, args, bool(lock),
                                               tuple(ord(c) for c in lock) if isinstance(lock, str) else None))
     try:
-        # the JN on the firmware that has it frozen (it collects garbage; ``qemu.M4_FROZEN``), the JSD
-        # (which allocates nothing) from the ROMFS, as ``mpremote romfs deploy`` puts it on a board
-        lines = qemu.run(code, log_bytes, board=qemu.M4_FROZEN if unit == "jn" else qemu.M4)
+        lines = qemu.run(code, log_bytes, board=qemu.board_for(unit))
     except qemu.M4Error as e:
         printed = getattr(e, "lines", [])
         at = [k for k, ln in enumerate(printed) if ln.startswith("L ")]

@@ -98,6 +98,13 @@ F405_FROZEN = Board(F405.machine, F405.board, "build-f405-frozen", F405_ROMFS_AD
 BOARDS = (M4, M4_FROZEN, F405, F405_FROZEN)     # every build the tests use (``.ci/run`` makes them first)
 
 
+def board_for(unit, chip=M4):
+    """The build ``unit`` ("jsd" or "jn") runs on, of ``chip`` (``M4`` or ``F405``): the JN's with
+    ``mcu_twin`` frozen (it collects garbage: docs/board.md), the JSD's -- which allocates nothing --
+    from the ROMFS, as ``mpremote romfs deploy`` puts it on a board."""
+    return {M4: M4_FROZEN, F405: F405_FROZEN}[chip] if unit == "jn" else chip
+
+
 def firmware(build=True, log=None, board=M4):
     """Path of ``board``'s float32 firmware ELF, built first if it is not in the cache or was built
     with other make arguments or other frozen sources (its ``.stamp``)."""

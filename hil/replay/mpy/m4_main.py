@@ -2,7 +2,8 @@
 
 The HAL log sits in the board's memory (QEMU loads it at ``LOG_ADDR``; ``uctypes.bytearray_at``
 views it without a copy); the firmware comes from the ROMFS image, as ``mpy-cross`` output run
-from ROM -- the JN's frozen into the board's firmware (``hil.replay.qemu.M4_FROZEN``).  Printed lines (the host parses them, ``hil.replay.jsd.run_m4``):
+from ROM -- the JN's frozen into the board's firmware (``hil.replay.qemu.board_for``).  Printed
+lines (the host parses them, ``hil.replay.jsd.run_m4``):
 * ``C <hex>`` CAN frames the JSD sent (id<H> + 8 bytes each) / ``O <hex>`` bytes the JN wrote to
   its VCP;
 * ``N <tag> <calls> <sum> <max> <alloc sum> <alloc max> <collected> <allocating> <steady calls>
