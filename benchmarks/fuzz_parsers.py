@@ -153,6 +153,7 @@ def fuzz_neo6(rng, t):
     stream = b"".join(parts)
     good0 = d.nmea.good
     d.on_burst(stream, len(stream))
+    d.nmea.finish()                # the main loop's parse of what the callback queued
     accepted = d.nmea.good - good0
     if accepted:                   # what came through must be a sentence with a right checksum in the stream
         ok = [s for s in (b"$" + x for x in stream.split(b"$")[1:]) if _nmea_ok(s)]
@@ -164,6 +165,7 @@ def fuzz_neo6(rng, t):
     g = d.nmea.good
     d.ubx.acked = -1
     d.on_burst(tail, len(tail))
+    d.nmea.finish()
     # GGA, RMC, GLL are parsed, GSA skipped; the ACK is received; nothing of the tail is lost
     if d.nmea.good - g != 3 or d.ubx.acked != (6 << 8) | 1 or not d.nmea.rmc_valid:
         t.lost += 1

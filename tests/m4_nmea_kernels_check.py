@@ -1,5 +1,5 @@
 # Runs INSIDE the float32 QEMU board (tests/test_m4_float32.py): the NMEA receiver's integer kernels
-# (nmea_thumb.digits, split, body) against the bytecode they replace -- the same results -- the
+# (nmea_thumb.digits, split, frame) against the bytecode they replace -- the same results -- the
 # kernels with the heap locked.  The bytecode is the same modules with their kernel names set None.
 from array import array
 import micropython
@@ -12,14 +12,14 @@ def bytecode(on):
     """The NMEA receiver's bytecode paths (on) or its kernels (off)."""
     global K
     if on:
-        nmea_fields._digits = nmea_fields._split = nmea._body = None
-        neo6.BODY_AT_ONCE = False
+        nmea_fields._digits = nmea_fields._split = nmea._frame = None
+        neo6.FRAME_AT_ONCE = False
     else:
-        nmea_fields._digits, nmea_fields._split, nmea._body = K
-        neo6.BODY_AT_ONCE = True
+        nmea_fields._digits, nmea_fields._split, nmea._frame = K
+        neo6.FRAME_AT_ONCE = True
 
 
-K = (nmea_fields._digits, nmea_fields._split, nmea._body)
+K = (nmea_fields._digits, nmea_fields._split, nmea._frame)
 random.seed(5)
 N = 300
 same = {"digits": 0, "split": 0}
@@ -107,6 +107,7 @@ for on in (True, False):
         if not on:
             micropython.heap_lock()
         d.on_burst(buf, m)
+        d.nmea.finish()                 # the main loop's parse, slice by slice
         if not on:
             micropython.heap_unlock()
         k += m

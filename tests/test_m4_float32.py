@@ -38,6 +38,9 @@ def test_the_jsd_runs_on_the_float32_board_without_allocating(tmp_path):
     assert h["D"]["steady"]["max_kinsn"] < 30                   # no collection, no 1 ms clock glitch
     # the 1 ms tick's budget (issue 17): an instruction count, the same on every run under -icount
     assert h["V"]["steady"]["max_kinsn"] <= 100, h["V"]
+    # ... and every handler's: the GPS callback only frames its sentences (a fix's parse in it was
+    # ~414 k), the parse runs in slices in the ticks (``nmea.NmeaParser.work``)
+    assert all(x["steady"]["max_kinsn"] <= 100 for x in h.values()), h
     hp = r["budget"]["heap"]
     assert 0 < hp["after_setup_bytes"] < hp["heap_bytes"] <= 131_072
 
@@ -91,6 +94,17 @@ def test_the_serial_frames_sums_run_on_the_board_as_its_bytecode_sums():
     assert out == ["thumb True same 300 crc16=300 checksum=300 check 0x29b1"], out
     from mcu_twin.link import serial_frames
     assert serial_frames._thumb is None                          # CPython: the bytecode
+
+
+def test_the_output_s_sigmas_and_message_run_on_the_board_as_its_bytecode_without_a_heap():
+    """``output_thumb.sigmas`` against ``NavOutput.fill``'s bytecode on 200 random covariance
+    diagonals (negative, zero, -0 and NaN entries among them) bit for bit, and the data message from
+    the value storage (``DataEncoder.encode_into``) against ``encode`` of the same values, both
+    layouts, byte for byte -- both with the heap locked."""
+    out = qemu.run(open(os.path.join(os.path.dirname(__file__), "m4_output_kernels_check.py")).read())
+    assert out == ["sigmas True 200 200 messages 100 100"], out
+    from mcu_twin.nav import output
+    assert output._sigmas is None                                # CPython: the bytecode
 
 
 def test_the_strapdown_kernel_runs_on_the_board_as_its_bytecode():

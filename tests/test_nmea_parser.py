@@ -180,11 +180,13 @@ def test_ubx_framing_never_costs_an_intact_nmea_sentence():
     rmc = _with_ck("GPRMC,101500.20,A,5005.21999,N,01425.26010,E,27.204,130.50,200515,,,A")
     d = _driver()
     d.on_burst(b"\xb5" + gll, len(gll) + 1)                      # a stray sync byte before the '$'
+    d.nmea.finish()                                              # the main loop's parse
     assert d.nmea.new & NEW_GLL and abs(d.nmea.lat_deg - (44 + 4.14012 / 60)) < 1e-12
     d = _driver()
     trunc = bytes.fromhex("b5620a04a000") + bytes(8)             # a truncated header claiming 160 bytes
     data = trunc + gga + rmc
     d.on_burst(data, len(data))
+    d.nmea.finish()                                              # the main loop's parse
     assert d.nmea.good == 2 and d.nmea.new & NEW_GGA and d.nmea.rmc_valid and d.ubx.bad >= 1
     d = _driver()                                                # a frame failing its checksum inside
     from mcu_twin.drivers import ubx as ubx_proto
@@ -192,11 +194,13 @@ def test_ubx_framing_never_costs_an_intact_nmea_sentence():
     bad[-1] ^= 0xFF
     data = bytes(bad[:-1]) + gga                                 # ... and cut: its CK_B is the '$'
     d.on_burst(data, len(data))
+    d.nmea.finish()                                              # the main loop's parse
     assert d.nmea.good == 1 and d.nmea.new & NEW_GGA
     d = _driver()                                                # an intact ACK still counts
     ack = ubx_proto.ack(6, 8, True)
     data = gga + ack + rmc
     d.on_burst(data, len(data))
+    d.nmea.finish()                                              # the main loop's parse
     assert d.ubx.acked == (6 << 8) | 8 and d.nmea.good == 2
 
 
@@ -207,4 +211,75 @@ def test_junk_with_ubx_sync_bytes_never_costs_the_next_sentence(junk, cut):
     d = _driver()
     data = junk.replace(b"$", b"#") + b"\xb5\x62" + gga[:cut] + b"\r\n" + gga
     d.on_burst(data, len(data))
+    d.nmea.finish()                                              # the main loop's parse
     assert d.nmea.new & NEW_GGA and abs(d.nmea.lat_deg - (50 + 5.21999 / 60)) < 1e-12
+
+
+def test_the_receive_callback_only_frames_and_the_parse_comes_in_slices():
+    """A burst (GGA, GSV, RMC, VTG) in the driver's receive callback parses nothing (issue 17: the
+    whole parse there was ~414 k instructions on a board); ``work`` then takes the queued
+    sentences in order, a slice a call -- GGA 5, RMC 5, VTG 1 -- to the values ``feed`` gives."""
+    gga = _with_ck("GPGGA,101500.20,5005.21999,N,01425.26010,E,1,09,0.90,254.3,M,45.0,M,,")
+    gsv = _with_ck("GPGSV,3,1,11,03,03,111,00,04,15,270,00")
+    rmc = _with_ck("GPRMC,101500.20,A,5005.21999,N,01425.26010,E,27.204,130.50,200515,,,A")
+    vtg = _with_ck("GPVTG,130.50,T,,M,27.204,N,50.382,K,A")
+    d = _driver()
+    data = gga + gsv + rmc + vtg
+    d.on_burst(data, len(data))
+    nm = d.nmea
+    assert nm.new == 0 and nm.good == 0 and nm.pending() == 3 and nm.skipped == 1
+    calls = []
+    while nm.pending():
+        before, k = nm.pending(), 0
+        while nm.pending() == before:
+            assert nm.work()
+            k += 1
+        calls.append(k)
+    assert calls == [5, 5, 1] and not nm.work()
+    ref = NmeaParser()
+    ref.feed(data)
+    assert nm.new == ref.new == NEW_GGA | NEW_RMC | NEW_VTG and nm.good == ref.good == 3
+    assert list(nm.v) == list(ref.v) and (nm.quality, nm.num_sats, nm.course_ok) == (ref.quality, ref.num_sats, ref.course_ok)
+
+
+def test_a_sentence_framed_while_another_is_parsed_is_kept_and_a_full_queue_drops_and_counts():
+    """The framer writes into a free slot while ``work`` reads another; with every slot waiting a
+    checked sentence is dropped (``dropped``), never written over one waiting."""
+    gga = _with_ck("GPGGA,101500.20,5005.21999,N,01425.26010,E,1,09,0.90,254.3,M,45.0,M,,")
+    gga2 = _with_ck("GPGGA,101500.40,5005.22999,N,01425.27010,E,1,09,0.90,255.3,M,45.0,M,,")
+    d = _driver()
+    nm = d.nmea
+    d.on_burst(gga, len(gga))
+    nm.work()
+    nm.work()                                  # half way through the first
+    d.on_burst(gga2, len(gga2))
+    nm.finish()
+    assert nm.good == 2 and abs(nm.lat_deg - (50 + 5.22999 / 60)) < 1e-12 and nm.dropped == 0
+    d = _driver()
+    nm = d.nmea
+    burst = gga * 4 + gga2                     # four wait, the fifth finds no slot
+    d.on_burst(burst, len(burst))
+    assert nm.pending() == 4 and nm.dropped == 1
+    nm.finish()
+    assert nm.good == 4 and abs(nm.lat_deg - (50 + 5.21999 / 60)) < 1e-12
+
+
+def test_every_epoch_s_fix_comes_through_the_queue_for_hours():
+    """Epoch after epoch (GGA, RMC, VTG a burst, parsed by the main loop before the next): every
+    fix is parsed once, in order -- also across the queue counters' wrap (a slot index that
+    jumped there once wrote an epoch over the one waiting: one fix in 256 lost, found by counting
+    the JSD's fixes on a 400 s drive)."""
+    d = _driver()
+    nm = d.nmea
+    got = []
+    for k in range(700):
+        ss = "%05.2f" % (k % 60 + 0.2)
+        data = (_with_ck("GPGGA,1015%s,5005.%05d,N,01425.26010,E,1,09,0.90,254.3,M,45.0,M,," % (ss, k))
+                + _with_ck("GPRMC,1015%s,A,5005.%05d,N,01425.26010,E,27.204,130.50,200515,,,A" % (ss, k))
+                + _with_ck("GPVTG,130.50,T,,M,27.204,N,50.382,K,A"))
+        d.on_burst(data, len(data))
+        while nm.work():
+            if nm.new & NEW_GGA:
+                got.append(round((nm.lat_deg - 50) * 60 - 5, 5))
+                nm.new = 0
+    assert nm.good == 2100 and nm.dropped == 0 and got == [round(k * 1e-5, 5) for k in range(700)]

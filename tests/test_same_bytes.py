@@ -65,19 +65,25 @@ did; this run's horizontal RMSE 1.00926 -> 1.00448 m, yaw 0.2465 -> 0.2616 deg (
 whole drive, seeds 1-5: horizontal 1.047 / 0.911 / 2.067 / 1.167 / 1.533 -> 1.045 / 0.913 / 2.063 /
 1.172 / 1.543 m, NEES 0.6613 / 0.9189 / 0.9443 / 0.9663 / 0.9680 -> 0.6613 / 0.9195 / 0.9449 / 0.9657
 / 0.9692.  (The output's extrapolation and the corrections on the board's FPU give its bytecode's
-numbers: nothing moved by them.)"""
+numbers: nothing moved by them.)
+Then (issue 17, every JSD handler within 100 k instructions): the JSD's GPS callback only frames
+the NMEA sentences, their parse runs in slices in the ticks without a CAN cycle, so a fix reaches
+CAN ~6-12 ms later: both captures moved, no count did; this run's horizontal RMSE 1.00448 ->
+0.99275 m, yaw 0.2616 -> 0.2563 deg; the whole drive, seeds 1-5: horizontal 1.045 / 0.913 / 2.063 /
+1.172 / 1.543 -> 1.040 / 0.906 / 2.065 / 1.177 / 1.541 m, NEES 0.6613 / 0.9195 / 0.9449 / 0.9657 /
+0.9692 -> 0.6619 / 0.9171 / 0.9449 / 0.9657 / 0.9710."""
 import hashlib
 import json
 
 from tools import cli
 
 # tgins demo --duration 100 --no-plots (seed 1, two processes)
-DEMO_CAPTURE = "201150eb74fa38b935e5bae09a682984430956c0aebb99040081c8c30049b988"
-DEMO_UART = "214781c930f3f24a7938290b5ac78ae21c5d437c3e3981969692a60430c426bc"
+DEMO_CAPTURE = "3a27943253d264e8fe43defbebd20e8dbf1a728cc36ea2a2587851b58285c446"
+DEMO_UART = "ff2e905dc8bde67ce4e2fa5ca0f9d69935d844069eb75b899692f0b09f7a9d60"
 DEMO_REPORT = {
-    "pos_h_rmse_m": 1.0044792534003224, "pos_v_rmse_m": 1.4864337532621252, "vel_rmse_mps": 0.05353770259744937,
-    "roll_rmse_deg": 0.05354227235476393, "pitch_rmse_deg": 0.024213661065396613,
-    "yaw_rmse_deg": 0.2616119458759511, "pos_h_max_m": 1.1766230035319916, "nees_in_bounds_frac": 1.0,
+    "pos_h_rmse_m": 0.9927530285063616, "pos_v_rmse_m": 1.4861103772975222, "vel_rmse_mps": 0.053554137097494535,
+    "roll_rmse_deg": 0.05360385878072832, "pitch_rmse_deg": 0.02414612751359135,
+    "yaw_rmse_deg": 0.25634412509828475, "pos_h_max_m": 1.1637029747532464, "nees_in_bounds_frac": 1.0,
     "data_messages": 3946, "gps_updates": 197, "heading_updates": 395, "speed_updates": 187, "zupt_updates": 0,
     "nhc_updates": 371, "rejected_updates": 0, "decoder_bad": 0, "capture_bytes": 576658,
     "status_messages": ["Waiting for data of sensors", "Start init 60 second", "EKF start"]}

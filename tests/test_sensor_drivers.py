@@ -53,12 +53,16 @@ def _world(seed, over):
     return World(sc, seed=seed, noise=False)
 
 
-def _uart_driver(w, tx_line, rx_line, baud, make):
-    """A driver on a SimUart, polled every simulated millisecond."""
+def _uart_driver(w, tx_line, rx_line, baud, make, main=None):
+    """A driver on a SimUart, polled every simulated millisecond (and ``main(drv)``, the rest of a
+    main loop's pass)."""
     uart = SimUart(w.clock, tx_line, rx_line, baud)
     drv = make(uart)
     uart.on_rx(drv.on_burst)
-    w.clock.every(NS_PER_MS, lambda t: drv.poll(t // NS_PER_MS))
+    if main is None:
+        w.clock.every(NS_PER_MS, lambda t: drv.poll(t // NS_PER_MS))
+    else:
+        w.clock.every(NS_PER_MS, lambda t: (drv.poll(t // NS_PER_MS), main(drv)))
     return drv
 
 
@@ -145,7 +149,8 @@ def test_drivers_run_in_micropython(micropython):
 
 def _gps_rig(**over):
     w = _world(5, over)
-    return w, _uart_driver(w, w.gps_rx, w.gps_tx, neo6.FACTORY_BAUD, neo6.Neo6Driver)
+    # the NMEA sentences' parse, a slice a millisecond (the JSD: one in each tick without a CAN cycle)
+    return w, _uart_driver(w, w.gps_rx, w.gps_tx, neo6.FACTORY_BAUD, neo6.Neo6Driver, lambda d: d.nmea.work())
 
 
 @pytest.mark.parametrize("stored", [9600, 38400, 115200, 4800])

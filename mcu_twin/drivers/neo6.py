@@ -7,7 +7,7 @@ NMEA receiver.
 """
 from mcu_twin.compat import const
 from mcu_twin.drivers import ubx
-from mcu_twin.drivers.nmea import BODY_AT_ONCE, NmeaParser
+from mcu_twin.drivers.nmea import FRAME_AT_ONCE, NmeaParser
 from mcu_twin.drivers.ubx import CLS_CFG, ID_CFG_PRT, ID_CFG_RATE, SYNC1, UbxAckParser
 
 BAUD = const(115200)
@@ -55,16 +55,16 @@ class Neo6Driver:
         self._sent_ms = -1
 
     def on_burst(self, buf, n):
-        if not BODY_AT_ONCE:
+        if not FRAME_AT_ONCE:
             for k in range(n):
                 self._route(buf[k])
             return
-        nm = self.nmea                          # a board: a sentence's body at once, the rest routed
+        nm = self.nmea                          # a board: the NMEA framing at once, UBX routed
         ubx = self.ubx
         k = 0
         while k < n:
             if not ubx.in_frame:
-                k = nm.take_body(buf, k, n)     # (0xB5, a UBX frame's start, is not plain body)
+                k = nm.take(buf, k, n)          # up to a 0xB5, a UBX frame's start
                 if k >= n:
                     break
             self._route(buf[k])

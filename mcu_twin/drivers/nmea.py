@@ -2,6 +2,12 @@
 
 The checksum is the XOR of the bytes between ``$`` and ``*``, two hex digits.  GGA, RMC, VTG and
 GLL of any talker update the fix; the fields are read in place by ``nmea_fields.NmeaFields``.
+
+Two halves (issue 17): the receive callback only frames -- the body into a free one of ``QUEUE``
+slots, the checksum, the type -- and queues a checked sentence of a used type; the parse runs
+from the main loop, ``work()`` a slice at a time (a GGA in 5 slices of <= ~30 k instructions on a
+Cortex-M4F board, where the whole parse in the callback took ~134 k and a burst's three sentences
+~414 k).  ``feed`` (a host's, and the tests') parses each sentence as soon as it is checked.
 """
 from array import array
 
@@ -12,11 +18,11 @@ try:                                    # a Cortex-M4F board: float32 values cop
     from mcu_twin.dsp.scale_thumb import copy as _copy
 except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
     _copy = None
-try:                                    # ... and a sentence's body taken at once (nmea_thumb.body)
-    from mcu_twin.drivers.nmea_thumb import body as _body
+try:                                    # ... and the framing at once (nmea_thumb.frame)
+    from mcu_twin.drivers.nmea_thumb import frame as _frame
 except (ImportError, SyntaxError, ValueError):
-    _body = None
-BODY_AT_ONCE = _body is not None        # [bool] ``take_body`` takes bytes (a board); elsewhere: none
+    _frame = None
+FRAME_AT_ONCE = _frame is not None      # [bool] ``take`` frames bytes (a board); elsewhere: none
 
 
 def nmea_checksum(buf, start, end):
@@ -49,10 +55,14 @@ V_SPEED = const(9)        # [m/s]
 V_COURSE = const(10)      # [deg]
 NV = const(11)
 
-_T_GGA = b"GGA"
-_T_RMC = b"RMC"
-_T_VTG = b"VTG"
-_T_GLL = b"GLL"
+QUEUE = const(5)          # body slots: 4 checked sentences waiting (an epoch's GGA, RMC, VTG,
+                          # GLL) and the one being framed
+Q_MOD = const(10)         # the queue's counters count modulo this multiple of QUEUE (a slot is
+                          # counter % QUEUE on both sides of the counters' wrap)
+MIN_FIELDS = bytes((0, 12, 10, 0, 9, 0, 0, 0, 7))    # by type (NEW_*): fewer is malformed
+MORE = const(0)           # a slice's result: more to do / stored / malformed
+DONE = const(1)
+BAD = const(2)
 
 
 class NmeaFramer:
@@ -62,51 +72,102 @@ class NmeaFramer:
     short or with a byte that cannot be in it (``malformed``) and a wrong checksum (``bad_checksum``)."""
 
     def __init__(self):
-        self.f = NmeaFields()
+        self.f = NmeaFields()           # the parse's fields (``f.buf``: the slot being parsed)
+        self.slots = [bytearray(NMEA_MAX) for _ in range(QUEUE)]
+        self.q_n = array("H", [0] * QUEUE)      # each slot's body length
+        self.q_kind = array("B", [0] * QUEUE)   # ... and its type (NEW_*)
+        self.q_in = 0                   # sentences queued (mod Q_MOD; written only by the framer)
+        self.q_out = 0                  # ... and parsed (written only by ``work``): the two sides
+        self.wbuf = self.slots[0]       # the body being framed: slot q_in % QUEUE
+        self.wn = 0                     # its length
         self.state = 0                  # 0 between sentences, 1 in a body, 2/3 the checksum's digits
         self.ck = 0
         self.hi = 0
         self.bad_checksum = 0
         self.malformed = 0
+        self.skipped = 0
+        self.dropped = 0                # checked sentences with no free slot (the parse behind)
         self.long = False               # the body overflowed the buffer (only its start is kept)
-        self.bst = array("i", [0] * 5)  # ``take_body``'s state for the kernel
+        self.bst = array("i", [0] * 10)     # ``take``'s state for the kernel
 
     def feed(self, data, n=-1):
-        """Feed ``n`` bytes of ``data`` (all when n < 0)."""
+        """Feed ``n`` bytes of ``data`` (all when n < 0), each checked sentence parsed at once (a
+        host's reading; the firmware frames in its callback and parses with ``work``)."""
         if n < 0:
             n = len(data)
         for i in range(n):
             self.byte(data[i])
+            if self.q_in != self.q_out:
+                self.finish()
 
-    def take_body(self, buf, k, n):
-        """Inside a sentence's body: bytes ``k``.. of ``buf`` (up to ``n``) as ``byte`` would take
-        them, up to the first that is not plain body ('$', '*', not printable: the state machine's),
-        at once by the Thumb assembler (``nmea_thumb.body``: ~15 instructions a byte, ``byte`` ~5 k).
-        Returns the offset of the first byte not taken (``k``: none, or not a board)."""
-        if self.state != 1 or _body is None:
+    def pending(self):
+        """Checked sentences not yet parsed."""
+        return (self.q_in - self.q_out) % Q_MOD
+
+    def finish(self):
+        """Every queued sentence parsed (``work`` until it has nothing left)."""
+        while self.work():
+            pass
+
+    def work(self):
+        """One slice of the parse (NmeaParser); False: nothing queued."""
+        return False
+
+    def _checked(self):
+        """The body in ``wbuf`` passed its checksum: queued when of a type the parser uses."""
+        kind = _kind(self.wbuf, self.wn)
+        if kind == 0:
+            self.skipped += 1                          # another sentence type: not an error
+        elif self.long:
+            self.malformed += 1                        # one it uses, too long
+        elif self.pending() >= QUEUE - 1:              # the last free slot is the one being framed
+            self.dropped += 1
+        else:
+            i = self.q_in % QUEUE
+            self.q_n[i] = self.wn
+            self.q_kind[i] = kind
+            self.q_in = (self.q_in + 1) % Q_MOD
+            self.wbuf = self.slots[self.q_in % QUEUE]
+
+    def take(self, buf, k, n):
+        """Bytes ``k``.. of ``buf`` (up to ``n``) as ``byte`` would take them, up to a UBX sync byte
+        (0xB5, the driver's), at once by the Thumb assembler (``nmea_thumb.frame``: ~15 instructions
+        a byte, ``byte`` ~8 k), each checked sentence queued on the way.  Returns the offset of the
+        first byte not taken (``k``: not a board)."""
+        if _frame is None:
             return k
-        f = self.f
         st = self.bst
         st[0] = k
         st[1] = n
-        st[2] = f.n
+        st[2] = self.wn
         st[3] = self.ck
-        st[4] = 0
-        k = _body(buf, f.buf, st)
-        f.n = st[2]
+        st[4] = 1 if self.long else 0
+        st[5] = self.state
+        st[6] = self.hi
+        st[7] = 0
+        st[8] = 0
+        while True:
+            st[9] = 0
+            k = _frame(buf, self.wbuf, st)
+            self.wn = st[2]
+            self.long = st[4] != 0
+            if not st[9]:
+                break
+            self._checked()                            # (its queue moves ``wbuf`` on)
         self.ck = st[3]
-        if st[4]:
-            self.long = True
+        self.state = st[5]
+        self.hi = st[6]
+        self.malformed += st[7]
+        self.bad_checksum += st[8]
         return k
 
     def byte(self, b):
         st = self.state
-        f = self.f
         if b == 0x24:                                  # '$'
             if st != 0:
                 self.malformed += 1                    # truncated sentence
             self.state = 1
-            f.n = 0
+            self.wn = 0
             self.ck = 0
             self.long = False
             return
@@ -117,9 +178,9 @@ class NmeaFramer:
                 self.malformed += 1
                 self.state = 0
             else:
-                if f.n < NMEA_MAX:
-                    f.buf[f.n] = b
-                    f.n += 1
+                if self.wn < NMEA_MAX:
+                    self.wbuf[self.wn] = b
+                    self.wn += 1
                 else:
                     self.long = True                   # keep the checksum; the type is in the kept start
                 self.ck ^= b
@@ -139,7 +200,7 @@ class NmeaFramer:
             elif (self.hi << 4) | h != self.ck:
                 self.bad_checksum += 1
             else:
-                self._sentence()
+                self._checked()
 
 
 class NmeaParser(NmeaFramer):
@@ -162,8 +223,12 @@ class NmeaParser(NmeaFramer):
     def __init__(self):
         NmeaFramer.__init__(self)
         self.good = 0
-        self.skipped = 0
         self.new = 0
+        self.stage = 0                  # the parse's slice of the sentence at q_out (0: not begun)
+        self.kind = 0
+        self.s_quality = 0                  # values kept between its slices: quality, satellites, course given
+        self.s_sats = 0
+        self.s_crs = False
         self.v = float_array(NV)        # the numbers (``V_*``): no float object per value
         self.sv = float_array(NV)       # a sentence's, before it is checked
         self.quality = 0
@@ -223,117 +288,166 @@ class NmeaParser(NmeaFramer):
         mo = d // 100 % 100
         return f.ok and not f.ints[3] and f.fe[k] - f.fs[k] == 6 and 1 <= dd <= 31 and 1 <= mo <= 12
 
-    # ------------------------------------------------------------------ sentences
-    def _sentence(self):
+    # ------------------------------------------------------------------ sentences, a slice at a time
+    def work(self):
+        """One slice of the oldest queued sentence's parse (each <= ~30 k instructions on a board:
+        a GGA or RMC takes 5 calls, a GLL 4, a VTG 1); False when nothing is queued.  Every field
+        is parsed and checked before any result is stored (the last slice stores)."""
+        if self.q_in == self.q_out:
+            return False
         f = self.f
-        if f.type_is(_T_GGA):
-            kind, min_fields = NEW_GGA, 12
-        elif f.type_is(_T_RMC):
-            kind, min_fields = NEW_RMC, 10
-        elif f.type_is(_T_VTG):
-            kind, min_fields = NEW_VTG, 9
-        elif f.type_is(_T_GLL):
-            kind, min_fields = NEW_GLL, 7
-        else:
-            self.skipped += 1                          # another sentence type: not an error
-            return
-        if self.long or not f.split() or f.nf < min_fields:
-            self.malformed += 1
-            return
+        stage = self.stage
+        if stage == 0:                                 # a new sentence: its fields
+            i = self.q_out % QUEUE
+            f.buf = self.slots[i]
+            f.n = self.q_n[i]
+            self.kind = kind = self.q_kind[i]
+            if not f.split() or f.nf < MIN_FIELDS[kind]:
+                self._done(False)
+                return True
+        kind = self.kind
+        stage += 1
         # called in place (``self._gga`` as a value would be a bound method: an object a sentence)
         if kind == NEW_GGA:
-            ok = self._gga()
+            r = self._gga(stage)
         elif kind == NEW_RMC:
-            ok = self._rmc()
+            r = self._rmc(stage)
         elif kind == NEW_VTG:
-            ok = self._vtg()
+            r = self._vtg(stage)
         else:
-            ok = self._gll()
+            r = self._gll(stage)
+        if r == MORE:
+            self.stage = stage
+        else:
+            self._done(r == DONE)
+        return True
+
+    def _done(self, ok):
         if ok:
             self.good += 1
         else:
             self.malformed += 1
+        self.stage = 0
+        self.q_out = (self.q_out + 1) % Q_MOD
 
-    def _gga(self):
+    def _gga(self, stage):
         f = self.f
         sv = self.sv
-        q = f.int_opt(6, 0)
-        if not f.ok:
-            return False
-        if q == 0 or f.empty(2):                       # receiver has no fix: fields empty
-            if not f.empty(1):
-                self._clock(1)
+        if stage == 1:
+            q = f.int_opt(6, 0)
             if not f.ok:
-                return False
-            if not f.empty(1):
-                self._keep(V_UTC)
-                self._keep(V_UTC_S)
-            self.quality = 0
+                return BAD
+            if q == 0 or f.empty(2):                   # receiver has no fix: fields empty
+                if not f.empty(1):
+                    self._clock(1)
+                if not f.ok:
+                    return BAD
+                if not f.empty(1):
+                    self._keep(V_UTC)
+                    self._keep(V_UTC_S)
+                self.quality = 0
+                self.new |= NEW_GGA
+                return DONE
+            self.s_quality = q
+            self._clock(1)
+        elif stage <= 3:
+            self._position(stage, 2)
+        elif stage == 4:
+            f.num_into(9, sv, V_ALT)
+            f.opt_into(11, 0.0, sv, V_SEP)
+            self.s_sats = f.int_opt(7, 0)
+            f.opt_into(8, 0.0, sv, V_HDOP)
+        else:
+            if not f.ok:
+                return BAD
+            for i in (V_UTC, V_UTC_S, V_LAT, V_LON, V_LAT_LO, V_LON_LO, V_ALT, V_SEP, V_HDOP):
+                self._keep(i)
+            self.quality = self.s_quality
+            self.num_sats = self.s_sats
             self.new |= NEW_GGA
-            return True
-        self._clock(1)
-        f.position_into(2, sv, V_LAT, V_LON, V_LAT_LO, V_LON_LO)
-        f.num_into(9, sv, V_ALT)
-        f.opt_into(11, 0.0, sv, V_SEP)
-        sats = f.int_opt(7, 0)
-        f.opt_into(8, 0.0, sv, V_HDOP)
-        if not f.ok:
-            return False
-        for i in (V_UTC, V_UTC_S, V_LAT, V_LON, V_LAT_LO, V_LON_LO, V_ALT, V_SEP, V_HDOP):
-            self._keep(i)
-        self.quality = q
-        self.num_sats = sats
-        self.new |= NEW_GGA
-        return True
+            return DONE
+        return MORE
 
-    def _rmc(self):
+    def _rmc(self, stage):
         f = self.f
         sv = self.sv
-        if f.char(2) != 0x41:                          # not 'A': void
-            self.rmc_valid = False
+        if stage == 1:
+            if f.char(2) != 0x41:                      # not 'A': void
+                self.rmc_valid = False
+                self.new |= NEW_RMC
+                return DONE
+            self._clock(1)
+        elif stage <= 3:
+            self._position(stage, 3)
+        elif stage == 4:
+            f.opt_into(7, 0.0, sv, V_SPEED, _K_KNOT)
+            self.s_crs = not f.empty(8)
+            f.opt_into(8, 0.0, sv, V_COURSE)
+            if not (f.ok and self._date_ok(9)):
+                return BAD
+        else:
+            for i in (V_UTC, V_UTC_S, V_LAT, V_LON, V_LAT_LO, V_LON_LO, V_SPEED, V_COURSE):
+                self._keep(i)
+            self.rmc_valid = True
+            self.course_ok = self.s_crs
             self.new |= NEW_RMC
-            return True
-        self._clock(1)
-        f.position_into(3, sv, V_LAT, V_LON, V_LAT_LO, V_LON_LO)
-        f.opt_into(7, 0.0, sv, V_SPEED, _K_KNOT)
-        crs_ok = not f.empty(8)
-        f.opt_into(8, 0.0, sv, V_COURSE)
-        if not (f.ok and self._date_ok(9)):
-            return False
-        for i in (V_UTC, V_UTC_S, V_LAT, V_LON, V_LAT_LO, V_LON_LO, V_SPEED, V_COURSE):
-            self._keep(i)
-        self.rmc_valid = True
-        self.course_ok = crs_ok
-        self.new |= NEW_RMC
-        return True
+            return DONE
+        return MORE
 
-    def _vtg(self):
+    def _position(self, stage, k):
+        """Slices 2 and 3 of a sentence whose position starts at field k: its latitude (fields k,
+        k + 1), then its longitude (k + 2, k + 3)."""
+        if stage == 2:
+            self.f.lat_into(k, self.sv, V_LAT, V_LAT_LO)
+        else:
+            self.f.lon_into(k + 2, self.sv, V_LON, V_LON_LO)
+
+    def _vtg(self, stage):
         f = self.f
         if f.empty(5):
-            return True
+            return DONE
         f.num_into(5, self.sv, V_SPEED, _K_KNOT)
         crs_ok = not f.empty(1)
         f.opt_into(1, 0.0, self.sv, V_COURSE)
         if not f.ok:
-            return False
+            return BAD
         self._keep(V_SPEED)
         self._keep(V_COURSE)
         self.course_ok = crs_ok
         self.new |= NEW_VTG
-        return True
+        return DONE
 
-    def _gll(self):
+    def _gll(self, stage):
         f = self.f
-        if f.char(6) != 0x41:     # status not 'A'
-            return True
-        f.position_into(1, self.sv, V_LAT, V_LON, V_LAT_LO, V_LON_LO)
+        if stage == 1:
+            return DONE if f.char(6) != 0x41 else MORE    # status not 'A': nothing to keep
+        if stage <= 3:
+            self._position(stage, 1)
+            return MORE
         self._clock(5)
         if not f.ok:
-            return False
+            return BAD
         for i in (V_UTC, V_UTC_S, V_LAT, V_LON, V_LAT_LO, V_LON_LO):
             self._keep(i)
         self.new |= NEW_GLL
-        return True
+        return DONE
+
+
+def _kind(buf, n):
+    """The type (NEW_*) of the body ``buf[0:n]`` by its address ``ttSSS`` (any talker tt); 0: a
+    type the parser does not use."""
+    if n < 5 or (n > 5 and buf[5] != 0x2C):
+        return 0
+    a, b, c = buf[2], buf[3], buf[4]
+    if a == 0x47 and b == 0x47 and c == 0x41:          # GGA
+        return NEW_GGA
+    if a == 0x52 and b == 0x4D and c == 0x43:          # RMC
+        return NEW_RMC
+    if a == 0x56 and b == 0x54 and c == 0x47:          # VTG
+        return NEW_VTG
+    if a == 0x47 and b == 0x4C and c == 0x4C:          # GLL
+        return NEW_GLL
+    return 0
 
 
 def _hex(b):

@@ -1,9 +1,9 @@
 """One NMEA sentence's fields, parsed in place from the receive buffer (no substrings).
 
-``split`` finds the comma-separated fields of the sentence body in ``buf[0:n]``; the readers
-take field ``k`` as a number or an angle (``ddmm.mmmm`` + hemisphere, thesis eq. 20: integer
-degrees + minutes / 60 in double) into a float array (``compat.float_array``); ``type_is`` reads
-the sentence type before any split.  A field that does not parse clears ``ok`` (the sentence is
+``split`` finds the comma-separated fields of the sentence body in ``buf[0:n]`` (a slot of the
+receiver's queue, ``nmea``); the readers take field ``k`` as a number or an angle (``ddmm.mmmm`` +
+hemisphere, thesis eq. 20: integer degrees + minutes / 60 in double) into a float array
+(``compat.float_array``).  A field that does not parse clears ``ok`` (the sentence is
 then malformed) and reads as 0.  Digits become small integers first (``digits``) and a number is
 made once from them: on a board by ``nmea_thumb`` on the FPU, so a fix makes no float object.
 """
@@ -27,7 +27,7 @@ K_MINUTES = array("f", [60.0])          # [minutes per degree]
 
 class NmeaFields:
     def __init__(self):
-        self.buf = bytearray(NMEA_MAX)
+        self.buf = bytearray(NMEA_MAX)           # the body (the parser points it at a queue slot)
         self.n = 0                                 # body length in buf
         self.fs = array("H", [0] * MAX_FIELDS)     # field start offsets
         self.fe = array("H", [0] * MAX_FIELDS)     # field end offsets
@@ -63,13 +63,6 @@ class NmeaFields:
         self.nf = nf + 1
         self.ok = True
         return True
-
-    def type_is(self, tag):
-        """The sentence's address ``ttSSS`` (the body up to its first ',') has type SSS == ``tag``
-        (any talker tt); needs no ``split``."""
-        buf, n = self.buf, self.n
-        return (n >= 5 and buf[2] == tag[0] and buf[3] == tag[1] and buf[4] == tag[2]
-                and (n == 5 or buf[5] == 0x2C))
 
     def empty(self, k):
         return self.fs[k] == self.fe[k]
@@ -164,8 +157,16 @@ class NmeaFields:
     def position_into(self, k, dst, i_lat, i_lon, i_lat_lo, i_lon_lo):
         """dst[i_lat], dst[i_lon] [deg] from the four fields lat, N/S, lon, E/W starting at field k;
         on a float32 board what they cannot hold in dst[i_lat_lo], dst[i_lon_lo] (0 on a host)."""
-        self.angle_into(k, 2, k + 1, 0x53, dst, i_lat, i_lat_lo)      # 'S'
-        self.angle_into(k + 2, 3, k + 3, 0x57, dst, i_lon, i_lon_lo)  # 'W'
+        self.lat_into(k, dst, i_lat, i_lat_lo)
+        self.lon_into(k + 2, dst, i_lon, i_lon_lo)
+
+    def lat_into(self, k, dst, i, i_lo):
+        """``position_into``'s latitude: fields k (ddmm.mmmm), k + 1 (N/S)."""
+        self.angle_into(k, 2, k + 1, 0x53, dst, i, i_lo)      # 'S'
+
+    def lon_into(self, k, dst, i, i_lo):
+        """``position_into``'s longitude: fields k (dddmm.mmmm), k + 1 (E/W)."""
+        self.angle_into(k, 3, k + 1, 0x57, dst, i, i_lo)      # 'W'
 
     def angle_into(self, k, deg_digits, hemi_k, neg_char, dst, i, i_lo):
         """ddmm.mmmm (or dddmm.mmmm) + hemisphere -> signed degrees in dst[i] (thesis eq. 20:

@@ -119,46 +119,123 @@ def negate(r0, r1):
 
 
 @micropython.asm_thumb
-def body(r0, r1, r2):
-    """A sentence's body taken at once (``NmeaParser.take_body``): from ``src`` (r0) at st[0], up to
-    st[1], every byte that is plain body -- printable and neither '$' nor '*' -- appended to ``dst``
-    (r1, the 96 bytes of ``NmeaFields.buf``) at st[2] while there is room (else st[4] = 1: too long)
-    and XORed into the checksum st[3]; it stops at the first other byte, the state machine's.
-    r2: ``st`` (int32: offset, end, length, checksum, too long).  Returns the offset it stopped at."""
+def frame(r0, r1, r2):
+    """``NmeaFramer.byte``'s state machine over ``src`` (r0) from st[0] up to st[1] at once
+    (``NmeaFramer.take``): the body appended to ``dst`` (r1, a 96-byte slot) at st[2] while there is
+    room (else st[4] = 1), XORed into st[3]; st[5] the state (0 between sentences, 1 in a body, 2/3
+    the checksum's digits), st[6] the first digit; st[7] / st[8] count what ``byte`` counts into
+    ``malformed`` / ``bad_checksum``.  It stops at the end, at a UBX sync byte 0xB5 (the driver's:
+    not taken), or after a sentence whose checksum matched (st[9] = 1: the bytecode queues it).
+    r2: ``st`` (int32).  Returns the offset it stopped at (~15 instructions a byte; ``byte`` ~8 k)."""
     ldr(r3, [r2, 0])            # i
-    ldr(r4, [r2, 8])            # the body's length
-    ldr(r5, [r2, 12])           # the checksum
     label(LOOP)
-    ldr(r6, [r2, 4])
-    cmp(r3, r6)
-    bge(DONE)
-    add(r6, r0, r3)
-    ldrb(r6, [r6, 0])
-    cmp(r6, 0x20)
-    blt(DONE)
-    cmp(r6, 0x7E)
-    bgt(DONE)
-    cmp(r6, 0x24)               # '$'
-    beq(DONE)
-    cmp(r6, 0x2A)               # '*'
-    beq(DONE)
-    eor(r5, r6)
-    cmp(r4, 96)                 # nmea_fields.NMEA_MAX
-    bge(LONG)
-    add(r7, r1, r4)
-    strb(r6, [r7, 0])
-    add(r4, r4, 1)
+    ldr(r4, [r2, 4])
+    cmp(r3, r4)
+    bge_w(DONE)
+    add(r4, r0, r3)
+    ldrb(r4, [r4, 0])           # b
+    cmp(r4, 0xB5)               # ubx.SYNC1
+    beq_w(DONE)
+    ldr(r5, [r2, 20])           # the state
+    cmp(r4, 0x24)               # '$': a sentence starts (one not closed was cut short)
+    bne(NOTSTART)
+    cmp(r5, 0)
+    beq(START)
+    ldr(r6, [r2, 28])
+    add(r6, r6, 1)
+    str(r6, [r2, 28])
+    label(START)
+    mov(r6, 1)
+    str(r6, [r2, 20])
+    mov(r6, 0)
+    str(r6, [r2, 8])
+    str(r6, [r2, 12])
+    str(r6, [r2, 16])
     b(NEXT)
+    label(NOTSTART)
+    cmp(r5, 1)
+    bne(DIGITS)
+    cmp(r4, 0x2A)               # '*': the checksum follows
+    bne(BODY)
+    mov(r6, 2)
+    str(r6, [r2, 20])
+    b(NEXT)
+    label(BODY)
+    cmp(r4, 0x20)
+    blt(MALFORMED)
+    cmp(r4, 0x7E)
+    bgt(MALFORMED)
+    ldr(r6, [r2, 8])
+    cmp(r6, 96)                 # nmea_fields.NMEA_MAX
+    bge(LONG)
+    add(r7, r1, r6)
+    strb(r4, [r7, 0])
+    add(r6, r6, 1)
+    str(r6, [r2, 8])
+    b(SUM)
     label(LONG)
     mov(r7, 1)
     str(r7, [r2, 16])
+    label(SUM)
+    ldr(r6, [r2, 12])
+    eor(r6, r4)
+    str(r6, [r2, 12])
+    b(NEXT)
+    label(MALFORMED)            # malformed; back between sentences
+    ldr(r6, [r2, 28])
+    add(r6, r6, 1)
+    str(r6, [r2, 28])
+    mov(r6, 0)
+    str(r6, [r2, 20])
+    b(NEXT)
+    label(DIGITS)
+    cmp(r5, 2)
+    blt(NEXT)                   # between sentences: anything else is not ours
+    mov(r6, r4)
+    sub(r6, 0x30)
+    cmp(r6, 9)
+    bls(HEX)
+    mov(r6, r4)
+    sub(r6, 0x41)
+    cmp(r6, 5)
+    bls(HEXA)
+    mov(r6, r4)
+    sub(r6, 0x61)
+    cmp(r6, 5)
+    bls(HEXA)
+    b(MALFORMED)                # not a hex digit
+    label(HEXA)
+    add(r6, 10)
+    label(HEX)
+    cmp(r5, 2)
+    bne(SECOND)
+    str(r6, [r2, 24])
+    mov(r7, 3)
+    str(r7, [r2, 20])
+    b(NEXT)
+    label(SECOND)
+    mov(r7, 0)
+    str(r7, [r2, 20])
+    ldr(r7, [r2, 24])
+    lsl(r7, r7, 4)
+    orr(r7, r6)
+    ldr(r6, [r2, 12])
+    cmp(r7, r6)
+    beq(CHECKED)
+    ldr(r6, [r2, 32])
+    add(r6, r6, 1)
+    str(r6, [r2, 32])
+    b(NEXT)
+    label(CHECKED)
+    add(r3, r3, 1)
+    mov(r7, 1)
+    str(r7, [r2, 36])
+    b(DONE)
     label(NEXT)
     add(r3, r3, 1)
     b(LOOP)
     label(DONE)
     str(r3, [r2, 0])
-    str(r4, [r2, 8])
-    str(r5, [r2, 12])
     mov(r0, r3)
 
 

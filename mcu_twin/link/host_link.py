@@ -9,15 +9,11 @@ transmit buffer).
 """
 from mcu_twin.link import serial_frames as sf
 
-THESIS_N = len(sf.THESIS_FIELDS)
-
-
 class HostLink:
     def __init__(self, uart, vcp, vcp_fields):
         self.ports = (uart, vcp)
         self.enc = (sf.DataEncoder(sf.Layout(sf.THESIS_FIELDS)), sf.DataEncoder(sf.Layout(vcp_fields)))
         self.info = (sf.info_message(sf.THESIS_FIELDS), sf.info_message(vcp_fields))
-        self.vcp_all = len(vcp_fields) > THESIS_N
         self.status = sf.STATUS_WAITING
         self.messages_sent = 0
         self.dec = (sf.Decoder(on_text=self._request_handler(0)), sf.Decoder(on_text=self._request_handler(1)))
@@ -46,9 +42,9 @@ class HostLink:
         self.ports[0].write(self.info[0])
         self.ports[1].write(self.info[1])
 
-    def send_data(self, values, lo=None):
-        """One data message: the thesis fields of ``values`` on the UART, the VCP layout's on the VCP
-        (``lo``: the two-float low parts of its float64 fields, a float32 board)."""
-        self.ports[0].write(self.enc[0].encode(values[:THESIS_N]))
-        self.ports[1].write(self.enc[1].encode(values if self.vcp_all else values[:THESIS_N], lo))
+    def send_data(self, out):
+        """One data message of the values ``out`` (``nav.output.NavOutput``): the thesis fields on
+        the UART, the VCP layout's on the VCP (each encoder takes the fields of its layout)."""
+        self.ports[0].write(self.enc[0].encode_into(out.ms, out.f, out.ll))
+        self.ports[1].write(self.enc[1].encode_into(out.ms, out.f, out.ll))
         self.messages_sent += 1

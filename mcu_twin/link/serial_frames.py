@@ -16,7 +16,7 @@ import struct
 from array import array
 
 from mcu_twin import twofloat
-from mcu_twin.compat import const
+from mcu_twin.compat import FLOAT32, byte_view, const
 
 try:                                    # a Cortex-M4 board: the sums in its assembler (frames_thumb)
     from mcu_twin.link import frames_thumb as _thumb
@@ -184,6 +184,8 @@ class DataEncoder:
         self.buf[self.off + x + 2] = 0x0D
         self.buf[self.off + x + 3] = 0x0A
         self.n = len(self.buf)
+        self.src = None                                    # ``encode_into``'s storage and its views
+        self.runs = self.pairs = ()
         self.f64 = []                                      # (value index, byte offset) of the float64 fields
         at = 0
         for k in range(layout.n_values):
@@ -191,6 +193,55 @@ class DataEncoder:
             if t == 10:
                 self.f64.append((k, at))
             at += TYPES[t][1]
+
+    def encode_into(self, ms, f, ll):
+        """``encode`` of the firmware's value storage (``nav.output.NavOutput``): ``ms`` the first
+        field (the time), ``f[k]`` field k's value (float storage), ``ll`` the float64 fields'
+        two-floats in order (hi, lo each).  On a float32 board the message is made from the
+        storage's bytes -- the float32 fields copied from views of ``f`` (made at the first call),
+        the float64 ones from their two-floats' bits (``twofloat.pack_f64_bits``) -- so nothing is
+        allocated (issue 17); where floats are double, ``encode`` of the same values."""
+        if not FLOAT32:
+            return self.encode(self._values(ms, f))
+        buf, off = self.buf, self.off
+        if self.src is not f:
+            self._views(f, ll)
+        struct.pack_into("<Q", buf, off, ms)
+        for a, b, v in self.runs:
+            buf[a:b] = v
+        for a, v in self.pairs:
+            twofloat.pack_f64_bits(buf, a, v)
+        return self._close()
+
+    def _values(self, ms, f):
+        """The layout's values from ``encode_into``'s storage, as a list (not in ``encode_into``
+        itself: a comprehension there makes its ``f`` a cell, allocated at every call on a board)."""
+        return [ms] + [f[k] for k in range(1, self.layout.n_values)]
+
+    def _views(self, f, ll):
+        """The byte views ``encode_into`` copies from: runs of consecutive float32 fields of ``f``,
+        the float64 fields' pairs of ``ll``; the time field first (u64)."""
+        lay, off = self.layout, self.off
+        if lay.types[0] != 4:
+            raise ValueError("encode_into: the first field must be the u64 time")
+        self.runs, self.pairs, at, j = [], [], TYPES[4][1], 0
+        k = 1
+        while k < lay.n_values:
+            t = lay.types[k]
+            if t == 10:
+                self.pairs.append((off + at, byte_view(ll, 8 * j, 8)))
+                j += 1
+                at += 8
+                k += 1
+                continue
+            if t != 5:
+                raise ValueError("encode_into: field type %d" % t)
+            k0, a0 = k, at
+            while k < lay.n_values and lay.types[k] == 5:
+                k += 1
+                at += 4
+            self.runs.append((off + a0, off + at, byte_view(f, 4 * k0, 4 * (k - k0))))
+        self.src = f
 
     def encode(self, values, lo=None):
         """Pack ``values`` (one per field, in order); returns the message buffer (valid until next call).
@@ -201,6 +252,11 @@ class DataEncoder:
         if lo is not None:
             for k, at in self.f64:
                 twofloat.pack_f64(buf, off + at, values[k], lo[k])
+        return self._close()
+
+    def _close(self):
+        """The message's CRC (a layout that has one) and checksum; the buffer."""
+        lay, buf, off = self.layout, self.buf, self.off
         if lay.crc:
             k = off + lay.size - 2
             struct.pack_into("<H", buf, k, crc16(buf, 0, k))

@@ -9,30 +9,48 @@ position NED [m], velocity [m/s], attitude [deg]), the GPS course [deg] and the 
 heading [deg] (``serial_frames.layout_fields``).
 """
 import math
+from array import array
 
+from mcu_twin.compat import float_array
 from mcu_twin.link.jsd_data import IMU_DELAY_S, TIME_FRAME_DELAY_S
 from mcu_twin.nav.covariance import N
 from mcu_twin.nav.mechanisation import IA, IP, IV
 from mcu_twin.twofloat import FLOAT32
 
+try:                                    # a Cortex-M4F board: the sigmas on its FPU (output_thumb)
+    from mcu_twin.nav.output_thumb import sigmas as _sigmas
+except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
+    _sigmas = None
+
 DEG = math.pi / 180.0
 N1 = N + 1                      # the covariance's diagonal stride
+I_LAT = 10                      # the values' LAT and LON
+I_LON = 11
+I_SIGMA = 19                    # the first standard deviation
 
 
 class NavOutput:
+    """The values in storage filled in place (issue 17: no list, no float object where a board's
+    assembler can do without): ``ms`` the time [ms], ``f[1..n-1]`` the other values in the layouts'
+    order (``f[0]`` unused), ``ll`` LAT and LON [deg] as two-floats (hi, lo, hi, lo: the extended
+    layout's float64 fields, ``serial_frames.DataEncoder.encode_into``); ``f[10]``, ``f[11]``
+    their float32 on a board, hi + lo where floats are double."""
+
     def __init__(self, sigmas):
         self.sigmas = sigmas
-        self.vals = [0.0] * (30 if sigmas else 21)
-        self.vals[0] = 0
-        # the low parts of LAT/LON (fields 10, 11) on a float32 board, for the float64 fields of the
-        # extended layout (``serial_frames.DataEncoder``); None where floats are double
-        self.lo = [0.0] * len(self.vals) if FLOAT32 else None
+        self.n = 30 if sigmas else 21
+        self.ms = 0
+        self.f = float_array(self.n)
+        self.ll = float_array(4)
+        # the covariance's words of the nine sigmas (position, velocity, attitude) and the kernel's 0, DEG
+        self.sig_src = array("H", [(b + i) * N1 for b in (IP, IV, IA) for i in range(3)])
+        self.sig_k = array("f", [0.0, DEG])
 
     def fill(self, up, epoch_ms, filt, d, mag_heading_deg):
         """The values now -- the unit's run time ``up`` (``uptime.Uptime``), the filter's time being
         in seconds after ``epoch_ms`` -- from filter ``filt`` and the JSD data ``d``."""
         n = filt.nav
-        v = self.vals
+        v = self.f
         g = d.gyr
         # how far the output time is ahead of the filter: any newer sample not yet filtered, plus the
         # newest sample's age on this unit's own clock (its receipt), its delay behind its JSD time
@@ -41,30 +59,34 @@ class NavOutput:
         # with ``tgins twin jn``)
         dt = d.imu_time(epoch_ms) - n.t + IMU_DELAY_S + TIME_FRAME_DELAY_S + d.age_s(d.last_rx_us)
         lat, lon, h, r, p_, y = n.extrapolate(dt, (g[0] * DEG, g[1] * DEG, g[2] * DEG))
-        v[0] = up.ms
+        self.ms = up.ms
         v[1], v[2], v[3] = d.acc
         v[4], v[5], v[6] = g
         v[7], v[8], v[9] = d.mag
-        if self.lo is None:
-            v[10] = lat[0] + lat[1]
-            v[11] = lon[0] + lon[1]
+        ll = self.ll
+        ll[0], ll[1], ll[2], ll[3] = lat[0], lat[1], lon[0], lon[1]
+        if FLOAT32:
+            v[I_LAT], v[I_LON] = lat[0], lon[0]
         else:
-            v[10], self.lo[10] = lat[0], lat[1]
-            v[11], self.lo[11] = lon[0], lon[1]
+            v[I_LAT] = lat[0] + lat[1]
+            v[I_LON] = lon[0] + lon[1]
         v[12] = h
         v[13], v[14], v[15] = n.v
         v[16] = r / DEG
         v[17] = p_ / DEG
         v[18] = y / DEG % 360.0
-        k = 19
-        if self.sigmas:                 # the filter's ``sigma(i)`` without a call each (~2 k on a board)
+        k = I_SIGMA
+        if self.sigmas:
             P = filt.covariance()
-            sqrt = math.sqrt
-            for i in range(3):
-                v[19 + i] = sqrt(max(0.0, P[(IP + i) * N1]))
-                v[22 + i] = sqrt(max(0.0, P[(IV + i) * N1]))
-                v[25 + i] = sqrt(max(0.0, P[(IA + i) * N1])) / DEG
+            if _sigmas is not None:     # a board: the same operations on its FPU, no float object
+                _sigmas(P, v, self.sig_src, self.sig_k)
+            else:                       # the filter's ``sigma(i)`` without a call each (~2 k on a board)
+                sqrt = math.sqrt
+                for i in range(3):
+                    v[19 + i] = sqrt(max(0.0, P[(IP + i) * N1]))
+                    v[22 + i] = sqrt(max(0.0, P[(IV + i) * N1]))
+                    v[25 + i] = sqrt(max(0.0, P[(IA + i) * N1])) / DEG
             k = 28
         v[k] = d.gps_course
         v[k + 1] = mag_heading_deg
-        return v
+        return self

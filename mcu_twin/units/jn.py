@@ -190,5 +190,4 @@ class Jn:
         self.mag.rebase(EPOCH_STEP_S)
 
     def _output(self):
-        self.host.send_data(self.out.fill(self.up, self.epoch_ms, self.filter, self.data, self.mag.heading_deg),
-                            self.out.lo)
+        self.host.send_data(self.out.fill(self.up, self.epoch_ms, self.filter, self.data, self.mag.heading_deg))

@@ -26,8 +26,10 @@ the main loop and does the work.
   minutes (docs/jsd.md) -- and the temperature moves over minutes.
 * Work that is not every tick's is done where its data completes, not in the tick (issue 17:
   the 1 ms tick's worst case is then the CAN cycle's): a temperature word in its DRDY callback
-  (``adc.on_temperature``), stamped with the tick that would have taken it, and a GPS fix in the
-  receive callback that parsed it -- the next tick's cycle sends what it sent before.
+  (``adc.on_temperature``), stamped with the tick that would have taken it.  The GPS receive
+  callback only frames the NMEA sentences (``nmea``: the whole parse there was ~414 k
+  instructions on a board); their parse runs a slice (<= ~30 k) in each tick that sends no CAN
+  cycle, and the cycle after the fix's last slice sends it.
 * Every 10th tick: the decimated sample goes out as CAN frames 0x14B-0x151
   (SPEC 5.1, ``link.can_tx``), slow data on 0x14E one TYPE per cycle and only when new, and
   our lossless 0x152/0x153 latitude/longitude when a fix is new, our
@@ -138,10 +140,7 @@ class Jsd:
 
     def _gps_rx(self, buf, n):
         if self.booted:
-            gps = self.gps
-            gps.on_burst(buf, n)
-            if self.synced and gps.nmea.new:    # a fix to the CAN output once its sentences are parsed:
-                self._gps_update()              # the next tick's cycle takes it, as before (issue 17)
+            self.gps.on_burst(buf, n)           # framed and queued; parsed by the ticks (``_on_tick``)
 
     def _tick(self, timer):
         self.tick_pending += 1
@@ -164,6 +163,8 @@ class Jsd:
                 self.gps.poll(now_ms)
             if not self.synced and self.adc.state != ads1282.S_RUN:
                 self.adc.poll(now_us)
+            if not self.synced and self.gps is not None:
+                self.gps.nmea.work()            # no ticks yet: a slice a pass
         while self.tick_pending:
             self.tick_pending -= 1
             self._on_tick(now_us)
@@ -179,20 +180,30 @@ class Jsd:
                           and (self.gps is None or self.gps.state >= neo6.G_RUNNING))
 
     def _on_tick(self, now_us):
+        """One tick: its work, then -- in a tick that sent no CAN cycle (the cycle's is the worst,
+        issue 17) -- a new fix's CAN items (``_gps_update``), or else a slice of the GPS sentences'
+        parse (``nmea.NmeaParser.work``)."""
+        if self._tick_work(now_us) or self.gps is None:
+            return
+        if self.gps.nmea.new:
+            self._gps_update()
+        else:
+            self.gps.nmea.work()
+
+    def _tick_work(self, now_us):
+        """The tick's sensors, FIR and CAN; True when it sent the 10 ms cycle."""
         self.ticks += 1
         adc = self.adc
         adc.tick(now_us)
         if self.ticks % 1000 == 1:              # the status once a second (the temperatures: every 10 s)
             self.tx.slow(K_STATUS, self.status())
-        if self.gps is not None and self.gps.nmea.new:      # a fix parsed before the tick started
-            self._gps_update()
         working = 0b111 & ~adc.failed
         if adc.state != ads1282.S_RUN or (self.temp_have & working) != working:
-            return
+            return False
         g = self.gyro
         if not self.gyros_seen:             # each gyro's first good frame (``good`` only counts up)
             if g[0].good == 0 or g[1].good == 0 or g[2].good == 0:
-                return
+                return False
             self.gyros_seen = True
         x = self.x
         y3 = self.y3
@@ -229,6 +240,8 @@ class Jsd:
         sem.apply_prepared(self.sem_gyro_p, y3, x, 3)
         if self.dec.push(x):
             self.tx.send_cycle(self.up.ms)
+            return True
+        return False
 
     def _temperature_word(self, i):
         """ADC i's temperature word (its DRDY, ``adc.on_temperature``): the reading taken at once,
