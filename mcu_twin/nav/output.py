@@ -78,15 +78,16 @@ class NavOutput:
         k = I_SIGMA
         if self.sigmas:
             P = filt.covariance()
+            src = self.sig_src
             if _sigmas is not None:     # a board: the same operations on its FPU, no float object
-                _sigmas(P, v, self.sig_src, self.sig_k)
+                _sigmas(P, v, src, self.sig_k)
             else:                       # the filter's ``sigma(i)`` without a call each (~2 k on a board)
                 sqrt = math.sqrt
-                for i in range(3):
-                    v[19 + i] = sqrt(max(0.0, P[(IP + i) * N1]))
-                    v[22 + i] = sqrt(max(0.0, P[(IV + i) * N1]))
-                    v[25 + i] = sqrt(max(0.0, P[(IA + i) * N1])) / DEG
-            k = 28
+                for i in range(6):
+                    v[I_SIGMA + i] = sqrt(max(0.0, P[src[i]]))
+                for i in range(6, 9):
+                    v[I_SIGMA + i] = sqrt(max(0.0, P[src[i]])) / DEG
+            k = I_SIGMA + 9
         v[k] = d.gps_course
         v[k + 1] = mag_heading_deg
         return self
