@@ -2,12 +2,17 @@
 
     python benchmarks/accuracy_drive.py seeds [--seeds 1 2 3 4 5] [--duration S]
     python benchmarks/accuracy_drive.py budget [--seed 1] [--duration S]
+    python benchmarks/accuracy_drive.py tuning [--seeds 1 2 3 4 5] [--runs DIR ...]
 
 ``seeds``: ``tgins demo`` (the shipped unit configuration, the default drive) per seed: the
 navigation's RMSEs beside the raw GPS fixes' and the magnetometer-only heading's, the tunnel's
 drift and the NEES.  ``budget``: the same route with one error source at a time at its realistic
 value (``hil.world.scenarios.ERROR_SOURCES``), the others as in the ideal world, then all of them:
-what each source costs each metric.  Prints a Markdown table (and writes it as JSON to --json).
+what each source costs each metric.  ``tuning``: how far any fixed tuning could take the NEES bar
+on these units -- the drives' errors under their EKF's covariance rescaled, uniformly and per block
+(horizontal / vertical position, velocity, roll-pitch / yaw), searched for the best worst unit
+(``--runs``: demo output directories instead of new drives).  Prints a Markdown table (and writes
+it as JSON to --json).
 Speed is not measured here (other work may share the machine): ``bench_system.py`` does that.
 """
 import argparse
@@ -22,6 +27,9 @@ from tools import compiled  # noqa: E402
 
 compiled.activate()        # before the hot modules are imported (tools/compiled.py)
 
+import numpy as np  # noqa: E402
+
+from estimator import tuning_bound  # noqa: E402
 from hil.world import scenarios  # noqa: E402
 from tools import demo  # noqa: E402
 
@@ -31,9 +39,50 @@ COLS = (("pos_h_rmse_m", "horiz. [m]"), ("gps_raw_h_rmse_m", "raw GPS horiz. [m]
         ("rejected_updates", "rejected"))
 
 
-def one(scenario, seed, duration):
+UNIFORM = [round(0.6 + 0.05 * k, 2) for k in range(15)]     # sigma factors 0.6 .. 1.3
+
+
+def one(scenario, seed, duration, keep=None):
+    """``tgins demo`` of ``seed``: its report (``keep(dir)`` sees its output directory first)."""
     with tempfile.TemporaryDirectory() as d:
-        return demo.run(scenario, duration or scenario.default_duration_s, seed, d, progress=False, plot=False)
+        rep = demo.run(scenario, duration or scenario.default_duration_s, seed, d, progress=False, plot=False)
+        if keep:
+            keep(d)
+        return rep
+
+
+def errors_of(run_dir):
+    """A demo run's EKF errors and covariances (``nees.npz``): err (n x 9), P (n x 9 x 9)."""
+    path = os.path.join(run_dir, demo.NEES_FILE)
+    if not os.path.isfile(path):
+        raise SystemExit("%s: no %s -- not a tgins demo output directory" % (run_dir, demo.NEES_FILE))
+    z = np.load(path)
+    if "err" not in z:
+        raise SystemExit("%s: written before the errors were kept: run the demo again" % run_dir)
+    return z["err"].astype(float), z["P"].astype(float)
+
+
+def tuning(names, units):
+    """The tuning bound's report (printed): as drawn, uniform factors, the best per block."""
+    out = {"units": names, "as_is": tuning_bound.in_band(units, [1.0] * 6).tolist(), "uniform": {}}
+    print("| sigma x | " + " | ".join(names) + " | worst |")
+    print("|---|" + "---|" * (len(names) + 1))
+    for k in UNIFORM:
+        f = tuning_bound.in_band(units, [k] * 6)
+        out["uniform"][k] = f.tolist()
+        print("| %.2f | %s | %.3f |" % (k, " | ".join("%.3f" % x for x in f), f.min()), flush=True)
+    worst, sc = tuning_bound.best_scales(units)
+    out["best_worst"], out["best_scales"] = worst, dict(zip(tuning_bound.BLOCKS, sc.tolist()))
+    out["best_fracs"] = tuning_bound.in_band(units, sc).tolist()
+    print("\nthe best fixed block factors for the worst unit: %.3f (%s)" % (worst, ", ".join(
+        "%s x%.2f" % b for b in zip(tuning_bound.BLOCKS, sc))))
+    print("  each unit then: " + ", ".join("%s %.3f" % u for u in zip(names, out["best_fracs"])))
+    out["alone"] = {}
+    for n, u in zip(names, units):
+        w, sc = tuning_bound.best_scales([u])
+        out["alone"][n] = {"frac": w, "scales": sc.tolist()}
+        print("  %s alone, its own best factors: %.3f (%s)" % (n, w, ", ".join("x%.2f" % x for x in sc)), flush=True)
+    return out
 
 
 def table(rows):
@@ -49,13 +98,28 @@ def table(rows):
 
 def main(argv=None):
     ap = argparse.ArgumentParser()
-    ap.add_argument("what", choices=("seeds", "budget"))
+    ap.add_argument("what", choices=("seeds", "budget", "tuning"))
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--duration", type=float, default=0.0)
+    ap.add_argument("--runs", nargs="+", help="tuning: demo output directories (nees.npz) instead of new drives")
     ap.add_argument("--json")
     a = ap.parse_args(argv)
     rows = []
+    if a.what == "tuning":
+        if a.runs:
+            names, units = [os.path.basename(os.path.normpath(d)) for d in a.runs], [errors_of(d) for d in a.runs]
+        else:
+            names, units = [], []
+            for s in a.seeds:
+                rep = one(scenarios.get("drive"), s, a.duration, keep=lambda d: units.append(errors_of(d)))
+                names.append("seed %d" % s)
+                print("seed %d done: NEES in band %.3f" % (s, rep["nees_in_bounds_frac"]), file=sys.stderr, flush=True)
+        out = tuning(names, units)
+        if a.json:
+            with open(a.json, "w") as f:
+                json.dump(out, f, indent=1)
+        return
     if a.what == "seeds":
         for s in a.seeds:
             rows.append(("seed %d" % s, one(scenarios.get("drive"), s, a.duration)))

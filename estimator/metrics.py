@@ -83,21 +83,22 @@ def aiding_report(log, truth, windows, t_from=T_FROM, errors=None):
     return out
 
 
-def nees(est, truth, t_from=T_FROM, prob=0.95):
-    """NEES of (position, velocity, attitude) errors under the estimator's own 9x9 covariance.
+def nav_error_vectors(est, truth, t_from=T_FROM):
+    """The (position, velocity, attitude) error of each estimate at t >= ``t_from`` and its 9x9
+    covariance: ``t`` (n) [s], ``err`` (n x 9: position NED [m], velocity NED [m/s], attitude error
+    [rad]), ``P`` (n x 9 x 9).
 
     ``est``: arrays ``t`` [s], ``lat``, ``lon`` [rad], ``h`` [m], ``vel_ned`` (n x 3), ``q_nb``
-    (n x 4, w x y z), ``P`` (n x 9 x 9: position NED [m], velocity [m/s], attitude error [rad]);
-    attitude error phi with C_true = (I + [phi x]) C_est (docs/ekf.md).  Returns the values and
-    the fraction inside the two-sided ``prob`` chi-square band with 9 degrees of freedom.
+    (n x 4, w x y z), ``P`` (n x 9 x 9, the same layout); attitude error phi with
+    C_true = (I + [phi x]) C_est (docs/ekf.md).  The error is truth - estimate.
     """
-    vals = []
+    ts, errs, covs = [], [], []
     unwrapped = {k: np.unwrap(np.radians(truth[k])) for k in ("yaw_deg", "pitch_deg", "roll_deg")}   # once, not per sample
     for i in range(len(est["t"])):
         t, lat, lon, h = (float(est[k][i]) for k in ("t", "lat", "lon", "h"))
         if t < t_from:
             continue
-        v, q, P = est["vel_ned"][i], est["q_nb"][i], est["P"][i]
+        v, q = est["vel_ned"][i], est["q_nb"][i]
         rm, rn = earth.radii(lat)
         dp = [(math.radians(_interp(truth, "lat_deg", t)) - lat) * (rm + h),
               (math.radians(_interp(truth, "lon_deg", t)) - lon) * (rn + h) * math.cos(lat),
@@ -107,12 +108,44 @@ def nees(est, truth, t_from=T_FROM, prob=0.95):
         c_t = Rotation.from_euler("ZYX", eul).as_matrix()
         c_e = Rotation.from_quat([q[1], q[2], q[3], q[0]]).as_matrix()
         phi = Rotation.from_matrix(c_t @ c_e.T).as_rotvec()
-        d = np.array(dp + dv + list(phi))
-        vals.append(float(d @ np.linalg.solve(P, d)))
-    vals = np.array(vals)
-    lo, hi = chi2.ppf((1 - prob) / 2, 9), chi2.ppf(1 - (1 - prob) / 2, 9)
-    frac = float(np.mean((vals >= lo) & (vals <= hi))) if len(vals) else float("nan")
-    return vals, frac, (float(lo), float(hi))
+        ts.append(t)
+        errs.append(dp + dv + list(phi))
+        covs.append(est["P"][i])
+    return (np.array(ts, dtype=float), np.array(errs, dtype=float).reshape(-1, 9),
+            np.array(covs, dtype=float).reshape(-1, 9, 9))
+
+
+def nees_band(dof=9, prob=0.95):
+    """The two-sided ``prob`` chi-square band of a NEES with ``dof`` degrees of freedom."""
+    return float(chi2.ppf((1 - prob) / 2, dof)), float(chi2.ppf(1 - (1 - prob) / 2, dof))
+
+
+def nees_of(err, P, sigma_scale=None):
+    """NEES of each error vector (n x 9) under its covariance (n x 9 x 9); ``sigma_scale`` (9):
+    the covariance as if each component's sigma were that factor times the estimator's
+    (P_ij s_i s_j) -- what a retuned filter of the same errors would claim."""
+    if sigma_scale is not None:
+        s = np.asarray(sigma_scale, dtype=float)
+        P = P * np.outer(s, s)[None, :, :]
+    if not len(err):
+        return np.zeros(0)
+    return np.einsum("ni,ni->n", err, np.linalg.solve(P, err[..., None])[..., 0])
+
+
+def nees(est, truth, t_from=T_FROM, prob=0.95):
+    """NEES of (position, velocity, attitude) errors under the estimator's own 9x9 covariance
+    (``nav_error_vectors``).  Returns the values and the fraction inside the two-sided ``prob``
+    chi-square band with 9 degrees of freedom, and the band."""
+    _, err, P = nav_error_vectors(est, truth, t_from)
+    vals = nees_of(err, P)
+    band = nees_band(9, prob)
+    return vals, in_band_frac(vals, band), band
+
+
+def in_band_frac(vals, band):
+    """The fraction of NEES values inside ``band`` (lo, hi); NaN for none."""
+    vals = np.asarray(vals)
+    return float(np.mean((vals >= band[0]) & (vals <= band[1]))) if len(vals) else float("nan")
 
 
 def load_truth(path):

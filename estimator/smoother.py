@@ -238,6 +238,7 @@ class Smoother:
         self.zupt = (cfg.get("filter", "zupt_gps_speed_mps"), cfg.get("filter", "zupt_gyro_dps") * DEG,
                      cfg.get("filter", "zupt_acc_g") * G0)
         self.timing = {}
+        self.filtered = None        # incremental(..., forward_every=k): states as first estimated
 
     # ------------------------------------------------------------------ the data onto states
     def _epochs(self, rec, latency):
@@ -612,19 +613,27 @@ class Smoother:
 
     def _solution(self, res, gr):
         tk, n = gr.tk, len(gr.tk)
-        pos = np.array([res.atPose3(X(k)).translation() for k in range(n)])
-        vel = np.array([res.atVector(V(k)) for k in range(n)])
-        q = np.array([res.atPose3(X(k)).rotation().toQuaternion().coeffs() for k in range(n)])   # x y z w
-        lat, lon, h = gr.frame.to_lla(tk, pos[:, 0], pos[:, 1], pos[:, 2])
-        bias = [res.atConstantBias(B(_slow(tk, t))) for t in tk]
-        sol = Solution(tk, lat, lon, h, vel, q[:, [3, 0, 1, 2]],
-                       np.array([b.gyroscope() for b in bias]), np.array([b.accelerometer() for b in bias]))
+        sol = self._states(gr, tk, [res.atPose3(X(k)) for k in range(n)], [res.atVector(V(k)) for k in range(n)],
+                           [res.atConstantBias(B(_slow(tk, t))) for t in tk])
         sol.mount = tuple(np.mean([res.atVector(N(j)) for j in range(_count(res, N))], axis=0)) if res.exists(N(0)) else None
         return sol
 
-    def incremental(self, rec, guide):
+    @staticmethod
+    def _states(gr, tk, poses, vels, biases):
+        """A ``Solution`` of the states' (times ``tk``) pose, velocity and bias."""
+        pos = np.array([x.translation() for x in poses])
+        q = np.array([x.rotation().toQuaternion().coeffs() for x in poses])     # x y z w
+        lat, lon, h = gr.frame.to_lla(tk, pos[:, 0], pos[:, 1], pos[:, 2])
+        return Solution(tk, lat, lon, h, np.array(vels), q[:, [3, 0, 1, 2]],
+                        np.array([b.gyroscope() for b in biases]), np.array([b.accelerometer() for b in biases]))
+
+    def incremental(self, rec, guide, forward_every=0):
         """iSAM2 over the same factors (the custom ones linearised at the initial values), added in
-        time order -- each state with what it completes -- with the configuration's latency."""
+        time order -- each state with what it completes -- with the configuration's latency.
+        ``forward_every`` k > 0: also every k-th state's (and the last one's) estimate at the moment it was added (the
+        data up to it only: the best forward estimate of this model, what a filter could reach), as
+        ``self.filtered`` (a ``Solution``; each read-out is a back-substitution, ~8x the update's
+        own time on a 30 min drive: hence a stride)."""
         self.timing = {}
         gr = self._build(rec, self.p.gps_lat0, guide)
         lg = self._linearised(gr, gr.v0)
@@ -643,6 +652,8 @@ class Smoother:
         isam = gtsam.ISAM2(prm)
         slot = lambda key: _slot(key, gr.tk)                     # noqa: E731
         factors, keys = {}, {}
+        fw = [] if forward_every > 0 else None
+        t_fw = 0.0
         for i in range(lg.size()):
             f = lg.at(i)
             factors.setdefault(max(slot(key) for key in f.keys()), []).append(f)
@@ -655,10 +666,21 @@ class Smoother:
             for key in keys.get(s, ()):
                 _copy(nv, gr.v0, key)
             isam.update(ng, nv)
+            if fw is not None and s < len(gr.tk) and (s % forward_every == 0 or s == len(gr.tk) - 1):
+                t1 = time.perf_counter()
+                fw.append((isam.calculateEstimatePose3(X(s)), isam.calculateEstimateVector(V(s)),
+                           isam.calculateEstimateConstantBias(B(_slow(gr.tk, gr.tk[s])))))
+                t_fw += time.perf_counter() - t1
         res = isam.calculateEstimate()
-        self.timing["solve_s"] = time.perf_counter() - t0
+        self.timing["solve_s"] = time.perf_counter() - t0 - t_fw       # the smoother's own work
+        if fw is not None:
+            self.timing["forward_s"] = t_fw     # reading each new state out as it came
         self.timing["updates"] = len(set(factors) | set(keys))
         self.latency_s = self.p.gps_lat0 + float(np.mean([res.atDouble(D(j)) for j in range(_count(res, D))]))
+        if fw is not None:
+            tk = gr.tk[sorted(set(range(0, len(gr.tk), forward_every)) | {len(gr.tk) - 1})]     # and the last
+            assert len(fw) == len(tk), "a state's slot was not visited once"
+            self.filtered = self._states(gr, tk, [f[0] for f in fw], [f[1] for f in fw], [f[2] for f in fw])
         return self._solution(res, gr)
 
 

@@ -63,6 +63,10 @@ def test_bench_isam2_beside_the_batch(runs):
     rep = json.loads((out / "bench.json").read_text())
     assert rep["isam2_realtime_factor"] > 1.0 and rep["isam2_states"] == rep["smoother_states"]
     assert abs(rep["isam2_pos_h_rmse_m"] - rep["smoother_pos_h_rmse_m"]) < 0.1
+    # the forward bound: iSAM2's states as first estimated, the EKF beside them
+    assert rep["isam2_forward_pos_h_rmse_m"] > rep["isam2_pos_h_rmse_m"]
+    assert rep["pos_h_ratio_to_forward"] == rep["pos_h_rmse_m"] / rep["isam2_forward_pos_h_rmse_m"]
+    assert rep["isam2_forward_s"] > 0.0
 
 
 def test_bench_without_truth_compares_the_two(runs):
@@ -176,10 +180,18 @@ def test_isam2_reaches_the_batch_solution(gps_drive):
                                                                       record.speed, record.temp)))
     b = smoother.Smoother(unit_config_default()).batch(short, smoother.guide_of(log), covariances=False)
     si = smoother.Smoother(unit_config_default())
-    i = si.incremental(short, smoother.guide_of(log))
+    i = si.incremental(short, smoother.guide_of(log), forward_every=2)
     assert si.timing["updates"] > 900
     rb, ri = metrics.report(b.log(), truth), metrics.report(i.log(), truth)
     assert abs(rb["pos_h_rmse_m"] - ri["pos_h_rmse_m"]) < 0.05 and abs(rb["yaw_rmse_deg"] - ri["yaw_rmse_deg"]) < 0.01
+    # the forward estimates: each state as first estimated -- the last one is the smoother's last
+    f = si.filtered
+    assert len(f.t) == len(i.t[::2]) + (len(i.t) % 2 == 0) and f.t[-1] == i.t[-1] and f.t[1] == i.t[2]
+    assert np.allclose(f.log()["LAT[deg]"][-1], i.log()["LAT[deg]"][-1], atol=1e-9, rtol=0)
+    assert np.allclose(f.vel_ned[-1], i.vel_ned[-1], atol=1e-6)
+    # ... and the earlier ones see only the past: worse than the smoothed ones
+    rf = metrics.report(f.log(), truth)
+    assert rf["pos_h_rmse_m"] > ri["pos_h_rmse_m"] and rf["vel_rmse_mps"] > ri["vel_rmse_mps"], (rf, ri)
 
 
 def _cut(d, t_end):

@@ -31,6 +31,7 @@ from tools.recorder import Recorder
 
 CAN_LOGS = ("can.csv", "can.log")      # what ``tgins demo`` writes (and a candump beside a log)
 JN_KWARGS = {"layout": "extended", "mode": "ekf"}
+FORWARD_EVERY = 5      # iSAM2's forward estimates read once a second (5 Hz states): docs/smoother.md
 
 
 class BenchError(ValueError):
@@ -93,10 +94,10 @@ def compare(out_dir, cfg, record, ekf_log, probe, truth, rep, isam2=False, plot=
     sol_i = None
     if isam2:
         si = smoother.Smoother(cfg, init_s=init_s)
-        sol_i = si.incremental(record, guide)
+        sol_i = si.incremental(record, guide, forward_every=FORWARD_EVERY)
         rep.update(smoother_keys("isam2_", si, sol_i))
         rep["isam2_realtime_factor"] = record.duration_s / si.timing["solve_s"]
-    rep.update(score(ekf_log, probe, sol, truth, sol_i))
+    rep.update(score(ekf_log, probe, sol, truth, sol_i, si.filtered if isam2 else None))
     with open(os.path.join(out_dir, "bench.json"), "w") as f:
         json.dump(rep, f, indent=1)
     if plot:
@@ -113,8 +114,10 @@ def smoother_keys(prefix, sm, sol):
     return out
 
 
-def score(ekf_log, probe, sol, truth, sol_i=None):
-    """The metrics of both against the truth, or against each other without one."""
+def score(ekf_log, probe, sol, truth, sol_i=None, sol_f=None):
+    """The metrics of both against the truth, or against each other without one; ``sol_i``: the
+    iSAM2 smoother's, ``sol_f``: its forward (filtered) estimates' -- the best a filter of the
+    smoother's model reaches on these data, beside the EKF (``*_ratio_to_forward``)."""
     out = {}
     if truth is None:
         e = metrics.nav_errors(ekf_log, metrics.as_truth(sol.log()))
@@ -126,8 +129,13 @@ def score(ekf_log, probe, sol, truth, sol_i=None):
     out.update({"smoother_" + k: v for k, v in s.items()})
     if sol_i is not None:
         out.update({"isam2_" + k: v for k, v in metrics.report(sol_i.log(), truth).items()})
+    if sol_f is not None:
+        f = metrics.report(sol_f.log(), truth)
+        out.update({"isam2_forward_" + k: v for k, v in f.items()})
     for k in ("pos_h_rmse_m", "yaw_rmse_deg"):
         out[k.split("_rmse")[0] + "_ratio"] = out[k] / s[k] if s[k] > 0 else float("inf")
+        if sol_f is not None:
+            out[k.split("_rmse")[0] + "_ratio_to_forward"] = out[k] / f[k] if f[k] > 0 else float("inf")
     if len(probe["t"]):
         vals, frac, _ = metrics.nees(probe, truth)
         out["nees_in_bounds_frac"], out["nees_mean"] = frac, float(vals.mean())
@@ -157,6 +165,11 @@ def print_summary(rep, stream):
             stream.write("%-20s %10.4f %10.4f %8.2f %s\n" % (label, a, b, a / b if b else float("inf"), unit))
         stream.write("goals: EKF horizontal <= 1.3x the smoother's (%.2f), yaw <= 1.5x (%.2f)\n" % (
             rep["pos_h_ratio"], rep["yaw_ratio"]))
+        if "isam2_forward_pos_h_rmse_m" in rep:
+            stream.write("iSAM2 %.0fx real time; its forward estimates (the data up to each state): horizontal %.4f m "
+                         "(EKF / forward %.2f), yaw %.4f deg (%.2f)\n" % (
+                             rep["isam2_realtime_factor"], rep["isam2_forward_pos_h_rmse_m"], rep["pos_h_ratio_to_forward"],
+                             rep["isam2_forward_yaw_rmse_deg"], rep["yaw_ratio_to_forward"]))
     else:
         stream.write("no truth: EKF - smoother differences\n")
         for label, k, unit in rows[:7]:

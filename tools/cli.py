@@ -763,7 +763,8 @@ def build_parser():
     b.add_argument("--init-vel", default=None, metavar="VN,VE,VD", help="with --init-att: the velocity then [m/s]")
     b.add_argument("--align-s", type=float, default=60.0, help="--imu data: seconds of still data to align on (default 60)")
     b.add_argument("--unit-config", default=None, metavar="UNIT.json", help="the unit's configuration (default: config/unit.json)")
-    b.add_argument("--isam2", action="store_true", help="also run the incremental smoother (iSAM2) and time it")
+    b.add_argument("--isam2", action="store_true", help="also run the incremental smoother (iSAM2), time it, and score its forward "
+                   "estimates (each state on the data up to it: the best a filter of its model reaches)")
     b.add_argument("--out", default="out/bench", help="output directory (default out/bench)")
     b.add_argument("--no-plots", action="store_true")
     b.set_defaults(func=cmd_bench)

@@ -9,7 +9,7 @@ deterministic clock.  Writes into DIR:
 * ``can.csv``: the JSD's CAN stream as a bus logger on it records it (python-can's CSV, whose
   float stamps keep the ns; ``tgins bench`` replays it into the JN twin, byte-exact, and feeds
   it to the smoother);
-* ``truth.mat``, ``report.json`` (DESIGN.md 4 keys + counters), ``nees.npz`` (the EKF's NEES per
+* ``truth.mat``, ``report.json`` (DESIGN.md 4 keys + counters), ``nees.npz`` (the EKF's NEES, errors and 9x9 covariances per
   epoch, for ensembles over runs), plots
   ``track.png``, ``errors.png`` (with the filter's 3-sigma), ``headings.png``.
 The world ends at the unit's ports; the host end is ``tools.recorder`` (the same code a
@@ -82,13 +82,14 @@ def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runt
         if "gps_raw_h_rmse_m" in rep:
             rep["pos_h_over_gps_raw"] = rep["pos_h_rmse_m"] / rep["gps_raw_h_rmse_m"]
     if rig.probe.samples:
-        est = rig.probe.arrays()
-        vals, frac, _ = metrics.nees(est, t)
-        rep["nees_in_bounds_frac"] = frac
+        # per epoch, for an ensemble over runs (tgins montecarlo) and the tuning bound
+        # (benchmarks/accuracy_drive.py tuning): the errors and the covariances beside the NEES
+        te, err, cov = metrics.nav_error_vectors(rig.probe.arrays(), t)
+        vals = metrics.nees_of(err, cov)
+        rep["nees_in_bounds_frac"] = metrics.in_band_frac(vals, metrics.nees_band())
         rep["nees_mean"] = float(vals.mean()) if len(vals) else float("nan")
-        # per epoch, for an ensemble over runs (tgins montecarlo)
-        np.savez(os.path.join(out_dir, NEES_FILE), t=np.asarray(est["t"])[np.asarray(est["t"]) >= metrics.T_FROM],
-                 nees=vals, dof=9)
+        np.savez(os.path.join(out_dir, NEES_FILE), t=te, nees=vals, dof=9,
+                 err=err.astype(np.float32), P=cov.astype(np.float32))
     c = rig.unit_counters()
     rep.update({"mode": mode, "seed": seed, "scenario": scenario.name, "data_messages": rec.n_records,
                 "status_messages": rec.status_messages(),
