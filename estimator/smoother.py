@@ -23,7 +23,9 @@ The graph, one state per GPS epoch (5 Hz) from the first IMU sample to the last:
 * GPS velocity (speed and course over ground, of the antenna: ``v - a d + C (w x l)``);
 * the car's non-holonomic constraint where the JN applies it, with the IMU-to-vehicle mounting
   (pitch, yaw) a state a second, all but constant; zero velocity during the initialisation (the unit is still, as the
-  JN's alignment assumes) and where the JN's standstill test says so;
+  JN's alignment assumes) and where the JN's standstill test says so -- both errors correlated over
+  the configuration's ``nhc_corr_s`` / ``zupt_corr_s``, each state's sigma inflated for it at the
+  5 Hz state rate as the EKF inflates its 10 Hz updates (``nav.aiding.correlated``);
 * magnetometer heading once a second, ``z = yaw + m(j) + n``: ``m`` the magnetometer's
   correlated error (Gauss-Markov, the EKF's state), ``n`` white at the EKF's inflated sigma;
 * priors: the first state loose (the graph levels itself), the configuration's turn-on biases.
@@ -46,6 +48,7 @@ from gtsam.symbol_shorthand import B, D, E, M, N, S, V, X
 
 from mcu_twin.nav import earth
 from mcu_twin.nav.attitude import euler_from_dcm, heading_of
+from mcu_twin.nav.aiding.correlated import variance_factor
 from mcu_twin.nav.ekf import EkfParams
 from mcu_twin.nav.mag_cal import MagCalibration
 from mcu_twin.nav.process_noise import ROT_WINDOW_S, TemperatureSteps, rotation_noise
@@ -390,8 +393,7 @@ class Smoother:
             g.add(gtsam.PriorFactorConstantBias(B(0), gtsam.imuBias.ConstantBias(), gtsam.noiseModel.Diagonal.Sigmas(sb)))
         # GPS position: the slow error per second, the fast one inflated for its correlation at the fix rate
         dt_fix = float(np.median(np.diff(tk[1:]))) if n > 2 else 0.2
-        rho = math.exp(-dt_fix / p.gps_tc_fast)
-        infl = (1.0 + rho) / (1.0 - rho)
+        infl = variance_factor(dt_fix, p.gps_tc_fast)
         phi_e = math.exp(-SLOW_STEP_S / p.gps_tc_slow)
         ss = np.array(p.gps_sig_slow)
         g.add(gtsam.PriorFactorPoint3(E(0), np.zeros(3), gtsam.noiseModel.Diagonal.Sigmas(ss)))
@@ -431,11 +433,13 @@ class Smoother:
             custom.append(gtsam.CustomFactor(vel_noise, [V(k), D(js[k])],
                                              _velocity_factor(np.array([m[0], m[1]]) - lv[:2], acc_k[k])))
             n_vel += 1
-        zn = gtsam.noiseModel.Isotropic.Sigma(3, self.zupt_sigma)
+        # standstill and the car's constraint: errors correlated over zupt_corr_s / nhc_corr_s
+        # (the configuration's), each state's inflated as the EKF inflates its 10 Hz ones
+        zn = gtsam.noiseModel.Isotropic.Sigma(3, self.correlated_sigmas(dt_fix)[2])
         still = self._standstill(rec, tk, fix_idx)
         for k in np.nonzero(still)[0]:
             g.add(gtsam.PriorFactorVector(V(int(k)), np.zeros(3), zn))
-        n_nhc = self._add_nhc(g, custom, v0, tk, js, init, guess)
+        n_nhc = self._add_nhc(g, custom, v0, tk, js, init, guess, dt_fix)
         n_mag = self._add_mag(g, custom, v0, rec, tk, init, guess)
         self.counts = {"states": n, "gps": n - 1, "velocity": n_vel, "standstill": int(still.sum()), "heading": n_mag,
                        "nhc": n_nhc, "imu_samples": int(len(rec.imu["t"]))}
@@ -460,9 +464,19 @@ class Smoother:
             still[1:] |= (spd < g_lim) & (wmax < w_lim) & (fmax < f_lim)
         return still
 
-    def _add_nhc(self, g, custom, v0, tk, js, init, guess):
+    def correlated_sigmas(self, step_s):
+        """The car's constraint (lateral, vertical) and the standstill's sigmas [m/s] at states
+        ``step_s`` apart: the configuration's, inflated for their correlation over ``nhc_corr_s`` /
+        ``zupt_corr_s`` -- per second the information the EKF's 10 Hz updates carry."""
+        f = lambda k: self.cfg.get("filter", k)        # noqa: E731
+        k_nhc = math.sqrt(variance_factor(step_s, f("nhc_corr_s")))
+        return (f("nhc_lateral_mps") * k_nhc, f("nhc_vertical_mps") * k_nhc,
+                self.zupt_sigma * math.sqrt(variance_factor(step_s, f("zupt_corr_s"))))
+
+    def _add_nhc(self, g, custom, v0, tk, js, init, guess, step_s):
         """The car's non-holonomic constraint at the states where the JN applies it (moving, not
-        turning hard: ``nav.aiding.nhc``), with the IMU-to-vehicle mounting a variable."""
+        turning hard: ``nav.aiding.nhc``), with the IMU-to-vehicle mounting a variable; its error
+        correlated over ``nhc_corr_s``, each state's (``step_s`` apart) inflated for it."""
         c = self.cfg
         if c.get("filter", "nhc") <= 0:
             return 0
@@ -473,8 +487,7 @@ class Smoother:
             if j:
                 g.add(gtsam.BetweenFactorVector(N(j - 1), N(j), np.zeros(2), gtsam.noiseModel.Isotropic.Sigma(
                     2, p.sig_mount * math.sqrt(SLOW_STEP_S / MOUNT_WALK_S))))
-        noise = gtsam.noiseModel.Diagonal.Sigmas(np.array([c.get("filter", "nhc_lateral_mps"),
-                                                           c.get("filter", "nhc_vertical_mps")]))
+        noise = gtsam.noiseModel.Diagonal.Sigmas(np.array(self.correlated_sigmas(step_s)[:2]))
         v_min, w_max = c.get("filter", "nhc_min_speed_mps"), c.get("filter", "nhc_max_yaw_rate_dps") * DEG
         n = 0
         for k in range(1, len(tk)):

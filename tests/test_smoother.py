@@ -189,9 +189,23 @@ def test_isam2_reaches_the_batch_solution(gps_drive):
     assert len(f.t) == len(i.t[::2]) + (len(i.t) % 2 == 0) and f.t[-1] == i.t[-1] and f.t[1] == i.t[2]
     assert np.allclose(f.log()["LAT[deg]"][-1], i.log()["LAT[deg]"][-1], atol=1e-9, rtol=0)
     assert np.allclose(f.vel_ned[-1], i.vel_ned[-1], atol=1e-6)
-    # ... and the earlier ones see only the past: worse than the smoothed ones
+    # ... and the earlier ones see only the past: their velocity clearly worse than the smoothed
+    # (the position not on every 200 s piece: its correlated GPS error is not the future's to know)
     rf = metrics.report(f.log(), truth)
-    assert rf["pos_h_rmse_m"] > ri["pos_h_rmse_m"] and rf["vel_rmse_mps"] > ri["vel_rmse_mps"], (rf, ri)
+    assert rf["vel_rmse_mps"] > 1.2 * ri["vel_rmse_mps"], (rf, ri)
+
+
+def test_the_constraint_and_standstill_weigh_per_second_what_the_ekf_s_do():
+    """Correlated over 1 s (the configuration), a 5 Hz state's constraint carries per second the
+    information the EKF's 10 Hz updates carry -- not the ~9.5x a white constraint would."""
+    from mcu_twin.nav.aiding.nhc import NhcAiding, STEP_S as NHC_STEP
+    from mcu_twin.nav.aiding.zupt import ZuptAiding, STEP_S as ZUPT_STEP
+    cfg = unit_config_default()
+    lat, vert, still = smoother.Smoother(cfg).correlated_sigmas(0.2)
+    nhc, zupt = NhcAiding(cfg), ZuptAiding(cfg)
+    info = lambda sigma, step: 1.0 / (sigma * sigma * step)          # noqa: E731  [1/(m/s)^2 per s]
+    for mine, ekf, step in ((lat, nhc.sig_lat, NHC_STEP), (vert, nhc.sig_vert, NHC_STEP), (still, zupt.sigma, ZUPT_STEP)):
+        assert abs(info(mine, 0.2) / info(ekf, step) - 1.0) < 0.1, (mine, ekf)
 
 
 def _cut(d, t_end):
