@@ -9,8 +9,8 @@ deterministic clock.  Writes into DIR:
 * ``can.csv``: the JSD's CAN stream as a bus logger on it records it (python-can's CSV, whose
   float stamps keep the ns; ``tgins bench`` replays it into the JN twin, byte-exact, and feeds
   it to the smoother);
-* ``truth.mat``, ``report.json`` (DESIGN.md 4 keys + counters), ``nees.npz`` (the EKF's NEES, errors and 9x9 covariances per
-  epoch, for ensembles over runs), plots
+* ``truth.mat``, ``report.json`` (DESIGN.md 4 keys + counters), ``nees.npz`` (the EKF's NEES,
+  errors and 9x9 covariances per epoch, for ensembles over runs and the tuning bound), plots
   ``track.png``, ``errors.png`` (with the filter's 3-sigma), ``headings.png``.
 The world ends at the unit's ports; the host end is ``tools.recorder`` (the same code a
 recording from a real port uses).  With ``mcu_runtime="micropython"`` both units also run inside
@@ -35,7 +35,7 @@ from tools.recorder import CaptureFile, Recorder
 # the JSD's CAN stream, in the output directory: python-can's CSV keeps the stamps' float seconds
 # (ns here; candump's .log and .asc round to the us, and the JN's receipt ticks then move by one)
 CAN_LOG = "can.csv"
-NEES_FILE = "nees.npz"      # the EKF's NEES per epoch (t >= 90 s): t [s], nees, dof
+NEES_FILE = "nees.npz"      # the EKF's NEES per epoch (t >= 90 s): t [s], nees, dof, err (n x 9), P (n x 9 x 9)
 
 
 def run(scenario, duration_s, seed, out_dir, progress=True, mode="ekf", mcu_runtime="cpython", plot=True,
