@@ -150,3 +150,37 @@ def test_bad_hil_input_is_one_line(capsys):
         assert cli.main(args) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and what in err[0], (args, err)
+
+
+def test_a_stopped_unit_s_unsent_bytes_are_counted_lost_not_missing():
+    """The JN twin's VCP on a real pty nobody reads: what the line could not take waits in the
+    FIFO; at the stop ``drain`` sends what it can and counts the rest lost -- every byte the unit
+    wrote is either on the line or counted (the HIL chain's byte accounting rests on it)."""
+    from hil.rigs.host_ports import SerialUart
+    from tools.serial_port import open_port
+    master, slave = os.openpty()
+    port = open_port(os.ttyname(slave), read_timeout_s=0, write_timeout_s=0)     # as `tgins twin jn` opens it
+    try:
+        u = SerialUart(port)
+        block = bytes(range(256)) * 64                    # 16 KiB; 3 of them: more than a pty holds, less than the FIFO
+        for _ in range(3):
+            u.write(block)
+        assert u.tx_bytes == 3 * len(block) and len(u.pending) > 0 and u.tx_lost == 0
+        u.drain(0.05)                                     # the line still full: the rest is lost
+        assert not u.pending and u.tx_lost > 0
+        got = bytearray()
+        os.set_blocking(master, False)
+        while True:
+            try:
+                chunk = os.read(master, 65536)
+            except BlockingIOError:
+                break
+            if not chunk:
+                break
+            got += chunk
+        assert len(got) + u.tx_lost == u.tx_bytes
+        assert bytes(got) == (block * 3)[:len(got)]       # what went out is the stream's head, intact
+    finally:
+        port.close()
+        os.close(master)
+        os.close(slave)

@@ -38,7 +38,8 @@ class SerialUart(hal.Uart):
     What the port does not take at once (a non-blocking write is partial when the line's buffer
     is full) waits in a transmit FIFO of ``TX_FIFO`` bytes, sent on the next write or poll -- a
     unit's DMA transmit buffer; a host that stalls briefly loses nothing.  When the FIFO is full
-    (nobody reads) the newest bytes are lost and counted (``tx_lost``), as a UART's are."""
+    (nobody reads) the newest bytes are lost and counted (``tx_lost``), as a UART's are; so are
+    those still waiting when the unit stops (``drain``)."""
 
     TX_FIFO = 65536
 
@@ -58,11 +59,14 @@ class SerialUart(hal.Uart):
             self.fd = None
 
     def drain(self, timeout_s=1.0):
-        """Send what waits in the FIFO, for up to ``timeout_s`` [s] (a unit switched off last)."""
+        """Send what waits in the FIFO, for up to ``timeout_s`` [s] (a unit switched off last);
+        what is still there then never leaves the unit: lost, and counted (``tx_lost``)."""
         t_end = time.monotonic() + timeout_s
         while self.pending and not self.closed and time.monotonic() < t_end:
             self._send()
             time.sleep(0.001)
+        self.tx_lost += len(self.pending)
+        del self.pending[:]
 
     def write(self, buf):
         data = bytes(buf)

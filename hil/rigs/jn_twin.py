@@ -69,8 +69,9 @@ class JnTwin:
             if not got:
                 time.sleep(IDLE_S)
 
-    def drain(self, timeout_s=1.0):
-        """The bytes still in the ports' transmit FIFOs out (at the end of a run)."""
+    def drain(self, timeout_s=5.0):
+        """The bytes still in the ports' transmit FIFOs out (at the end of a run; a host that fell
+        behind may have seconds of them: what is left after ``timeout_s`` [s] counts as lost)."""
         for port in (self.ports.vcp, self.ports.uart):
             if hasattr(port, "drain"):
                 port.drain(timeout_s)
