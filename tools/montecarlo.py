@@ -265,7 +265,7 @@ def ensemble_nees(series, dof=9, prob=0.95, step_s=1.0):
     """The average NEES of the runs over time (each run's series on a common grid of ``step_s``,
     where all runs have a sample) against its chi-square bounds for N runs: (t, anees, lo, hi,
     fraction of epochs inside)."""
-    from scipy.stats import chi2
+    from estimator import metrics
     series = [(t, v) for t, v in series if len(t)]
     if not series:
         return None
@@ -281,10 +281,8 @@ def ensemble_nees(series, dof=9, prob=0.95, step_s=1.0):
         vals.append(v[i])
     n = len(vals)
     anees = np.mean(vals, axis=0)
-    lo = chi2.ppf((1 - prob) / 2, dof * n) / n
-    hi = chi2.ppf(1 - (1 - prob) / 2, dof * n) / n
-    inside = float(np.mean((anees >= lo) & (anees <= hi)))
-    return grid, anees, float(lo), float(hi), inside
+    lo, hi = (x / n for x in metrics.nees_band(dof * n, prob))     # the mean of n chi2(dof): chi2(dof n) / n
+    return grid, anees, lo, hi, metrics.in_band_frac(anees, (lo, hi))
 
 
 def summary(out_dir, plot=True):
