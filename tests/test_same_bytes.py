@@ -71,20 +71,50 @@ the NMEA sentences, their parse runs in slices in the ticks without a CAN cycle,
 CAN ~6-12 ms later: both captures moved, no count did; this run's horizontal RMSE 1.00448 ->
 0.99275 m, yaw 0.2616 -> 0.2563 deg; the whole drive, seeds 1-5: horizontal 1.045 / 0.913 / 2.063 /
 1.172 / 1.543 -> 1.040 / 0.906 / 2.065 / 1.177 / 1.541 m, NEES 0.6613 / 0.9195 / 0.9449 / 0.9657 /
-0.9692 -> 0.6619 / 0.9171 / 0.9449 / 0.9657 / 0.9710."""
+0.9692 -> 0.6619 / 0.9171 / 0.9449 / 0.9657 / 0.9710.
+Then the CPU (2026-12-18): the same numpy 2.4.6 on a machine with AVX-512 gave other bytes again
+(this run's horizontal RMSE 0.99275303 -> 0.99275335 m) -- numpy's vectorised transcendental
+functions are chosen by the CPU at run time; with its AVX-512 paths disabled the recorded capture
+came back bit for bit.  The goldens are now recorded and checked with numpy on its x86-64
+baseline (``SIMD_ENV``, in a process of their own), the same on every x86-64 machine; the ideal
+world's CAN log is the same there.  And on purpose (issue 12/13, docs/ekf.md): the JN fuses the
+receiver's velocity from 0.3 m/s (``gps.min_speed_mps``, was 2 m/s) -- the pull-aways from rest,
+where the accelerations show the heading best: speed updates 187 -> 193, this run's yaw 0.256 ->
+0.121 deg (10 s scored), horizontal 0.9928 -> 0.9849 m; the whole drive, seeds 1-5: yaw 0.071 /
+0.046 / 0.050 / 0.038 / 0.036 -> see README (issue 12)."""
 import hashlib
 import json
+import os
+import platform
+import subprocess
+import sys
 
-from tools import cli
+import pytest
 
-# tgins demo --duration 100 --no-plots (seed 1, two processes)
-DEMO_CAPTURE = "3a27943253d264e8fe43defbebd20e8dbf1a728cc36ea2a2587851b58285c446"
-DEMO_UART = "ff2e905dc8bde67ce4e2fa5ca0f9d69935d844069eb75b899692f0b09f7a9d60"
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+# numpy picks its vectorised sin/cos/exp/log at run time by the CPU (AVX2, AVX-512): their last
+# bits differ, and the world's noise with them.  The goldens are recorded on numpy's x86-64
+# baseline (X86_V2, what every x86-64 machine running the wheel has), so they hold on any of them.
+SIMD_ENV = {"NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4"}
+
+
+def _tgins(*argv):
+    """``tgins argv`` in a process of its own, numpy on its baseline SIMD (``SIMD_ENV``)."""
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        pytest.skip("the goldens are x86-64 numpy's baseline arithmetic; this machine is %s" % platform.machine())
+    env = dict(os.environ, **SIMD_ENV)
+    code = "import sys; from tools import cli; sys.exit(cli.main(sys.argv[1:]))"
+    r = subprocess.run([sys.executable, "-c", code, *argv], cwd=ROOT, env=env, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-2000:]
+
+# tgins demo --duration 100 --no-plots (seed 1, two processes), numpy on its x86-64 baseline (SIMD_ENV)
+DEMO_CAPTURE = "2357165ab78f3a67de35a831e33314878f84fa700e353e1d8c216fd6cd2136f6"
+DEMO_UART = "dbdcfb71cc324d2d23f7afa0974aaea7587d92cca3be0be84e5badcbb83ec4e2"
 DEMO_REPORT = {
-    "pos_h_rmse_m": 0.9927530285063616, "pos_v_rmse_m": 1.4861103772975222, "vel_rmse_mps": 0.053554137097494535,
-    "roll_rmse_deg": 0.05360385878072832, "pitch_rmse_deg": 0.02414612751359135,
-    "yaw_rmse_deg": 0.25634412509828475, "pos_h_max_m": 1.1637029747532464, "nees_in_bounds_frac": 1.0,
-    "data_messages": 3946, "gps_updates": 197, "heading_updates": 395, "speed_updates": 187, "zupt_updates": 0,
+    "pos_h_rmse_m": 0.9849107817649538, "pos_v_rmse_m": 1.489009446977319, "vel_rmse_mps": 0.054472180035613604,
+    "roll_rmse_deg": 0.05389226411823801, "pitch_rmse_deg": 0.024782280997608683,
+    "yaw_rmse_deg": 0.12080242258710168, "pos_h_max_m": 1.149434655720483, "nees_in_bounds_frac": 1.0,
+    "data_messages": 3946, "gps_updates": 197, "heading_updates": 395, "speed_updates": 193, "zupt_updates": 0,
     "nhc_updates": 371, "rejected_updates": 0, "decoder_bad": 0, "capture_bytes": 576658,
     "status_messages": ["Waiting for data of sensors", "Start init 60 second", "EKF start"]}
 # tgins simulate --scenario ideal --no-noise --duration 30 --seed 5 --can-log can.log (1077538's until issue 12's temperature schedule; issue 18's settling margin)
@@ -95,17 +125,17 @@ def _sha(path):
     return hashlib.sha256(open(path, "rb").read()).hexdigest()
 
 
-def test_demo_writes_the_recorded_bytes_and_report(tmp_path, capsys):
+def test_demo_writes_the_recorded_bytes_and_report(tmp_path):
     out = tmp_path / "demo"
-    assert cli.main(["demo", "--duration", "100", "--no-plots", "--quiet", "--out", str(out)]) == 0
+    _tgins("demo", "--duration", "100", "--no-plots", "--quiet", "--out", str(out))
     assert _sha(out / "capture.bin") == DEMO_CAPTURE
     assert _sha(out / "uart_capture.bin") == DEMO_UART
     rep = json.load(open(out / "report.json"))
     assert {k: rep[k] for k in DEMO_REPORT} == DEMO_REPORT
 
 
-def test_simulate_no_noise_can_log_is_the_same_as_before(tmp_path, capsys):
+def test_simulate_no_noise_can_log_is_the_same_as_before(tmp_path):
     out = tmp_path / "sim"
-    assert cli.main(["simulate", "--scenario", "ideal", "--no-noise", "--duration", "30", "--seed", "5", "--quiet",
-                     "--can-log", str(out / "can.log"), "--out", str(out)]) == 0
+    _tgins("simulate", "--scenario", "ideal", "--no-noise", "--duration", "30", "--seed", "5", "--quiet",
+           "--can-log", str(out / "can.log"), "--out", str(out))
     assert _sha(out / "can.log") == SIM_CAN_LOG

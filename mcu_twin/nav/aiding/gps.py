@@ -5,7 +5,10 @@ the receiver's latency (position computed, NMEA sent at 115200 baud, parsed, for
 filter's ``gps_latency``, the unit configuration's figure refined in motion) -- against the
 filter's position history; the speed and course over ground of
 the same epoch, as the horizontal velocity, against the velocity history once the speed is above
-``min_speed_mps`` (the course of a slow receiver is noise).  Both are of the antenna: the filter
+``min_speed_mps`` (the standstill test's speed: the north/east velocity is as good slow as fast --
+the course is derived from it -- and a receiver sends no course when it stands; until 2026-12-18
+2 m/s, which left out the pull-aways from rest, where the accelerations show the heading best:
+docs/ekf.md).  Both are of the antenna: the filter
 takes the lever arm from the configuration.  During the initialisation the fixes are averaged for
 the starting position.
 """
