@@ -102,10 +102,10 @@ def _tgins(*argv):
     """``tgins argv`` in a process of its own, numpy on its baseline SIMD (``SIMD_ENV``)."""
     if platform.machine().lower() not in ("x86_64", "amd64"):
         pytest.skip("the goldens are x86-64 numpy's baseline arithmetic; this machine is %s" % platform.machine())
-    env = dict(os.environ, **SIMD_ENV)
-    code = "import sys; from tools import cli; sys.exit(cli.main(sys.argv[1:]))"
-    r = subprocess.run([sys.executable, "-c", code, *argv], cwd=ROOT, env=env, capture_output=True, text=True)
+    r = subprocess.run([sys.executable, "-m", "tools.cli", *argv], cwd=ROOT, env=dict(os.environ, **SIMD_ENV),
+                       capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-2000:]
+
 
 # tgins demo --duration 100 --no-plots (seed 1, two processes), numpy on its x86-64 baseline (SIMD_ENV)
 DEMO_CAPTURE = "2357165ab78f3a67de35a831e33314878f84fa700e353e1d8c216fd6cd2136f6"
