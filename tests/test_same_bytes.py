@@ -81,7 +81,9 @@ world's CAN log is the same there.  And on purpose (issue 12/13, docs/ekf.md): t
 receiver's velocity from 0.3 m/s (``gps.min_speed_mps``, was 2 m/s) -- the pull-aways from rest,
 where the accelerations show the heading best: speed updates 187 -> 193, this run's yaw 0.256 ->
 0.121 deg (10 s scored), horizontal 0.9928 -> 0.9849 m; the whole drive, seeds 1-5: yaw 0.071 /
-0.046 / 0.050 / 0.038 / 0.036 -> see README (issue 12)."""
+0.046 / 0.050 / 0.038 / 0.036 -> 0.054 / 0.046 / 0.047 / 0.037 / 0.035 deg, horizontal 1.040 /
+0.906 / 2.065 / 1.177 / 1.541 -> 1.039 / 0.899 / 2.060 / 1.167 / 1.542 m, NEES 0.662 / 0.917 /
+0.945 / 0.966 / 0.971 -> 0.647 / 0.918 / 0.947 / 0.963 / 0.969."""
 import hashlib
 import json
 import os
