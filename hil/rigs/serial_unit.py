@@ -7,8 +7,10 @@ unit's bytes out).  The whole-system rig (``system.SystemRig``) runs paced to th
 out on it.  While nobody has the port open, what the unit sends is lost, as on a real line.
 
 Faults a real unit and cable show, for the recorder's tests:
-* ``deaf_s``: host bytes are thrown away for the first ``deaf_s`` seconds of wall time (a unit
-  that answers GET info late: still booting, or the wrong baud rate for a while);
+* ``deaf_s``: host bytes are thrown away for ``deaf_s`` seconds of wall time from the first the
+  unit hears (a unit that answers GET info late: still booting, or the wrong baud rate for a
+  while) -- counted from the host's first request, not from the unit's start, so that a host
+  slow to start on a loaded machine still meets the same deaf time;
 * ``junk_every_s``: a burst of random bytes on the line every so many simulated seconds;
 * ``stop_s``: at that simulated time the unit disappears (the port closes mid-stream).
 
@@ -42,6 +44,7 @@ class SerialUnit:
         self.tap = open(tap, "wb") if tap else None
         self.rng = random.Random(seed)
         self.sent = self.lost = self.host_bytes = self.ignored = 0
+        self.heard_wall_s = None        # [s] wall time of the first host bytes
 
     def run(self, duration_s):
         t_wall0 = time.monotonic()
@@ -70,7 +73,9 @@ class SerialUnit:
         if not data:
             return
         self.host_bytes += len(data)
-        if wall_s < self.deaf_s:
+        if self.heard_wall_s is None:
+            self.heard_wall_s = wall_s
+        if wall_s - self.heard_wall_s < self.deaf_s:
             self.ignored += len(data)
             return
         self.rig.send(self.port_kind, data)
