@@ -32,6 +32,7 @@ from mavlink_out.mapping import DEFAULT_RATES, RECORD_MESSAGES, Mapping
 
 SYSTEM_ID = 1
 PUMP_S = 0.004              # [s] the sender thread's period: well inside the 20 ms of a 50 Hz message
+CATCH_UP_MS = 250           # [ms] a hold-up of the sender shorter than this is made up (docstring of ``_due``)
 COMPONENT_ID = mav.MAV_COMP_ID_AUTOPILOT1
 
 
@@ -151,15 +152,18 @@ class Publisher:
         self.sent[t] = self.sent.get(t, 0) + 1
 
     def _due(self, kind, t_ms):
-        """Is a ``kind`` message due at ``t_ms``?  On the period's grid from its first; after a gap
-        longer than a period (the sender held up) the grid starts again."""
+        """Is a ``kind`` message due at ``t_ms``?  On the period's grid from its first.  A sender held
+        up for less than ``CATCH_UP_MS`` (or a period, if longer) keeps the grid and makes the missed
+        slots up, one a pump (every ``PUMP_S``); after a longer gap the grid starts again.  (Restarted
+        after every gap of a period, a loaded machine's 20-30 ms hold-ups of the thread cost a 50 Hz
+        message a slot each: 44 Hz measured in CI.)"""
         p = self.period_ms.get(kind)
         if p is None:
             return False
         nxt = self.next_ms.get(kind)
         if nxt is not None and t_ms < nxt:
             return False
-        self.next_ms[kind] = t_ms + p if nxt is None or t_ms - nxt >= p else nxt + p
+        self.next_ms[kind] = t_ms + p if nxt is None or t_ms - nxt >= max(p, CATCH_UP_MS) else nxt + p
         return True
 
     def poll(self, max_packets=1000):
