@@ -168,3 +168,32 @@ def test_vibration_lines_wander_so_that_nothing_phase_locks_with_whole_seconds()
     a = sampled(v)
     assert np.std(a) > 0.7 * rms and abs(np.mean(a)) < 0.1 * rms
     assert np.std(sampled(dataclasses.replace(v, vibration_fm=(0.0, 40.0)))) < 1e-6 * rms   # the locked lines: one value
+
+
+def test_sideslip_in_a_turn_the_rear_axle_slips_as_its_tyres_and_the_imu_moves_into_the_turn():
+    """The realistic car in a turn whose speed and rate change: the heading offset's rate is its
+    derivative (the truth still obeys the strapdown equations), and in the bicycle model the body's
+    point on the rear axle moves sideways only by the tyres' slip, -s K a, while the IMU ahead of it
+    moves into the turn by ~ omega l -- the two cancel near s = sqrt(l / K)."""
+    from hil.world.trajectory import sideslip_yaw
+    v = scenarios.get("drive").vehicle
+    K, l = math.radians(v.slip_per_lat_acc_deg), v.rear_axle_m
+    assert K > 0 and l > 0
+    t = np.arange(0.0, 2.0, 1e-4)
+    s, sd, sdd = 8.0 + 3.0 * t, np.full_like(t, 3.0), np.zeros_like(t)
+    cd, cdd = 0.08 * np.sin(t), 0.08 * np.cos(t)               # [rad/s]: a right turn tightening
+    yaw, yaw_d = sideslip_yaw(v, s, sd, cd, cdd)
+    d = np.gradient(yaw, t)
+    assert np.max(np.abs(d[1:-1] - yaw_d[1:-1])) < 1e-6 * np.max(np.abs(yaw_d))
+    # steady turns: the IMU's course is the path's, the body's heading c + yaw; body rate = c'
+    for speed in (4.0, 8.0, 12.0, 20.0):
+        w = 0.05                                               # [rad/s]
+        psi, _ = sideslip_yaw(v, np.array([speed]), np.zeros(1), np.array([w]), np.zeros(1))
+        v_imu_lat = speed * math.sin(-psi[0])                  # [m/s] right of the body's axis
+        v_axle_lat = v_imu_lat - w * l                         # the point l behind: v + w x r
+        assert abs(v_axle_lat - (-speed * K * speed * w)) < 2e-3, (speed, v_axle_lat)
+    psi_slow, _ = sideslip_yaw(v, np.array([4.0]), np.zeros(1), np.array([0.05]), np.zeros(1))
+    psi_fast, _ = sideslip_yaw(v, np.array([20.0]), np.zeros(1), np.array([0.05]), np.zeros(1))
+    assert psi_slow[0] < 0 < psi_fast[0]                       # slow: the IMU's course into the turn
+    still, _ = sideslip_yaw(v, np.zeros(1), np.zeros(1), np.array([0.05]), np.zeros(1))
+    assert still[0] == 0.0

@@ -51,7 +51,7 @@ LIMITS = {
     "gps.sigma_h_total_m": (0.0, 1000.0, False), "gps.sigma_v_total_m": (0.0, 1000.0, False),
     "gps.latency_jitter_s": (0.0, 0.05, False), "gps.sats_variation": (0, 8, False), "gps.urban_sats": (4, 32, False),
     "gps.urban_noise_factor": (0.0, 100.0, False), "gps.multipath_per_min": (0.0, 60.0, False),
-    "vehicle.roll_per_lat_acc_deg": (0.0, 5.0, False), "vehicle.slip_per_lat_acc_deg": (0.0, 5.0, False), "vehicle.pitch_per_lon_acc_deg": (0.0, 5.0, False),
+    "vehicle.roll_per_lat_acc_deg": (0.0, 5.0, False), "vehicle.slip_per_lat_acc_deg": (0.0, 5.0, False), "vehicle.rear_axle_m": (0.0, 5.0, False), "vehicle.pitch_per_lon_acc_deg": (0.0, 5.0, False),
     "vehicle.body_osc_speed_mps": (0.0, 100.0, True), "vehicle.imu_mount_sigma_deg": (0.0, 10.0, False),
     "faults.gyro_checksum_error_rate": (0.0, 1.0, False), "faults.dead_adc": (-1, 2, False),
     "faults.adc_stops_axis": (-1, 2, False), "faults.adc_stops_at_s": (0.0, INF, False),
@@ -77,7 +77,8 @@ class VehicleParams:
     """What the car body adds to the path (``trajectory.BodyMotion``); zeros: a rigid ideal body."""
     roll_per_lat_acc_deg: float = 0.0       # suspension roll per lateral acceleration [deg / (m/s^2)]
     pitch_per_lon_acc_deg: float = 0.0      # squat / dive per longitudinal acceleration [deg / (m/s^2)]
-    slip_per_lat_acc_deg: float = 0.0       # sideslip at the IMU per lateral acceleration [deg / (m/s^2)]
+    slip_per_lat_acc_deg: float = 0.0       # the rear tyres' slip angle per lateral acceleration [deg / (m/s^2)]
+    rear_axle_m: float = 0.0                # the IMU this far ahead of the rear axle [m] (``trajectory.sideslip_yaw``)
     body_osc_deg: tuple = (0.0, 0.0)        # road-excited body roll and pitch amplitudes [deg] ...
     body_osc_hz: tuple = (1.6, 1.2)         # ... at these frequencies [Hz]
     body_osc_speed_mps: float = 8.0         # ... half of the amplitude at this speed
@@ -116,7 +117,7 @@ class Scenario:
         """The truth's motion; ``seed``: the unit whose mounting misalignment is drawn (None: none)."""
         v = self.vehicle
         body = None
-        if v.roll_per_lat_acc_deg or v.pitch_per_lon_acc_deg or v.slip_per_lat_acc_deg or any(v.body_osc_deg) or v.vibration or \
+        if v.roll_per_lat_acc_deg or v.pitch_per_lon_acc_deg or v.slip_per_lat_acc_deg or v.rear_axle_m or any(v.body_osc_deg) or v.vibration or \
                 (v.imu_mount_sigma_deg and seed is not None):
             mount = (0.0, 0.0, 0.0)
             if v.imu_mount_sigma_deg and seed is not None:
@@ -315,7 +316,8 @@ def realistic(s):
         p.outages = (s.windows["tunnel"],)
     if "urban" in s.windows:
         p.urban = (s.windows["urban"],)
-    v.roll_per_lat_acc_deg, v.pitch_per_lon_acc_deg, v.slip_per_lat_acc_deg = 0.5, 0.15, 0.1
+    v.roll_per_lat_acc_deg, v.pitch_per_lon_acc_deg = 0.5, 0.15
+    v.slip_per_lat_acc_deg, v.rear_axle_m = 0.4, 1.3
     v.body_osc_deg = (0.05, 0.08)
     v.vibration = ((12.0, (0.05, 0.05, 0.03), (0.10, 0.10, 0.30)), (28.0, (0.08, 0.06, 0.04), (0.15, 0.15, 0.40)),
                    (45.0, (0.05, 0.05, 0.03), (0.10, 0.10, 0.30)), (70.0, (0.03, 0.03, 0.02), (0.10, 0.10, 0.20)))
@@ -339,6 +341,7 @@ ERROR_SOURCES = {
     "accel": ("accel.bias_instability_g", "accel.unit_spread", "accel.sf_residual_ppm", "accel.misalign_residual_deg",
               "accel.thermal_residual_g"),
     "vehicle": ("vehicle.roll_per_lat_acc_deg", "vehicle.pitch_per_lon_acc_deg", "vehicle.slip_per_lat_acc_deg",
+                "vehicle.rear_axle_m",
                 "vehicle.body_osc_deg",
                 "vehicle.vibration", "vehicle.vibration_fm", "vehicle.imu_mount_sigma_deg"),
 }

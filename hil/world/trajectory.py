@@ -31,6 +31,7 @@ import numpy as np
 from mcu_twin.nav import earth
 
 DEG = math.pi / 180.0
+S0_MPS = 0.5       # [m/s] below this speed the path's curvature fades (``sideslip_yaw``)
 
 
 class Segment:
@@ -253,8 +254,7 @@ class BodyMotion:
         roll_d = -p.roll_per_lat_acc_deg * DEG * lat_ad
         pitch = p.pitch_per_lon_acc_deg * DEG * sd         # squat when accelerating, dive when braking
         pitch_d = p.pitch_per_lon_acc_deg * DEG * sdd
-        yaw = -p.slip_per_lat_acc_deg * DEG * lat_a        # the body points out of the turn: sideslip
-        yaw_d = -p.slip_per_lat_acc_deg * DEG * lat_ad
+        yaw, yaw_d = sideslip_yaw(p, s, sd, cd, cdd)
         if any(p.body_osc_deg):
             q = s / (s + p.body_osc_speed_mps)                # road excitation grows with speed
             qd = p.body_osc_speed_mps / (s + p.body_osc_speed_mps) ** 2 * sd
@@ -292,6 +292,27 @@ class BodyMotion:
             kin[name + "_dot"] = kin[name + "_dot"] + ad
         if p.vibration:
             kin["v_vib"], kin["a_vib"] = v_vib, a_vib
+
+
+def sideslip_yaw(p, s, sd, cd, cdd):
+    """The body's heading less the path's course at the IMU [rad], and its rate [rad/s], in a turn
+    (bicycle model, steady state; docs/simulation.md): the rear tyres slip outward by
+    ``slip_per_lat_acc_deg`` per m/s^2 of lateral acceleration ``a = s c'`` (the nose points into
+    the turn), and the IMU, ``rear_axle_m`` ahead of the rear axle, moves along a path of its own
+    that is turned into the turn by ``atan(l k)`` from the body's axis (``k = c' / s``, the path's
+    curvature): ``psi = K a - atan(l k)``.  The two cancel at ``s = sqrt(l / K)`` (~14 m/s for the
+    realistic car); slower, the IMU's velocity points into the turn, faster out of it.  The curvature is taken as ``c' s / (s^2 + s0^2)``
+    (``S0_MPS``): a car does not turn on the spot, and the angle stays analytic at a standstill."""
+    K, l = p.slip_per_lat_acc_deg * DEG, p.rear_axle_m
+    a, ad = s * cd, sd * cd + s * cdd
+    yaw, yaw_d = K * a, K * ad
+    if l:
+        q = s * s + S0_MPS * S0_MPS
+        k = cd * s / q
+        kd = ((cdd * s + cd * sd) * q - cd * s * 2.0 * s * sd) / (q * q)
+        yaw = yaw - np.arctan(l * k)
+        yaw_d = yaw_d - l * kd / (1.0 + (l * k) ** 2)
+    return yaw, yaw_d
 
 
 class TrajectoryCursor:
