@@ -301,8 +301,9 @@ def sideslip_yaw(p, s, sd, cd, cdd):
     the turn), and the IMU, ``rear_axle_m`` ahead of the rear axle, moves along a path of its own
     that is turned into the turn by ``atan(l k)`` from the body's axis (``k = c' / s``, the path's
     curvature): ``psi = K a - atan(l k)``.  The two cancel at ``s = sqrt(l / K)`` (~14 m/s for the
-    realistic car); slower, the IMU's velocity points into the turn, faster out of it.  The curvature is taken as ``c' s / (s^2 + s0^2)``
-    (``S0_MPS``): a car does not turn on the spot, and the angle stays analytic at a standstill."""
+    realistic car); slower, the IMU's velocity points into the turn, faster out of it.  The
+    curvature is taken as ``c' s / (s^2 + s0^2)`` (``S0_MPS``): a car does not turn on the spot, and
+    the angle stays analytic at a standstill."""
     K, l = p.slip_per_lat_acc_deg * DEG, p.rear_axle_m
     a, ad = s * cd, sd * cd + s * cdd
     yaw, yaw_d = K * a, K * ad
