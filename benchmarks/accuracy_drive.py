@@ -3,6 +3,7 @@
     python benchmarks/accuracy_drive.py seeds [--seeds 1 2 3 4 5] [--duration S]
     python benchmarks/accuracy_drive.py budget [--seed 1] [--duration S]
     python benchmarks/accuracy_drive.py tuning [--seeds 1 2 3 4 5] [--runs DIR ...]
+    python benchmarks/accuracy_drive.py config --runs DIR ... [--variant "KEY=VALUE ..." ...]
 
 ``seeds``: ``tgins demo`` (the shipped unit configuration, the default drive) per seed: the
 navigation's RMSEs beside the raw GPS fixes' and the magnetometer-only heading's, the tunnel's
@@ -11,8 +12,14 @@ value (``hil.world.scenarios.ERROR_SOURCES``), the others as in the ideal world,
 what each source costs each metric.  ``tuning``: how far any fixed tuning could take the NEES bar
 on these units -- the drives' errors under their EKF's covariance rescaled, uniformly and per block
 (horizontal / vertical position, velocity, roll-pitch / yaw), searched for the best worst unit
-(``--runs``: demo output directories instead of new drives).  Prints a Markdown table (and writes
-it as JSON to --json).
+(``--runs``: demo output directories instead of new drives).  ``config``: how the filter answers
+its configuration -- each demo run's CAN stream (``can.csv``) replayed into the JN twin (bit-exact,
+``tools.bench.replay``) with the shipped configuration and with each ``--variant`` (figures of
+``config/unit.json`` changed, e.g. ``"gyro.axis_misalignment_deg=0.025"``), scored against the
+run's truth: the NEES, the errors and the filter's sigmas.  A design study on recorded drives --
+which figure the filter's caution follows -- not a tuning: the shipped configuration stays the
+datasheets' and the installation's (docs/ekf.md).  Prints a Markdown table (and writes it as JSON
+to --json).
 Speed is not measured here (other work may share the machine): ``bench_system.py`` does that.
 """
 import argparse
@@ -85,6 +92,60 @@ def tuning(names, units):
     return out
 
 
+def config_variant(run_dir, sets):
+    """The JN twin over ``run_dir``'s CAN stream with the shipped configuration changed by ``sets``
+    ({"section.key": value}), scored against its truth (t >= 90 s): a dict of figures."""
+    from estimator import metrics
+    from hil.rigs.system import DEFAULT_UNIT_CONFIG
+    from mcu_twin.config import UnitConfig
+    from tools import bench
+    with open(DEFAULT_UNIT_CONFIG) as f:
+        vals = json.load(f)
+    for key, v in sets.items():
+        sec, name = key.split(".")
+        if name not in vals.get(sec, {}):
+            raise SystemExit("%s: no such figure in %s" % (key, DEFAULT_UNIT_CONFIG))
+        vals[sec][name] = v
+    truth = metrics.load_truth(os.path.join(run_dir, "truth.mat"))
+    with tempfile.TemporaryDirectory() as d:
+        _, probe, _, _, _ = bench.replay(os.path.join(run_dir, "can.csv"), UnitConfig(vals), d, float(truth["t"][-1]))
+    _, err, P = metrics.nav_error_vectors(probe, truth)
+    sig2 = np.einsum("nii->ni", P)
+    rms, sig = np.sqrt((err ** 2).mean(0)), np.sqrt(sig2.mean(0))
+    return {"nees_in_band": metrics.in_band_frac(metrics.nees_of(err, P), metrics.nees_band()),
+            "pos_h_rmse_m": float(np.hypot(rms[0], rms[1])), "tilt_rmse_deg": float(np.degrees(np.hypot(rms[6], rms[7]))),
+            "yaw_rmse_deg": float(np.degrees(rms[8])), "yaw_sigma_deg": float(np.degrees(sig[8])),
+            "tilt_sigma_deg": float(np.degrees(np.hypot(sig[6], sig[7]))),
+            "per_dof": [float(x) for x in (err ** 2 / sig2).mean(0)]}
+
+
+def parse_variant(text):
+    """``"KEY=VALUE KEY=VALUE"`` (JSON values) as a dict."""
+    out = {}
+    for kv in text.split():
+        key, _, v = kv.partition("=")
+        try:
+            out[key] = json.loads(v)
+        except ValueError:
+            raise SystemExit("--variant %r: %r is not KEY=JSON" % (text, kv))
+    return out
+
+
+def configs(runs, variants):
+    """``config``'s table: each run, as shipped and with each variant."""
+    out = []
+    print("| run | configuration | NEES in band | horiz. [m] | tilt [deg] | tilt sigma [deg] | yaw [deg] | yaw sigma [deg] | yaw per dof |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for d in runs:
+        for text in [""] + list(variants):
+            r = config_variant(d, parse_variant(text))
+            out.append({"run": d, "variant": text, **r})
+            print("| %s | %s | %.3f | %.3f | %.4f | %.4f | %.4f | %.4f | %.2f |" % (
+                os.path.basename(os.path.normpath(d)), text or "as shipped", r["nees_in_band"], r["pos_h_rmse_m"],
+                r["tilt_rmse_deg"], r["tilt_sigma_deg"], r["yaw_rmse_deg"], r["yaw_sigma_deg"], r["per_dof"][8]), flush=True)
+    return out
+
+
 def table(rows):
     print("| run | " + " | ".join(c[1] for c in COLS) + " |")
     print("|---|" + "---|" * len(COLS))
@@ -98,14 +159,23 @@ def table(rows):
 
 def main(argv=None):
     ap = argparse.ArgumentParser()
-    ap.add_argument("what", choices=("seeds", "budget", "tuning"))
+    ap.add_argument("what", choices=("seeds", "budget", "tuning", "config"))
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--duration", type=float, default=0.0)
     ap.add_argument("--runs", nargs="+", help="tuning: demo output directories (nees.npz) instead of new drives")
+    ap.add_argument("--variant", action="append", default=[], help='config: "KEY=VALUE ..." (repeatable)')
     ap.add_argument("--json")
     a = ap.parse_args(argv)
     rows = []
+    if a.what == "config":
+        if not a.runs:
+            raise SystemExit("config: give --runs DIR ... (tgins demo output directories)")
+        out = configs(a.runs, a.variant)
+        if a.json:
+            with open(a.json, "w") as f:
+                json.dump(out, f, indent=1)
+        return
     if a.what == "tuning":
         if a.runs:
             names, units = [os.path.basename(os.path.normpath(d)) for d in a.runs], [errors_of(d) for d in a.runs]

@@ -75,6 +75,7 @@ class CanTap:
         ts = t_ns / 1e9
         d.now_us = t_ns // 1000               # receipt stamps as the JN keeps them (a fix's: its longitude's)
         d.on_frame(can_id, data, len(data))
+        d.serve()                             # as the JN's main loop does (the slow data, the fix)
         if can_id == cf.ID_TIME:
             self.offset_s = d.jsd_ms / 1000.0 - ts
             d.new_sample = False

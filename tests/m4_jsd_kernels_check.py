@@ -21,7 +21,16 @@ def bits(a):
 
 random.seed(11)
 same = {"acc3": 0, "scale3": 0, "reading": 0, "copy_add": 0, "copy_pairs": 0, "f64_bits": 0, "take_output": 0, "dec": 0,
-        "angle": 0}
+        "angle": 0, "mul_sub3": 0, "can_take": 0}
+from mcu_twin.link import can_frames as cf
+from mcu_twin.nav.aiding import zupt_thumb
+DEG, G0 = 3.141592653589793 / 180.0, 9.80665
+same["zupt"] = 0
+zw, zff, zfs = array("f", [0.0] * 3), array("f", [0.0] * 2), array("f", [0.0] * 2)
+zwb, za = array("f", [0.0] * 3), array("f", [0.0] * 3)
+zk = array("f", [0.1, 0.005, 0.5 * DEG, 0.01])
+ztab = k.table(zw, zff, zfs, zwb, za, zk)
+zq = -1
 N = 200
 coef = array("f", [c for d in tempcomp.THESIS_D for c in d])
 for n in range(N):
@@ -78,6 +87,59 @@ for n in range(N):
     micropython.heap_unlock()
     same["copy_add"] += bits(base[(i + 1) % 3:(i + 1) % 3 + 1]) == bits(dn[i:i + 1]) and \
         bits(y[0:1]) == bits(array("f", [dn[i] + dn[(i + 1) % 3]]))
+    # the JN's sample: [deg/s] x DEG into the strapdown's input, less the bias for the aiding
+    g = array("f", [random.uniform(-200, 200) for _ in range(3)])
+    if n % 10 == 0:
+        g[n % 3] = -0.0 if n % 20 else 0.0          # signed zeros stay as the bytecode has them
+    bg = array("f", [random.uniform(-1e-4, 1e-4) for _ in range(3)])
+    kd, kg0, z3 = array("f", [DEG]), array("f", [G0]), array("f", [0.0, 0.0, 0.0])
+    w, fo, wb = array("f", [0.0] * 3), array("f", [0.0] * 3), array("f", [0.0] * 3)
+    micropython.heap_lock()
+    k.mul_sub3(w, g, kd, z3)
+    k.mul_sub3(fo, g, kg0, z3)
+    k.mul_sub3(wb, g, kd, bg)
+    micropython.heap_unlock()
+    same["mul_sub3"] += (bits(w) == bits(array("f", [x * DEG for x in g])) and bits(fo) == bits(array("f", [x * G0 for x in g]))
+                     and bits(wb) == bits(array("f", [g[i] * DEG - bg[i] for i in range(3)])))
+    # the JN's standstill detector: a quiet or a moving sample (the thresholds' edges, signed zeros, a NaN)
+    for i in range(3):
+        zw[i] = random.uniform(0, 0.02) if n % 3 else zk[2]
+        zwb[i] = random.uniform(-0.02, 0.02) * (1 if n % 2 else 1e-3)
+        za[i] = random.uniform(-0.05, 0.05)
+    for i in range(2):
+        zff[i], zfs[i] = random.uniform(-0.05, 0.05), random.uniform(-0.05, 0.05)
+    if n % 17 == 0:
+        zwb[n % 3] = -0.0
+    if n % 29 == 0:
+        za[n % 2] = float("nan")
+    w2, ff2, fs2 = array("f", zw), array("f", zff), array("f", zfs)
+    quiet = True
+    for i in range(3):
+        w2[i] += zk[0] * (abs(zwb[i]) - w2[i])
+        if w2[i] > zk[2]:
+            quiet = False
+    for i in range(2):
+        ff2[i] += zk[0] * (za[i] - ff2[i])
+        fs2[i] += zk[1] * (za[i] - fs2[i])
+        if abs(ff2[i] - fs2[i]) > zk[3]:
+            quiet = False
+    micropython.heap_lock()
+    zq = zupt_thumb.smooth(ztab)
+    micropython.heap_unlock()
+    same["zupt"] += bits(zw) == bits(w2) and bits(zff) == bits(ff2) and bits(zfs) == bits(fs2) and zq == (1 if quiet else 0)
+    # the JN's CAN callback: a frame's float32 values and its bytes stored without an object
+    fr = bytearray(struct.pack("<ff", random.uniform(-10, 10), random.uniform(-1e3, 1e3)))
+    st, q = array("f", [0.0] * 3), bytearray(8 * 4)
+    tf = bytearray(struct.pack("<II", random.randint(0, (1 << 30) - 1), 0))     # a run time below 2**30 ms
+    ms = -1                             # (a new global under the lock would grow the module's dict)
+    micropython.heap_lock()
+    cf.take_f(fr, 1, st, 2)
+    cf.take_f(fr, 0, st, 0)
+    cf.take_frame(fr, q, n % 4)
+    ms = cf.take_time(tf)
+    micropython.heap_unlock()
+    same["can_take"] += (bits(st) == bits(array("f", [struct.unpack("<ff", fr)[0], 0.0, struct.unpack("<ff", fr)[1]]))
+                         and q[8 * (n % 4):8 * (n % 4) + 8] == fr and ms == struct.unpack("<Q", tf)[0])
     src = array("f", [random.uniform(-100, 100) for _ in range(12)])
     dst, dst2 = array("f", [0.0] * 10), array("f", [0.0] * 10)
     pairs = bytes([4] + [random.randint(0, 9) if j % 2 == 0 else random.randint(0, 11) for j in range(8)])

@@ -41,6 +41,7 @@ def test_a_fix_is_applied_with_its_own_altitude():
                 for i, (cid, data) in enumerate(frames):
                     d.now_us = (k * 200 + i * 10) * 1000
                     d.on_frame(cid, data, 8)
+                    d.serve()                       # the JN's main loop, before it reads
                     if d.gps_new:
                         d.gps_new = False
                         applied.append(((d.gps_lat, d.gps_lon, d.gps_alt), want))
@@ -55,4 +56,36 @@ def test_a_fix_missing_a_part_is_dropped_not_mixed():
     f1, want = _fix_frames(1)
     for cid, data in f0[:-2] + f1:          # fix 0 loses its altitude (and speed)
         d.on_frame(cid, data, 8)
+    assert not d.gps_new and d.q_n == len(f0) - 2 + len(f1)     # the callback only queued them
+    d.serve()
     assert d.gps_new and d.gps_alt == want[2] and d.gps_lat == want[0] and d.fixes_dropped == 1
+
+
+def test_the_receive_callback_stores_what_unpack_decodes_and_queues_the_rest():
+    """The inertial, magnetometer and time frames into their storage at once (float32 arrays, the
+    values ``unpack`` gives); slow and float64 frames queued for the main loop, in order; a full
+    queue counts what it drops and keeps what it has."""
+    import struct
+    from mcu_twin.link import jsd_data
+    d = JsdData()
+    vals = (1.2345678, -0.000123, 9.87654321e-3, -45.6789, 0.1, 1e-7)
+    for cid, a, b in ((cf.ID_ACC_XY, 0, 1), (cf.ID_ACC_Z_GYR_X, 2, 3), (cf.ID_GYR_YZ, 4, 5)):
+        d.on_frame(cid, struct.pack("<ff", vals[a], vals[b]), 8)
+    got = list(d.acc) + list(d.gyr)
+    assert got == [struct.unpack("<f", struct.pack("<f", v))[0] for v in vals]
+    for ms in (0, 123456, (1 << 30) - 1, 1 << 30, 1 << 40):      # bytes below 2**30 ms, struct beyond
+        d.on_frame(cf.ID_TIME, struct.pack("<Q", ms), 8)
+        assert d.jsd_ms == ms and d.new_sample
+    d.on_frame(cf.ID_SLOW, _slow(cf.SLOW_SPEED, 3.5), 8)
+    d.on_frame(cf.ID_SLOW, _slow(cf.SLOW_SPEED, 7.25), 8)
+    assert d.gps_speed == 0.0 and d.q_n == 2
+    d.serve()
+    assert d.gps_speed == 7.25 and d.speed_new and d.q_n == 0       # in order: the newer last
+    for k in range(jsd_data.QUEUE + 3):
+        d.on_frame(cf.ID_SLOW, _slow(cf.SLOW_SPEED, float(k)), 8)
+    assert d.q_n == jsd_data.QUEUE and d.frames_dropped == 3
+    d.serve()
+    assert d.gps_speed == float(jsd_data.QUEUE - 1)
+    d.on_frame(cf.ID_SLOW, b"\x00\x10", 2)                         # short: ignored
+    d.on_frame(0x123, bytes(8), 8)                                 # not ours: ignored
+    assert d.q_n == 0 and d.frames_rx == 3 + 5 + 2 + jsd_data.QUEUE + 3 + 2

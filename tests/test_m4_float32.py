@@ -68,12 +68,13 @@ def test_an_allocation_in_the_locked_steady_state_is_named(tmp_path, monkeypatch
 
 def test_the_jsd_kernels_run_bit_identical_to_the_bytecode_and_make_no_object():
     """``scale_thumb`` (words to units, the temperature reading and the correction's state from it,
-    copies), ``fir_thumb.take_output``, ``nmea_thumb`` (a field's number, degrees from minutes) and
+    copies, the JN's sample to SI), ``can_frames.take_*`` (the JN's CAN callback), ``zupt_thumb.smooth``
+    (its standstill detector), ``fir_thumb.take_output``, ``nmea_thumb`` (a field's number, degrees from minutes) and
     ``twofloat_thumb.f64_bits`` (the lossless frames' double) on random inputs on the board: the
     bytecode's bits, with the heap locked."""
     out = qemu.run(open(os.path.join(os.path.dirname(__file__), "m4_jsd_kernels_check.py")).read())
-    assert out == ["same 200 acc3=200 angle=200 copy_add=200 copy_pairs=200 dec=200 f64_bits=200 reading=200 "
-                   "scale3=200 take_output=200"], out
+    assert out == ["same 200 acc3=200 angle=200 can_take=200 copy_add=200 copy_pairs=200 dec=200 f64_bits=200 "
+                   "mul_sub3=200 reading=200 scale3=200 take_output=200 zupt=200"], out
 
 
 def test_the_nmea_receivers_kernels_take_what_its_bytecode_takes():
@@ -130,7 +131,14 @@ def test_the_jn_runs_on_the_float32_board(tmp_path):
     kw = {"layout": "extended", "init_s": 4.0}
     srig = SystemRig(scenarios.get("drive"), 1, jn_kwargs=kw, record_hal=True)
     srig.run(8.0)
-    r = rjn.replay_jn(srig, str(tmp_path / "jn.bin"), unit_kwargs=kw, runtime="m4-float32")
+    # the interrupt handlers -- the CAN receive callback (its values' bytes into float32 storage, the
+    # rest queued for the main loop: jsd_data) and the timer -- run with the heap locked in the steady
+    # state (from 1 s of the filter on): a handler that allocated would stop the replay
+    r = rjn.replay_jn(srig, str(tmp_path / "jn.bin"), unit_kwargs=kw, runtime="m4-float32", lock="KT")
+    hb = r["budget"]["handlers"]
+    assert hb["T"]["steady"]["calls"] >= 200 and hb["K"]["steady"]["calls"] >= 5 * hb["T"]["steady"]["calls"], hb
+    assert r["budget"]["locked_calls"] == hb["T"]["steady"]["calls"] + hb["K"]["steady"]["calls"]
+    assert hb["K"]["alloc_bytes_per_call"] == 0 and hb["K"]["allocating_calls"] == 0, hb["K"]
     assert r["messages"] > 300 and r["text_messages"] >= 3              # info + status texts identical
     assert r["pos_diff_m"] < 0.2 and r["max_abs_diff"]["YAW[deg]"] < 0.01, r     # cm level (4.3 m before the two-floats)
     h = r["budget"]["handlers"]

@@ -303,3 +303,22 @@ def test_demo_writes_its_can_stream(runs):
     assert len(frames) > 50_000 and frames[0][0] > 0 and all(0x14B <= f[1] <= 0x153 for f in frames[:1000])
     log = matlog.load(str(next((runs / "demo").glob("log_*.mat"))))
     assert len(log["time[ms]"]) > 5000
+
+
+def test_the_configuration_study_replays_a_drive_as_the_unit_ran_it(runs):
+    """``benchmarks/accuracy_drive.py config``: the demo's CAN stream through the JN twin with the
+    shipped configuration scores what the demo scored (a bit-exact replay); a changed figure moves
+    the filter's sigmas the way it must (a larger gyro axis misalignment: a larger tilt sigma); a
+    figure the configuration has not is refused."""
+    import json as _json
+    import sys
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "benchmarks"))
+    import accuracy_drive as ad
+    rep = _json.load(open(runs / "demo" / "report.json"))
+    shipped = ad.config_variant(str(runs / "demo"), {})
+    assert shipped["nees_in_band"] == rep["nees_in_bounds_frac"], (shipped, rep["nees_in_bounds_frac"])
+    assert abs(shipped["pos_h_rmse_m"] - rep["pos_h_rmse_m"]) < 0.05     # the filter's states, not its output's
+    more = ad.config_variant(str(runs / "demo"), ad.parse_variant("gyro.axis_misalignment_deg=0.2"))
+    assert more["tilt_sigma_deg"] > 1.2 * shipped["tilt_sigma_deg"], (more, shipped)
+    with pytest.raises(SystemExit):
+        ad.config_variant(str(runs / "demo"), {"gyro.no_such_figure": 1.0})

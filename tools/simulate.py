@@ -163,11 +163,12 @@ def print_budget(b, stream):
         st = h.get("steady", {})
         stream.write(" %13d %12.1f %11.1f\n" % (st["calls"], st["mean_kinsn"], st["max_kinsn"]) if locked else "\n")
     timer = b["handlers"].get("T", {}).get("steady", {}).get("calls", 0)
-    if locked and timer:                # every handler's work per timer period, not only the tick's
+    whole = all(h.get("steady", {}).get("calls") for h in b["handlers"].values())
+    if locked and timer and whole:      # every handler's work per timer period, not only the tick's
         load = sum(h["steady"]["calls"] * h["steady"]["mean_kinsn"] for h in b["handlers"].values()) / timer
         stream.write("  load: %.1f k instructions per timer period in the steady state (all handlers' sum / "
                      "%d timer calls)\n" % (load, timer))
-    elif b["handlers"].get("T", {}).get("calls"):       # an unlocked run (the JN): over all of it, collections included
+    elif b["handlers"].get("T", {}).get("calls"):       # a run not locked whole (the JN): over all of it, collections included
         timer = b["handlers"]["T"]["calls"]
         load = sum(h["calls"] * h["mean_kinsn"] for h in b["handlers"].values()) / timer
         stream.write("  load: %.1f k instructions per timer period over the run (all handlers' sum / %d timer "

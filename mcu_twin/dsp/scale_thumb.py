@@ -89,6 +89,30 @@ def scale3(r0, r1, r2):
 
 
 @micropython.asm_thumb
+def mul_sub3(r0, r1, r2, r3):
+    """dst[i] = src[i] * k[0] - b[i] for i < 3 (float32 arrays, no float object): the JN's sample
+    into the strapdown's input (rate [deg/s] x DEG, acceleration [g] x G0: ``b`` zeros -- x - 0 is
+    x, to the bit) and the body rate less the gyro bias [rad/s] for the aiding.  r0: dst, r1: src,
+    r2: k, r3: b."""
+    vldr(s1, [r2, 0])
+    vldr(s0, [r1, 0])
+    vmul(s0, s0, s1)
+    vldr(s2, [r3, 0])
+    vsub(s0, s0, s2)
+    vstr(s0, [r0, 0])
+    vldr(s0, [r1, 4])
+    vmul(s0, s0, s1)
+    vldr(s2, [r3, 4])
+    vsub(s0, s0, s2)
+    vstr(s0, [r0, 4])
+    vldr(s0, [r1, 8])
+    vmul(s0, s0, s1)
+    vldr(s2, [r3, 8])
+    vsub(s0, s0, s2)
+    vstr(s0, [r0, 8])
+
+
+@micropython.asm_thumb
 def reading(r0, r1, r2, r3):
     """One temperature reading of axis i (SPEC 4.1; thesis eq. 15-16 and the re-expanded
     polynomial of ``tempcomp.delta_a``) and the accelerometer correction's state from it:

@@ -13,6 +13,11 @@ import struct
 from mcu_twin import twofloat
 from mcu_twin.compat import byte_view, const
 
+try:                                    # a Cortex-M4F board: a value's bytes copied, not read (scale_thumb)
+    from mcu_twin.dsp.scale_thumb import copy as _copy
+except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
+    _copy = None
+
 BITRATE = 1000000
 PERIOD_MS = const(10)
 
@@ -110,15 +115,47 @@ def pack_f64(buf, value, lo=0.0):
     twofloat.pack_f64(buf, 0, value, lo)
 
 
-def unpack(can_id, data):
-    """Decode one frame: (values tuple) by the table; None for an unknown id or short data."""
+def unpack(can_id, data, off=0):
+    """Decode one frame (its 8 bytes at ``data[off:]``): (values tuple) by the table; None for an
+    unknown id or short data."""
     layout = LAYOUT.get(can_id)
-    if layout is None or len(data) < 8:
+    if layout is None or len(data) < off + 8:
         return None
     if layout == "ff":
-        return struct.unpack_from("<ff", data, 0)
+        return struct.unpack_from("<ff", data, off)
     if layout == "slow":
-        return (data[1], struct.unpack_from("<f", data, 4)[0])
+        return (data[off + 1], struct.unpack_from("<f", data, off + 4)[0])
     if layout == "d":
-        return twofloat.unpack_f64(data, 0)      # (hi, lo): lo is 0 where floats are double
-    return struct.unpack_from("<Q", data, 0)
+        return twofloat.unpack_f64(data, off)    # (hi, lo): lo is 0 where floats are double
+    return struct.unpack_from("<Q", data, off)
+
+
+# What a receive callback takes without making an object (issue 17: on a board every float read
+# out of bytes is a heap object, and so is the tuple ``unpack`` returns): the values' bytes go
+# into float32 storage where the main loop reads them, the rest of the frame whole into a slot.
+
+def take_f(data, j, dst, i):
+    """Layout "ff": float32 ``j`` (0, 1) of ``data`` into ``dst[i]`` (a float32 array): on a board
+    its bytes copied, elsewhere the value as ``unpack`` decodes it (the same number)."""
+    if _copy is not None:
+        _copy(dst, i, data, j)
+    else:
+        dst[i] = struct.unpack_from("<f", data, 4 * j)[0]
+
+
+def take_time(data):
+    """Layout "q": the run time [ms] -- from its bytes while below 2**30 ms (12.4 days: a board's
+    small integer, no object), beyond that as ``unpack`` decodes it."""
+    if data[3] < 64 and not (data[4] | data[5] | data[6] | data[7]):
+        return data[0] | data[1] << 8 | data[2] << 16 | data[3] << 24
+    return struct.unpack_from("<Q", data, 0)[0]
+
+
+def take_frame(data, dst, k):
+    """The frame's 8 bytes into slot ``k`` of ``dst`` (a bytearray of 8-byte slots, 4-byte aligned:
+    a board's heap block), for ``unpack(can_id, dst, 8 * k)`` later."""
+    if _copy is not None:
+        _copy(dst, 2 * k, data, 0)
+        _copy(dst, 2 * k + 1, data, 1)
+    else:
+        dst[8 * k:8 * k + 8] = bytes(data[0:8])

@@ -174,9 +174,10 @@ class Mechanisation:
         if kt is not None:
             st = self.st
             st[ST_DT], st[ST_H], st[ST_T] = dt, self.h, t
-            for i in range(3):
-                self.w_in[i] = w_b[i]
-                self.f_in[i] = f_b[i]
+            if w_b is not self.w_in:            # (the JN's board path scales the sample into them)
+                for i in range(3):
+                    self.w_in[i] = w_b[i]
+                    self.f_in[i] = f_b[i]
             if _thumb.step(kt, self.h_i * 4, 0):  # 0: a rotation beyond the series (the bytecode below)
                 self.h = st[ST_H]
                 self.lat, self.lon = st[ST_LAT], st[ST_LON]

@@ -19,14 +19,19 @@ from mcu_twin.twofloat import FLOAT32
 
 try:                                    # a Cortex-M4F board: the sigmas on its FPU (output_thumb)
     from mcu_twin.nav.output_thumb import sigmas as _sigmas
+    from mcu_twin.dsp.scale_thumb import copy_pairs as _copy_pairs
 except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
-    _sigmas = None
+    _sigmas = _copy_pairs = None
 
 DEG = math.pi / 180.0
 N1 = N + 1                      # the covariance's diagonal stride
 I_LAT = 10                      # the values' LAT and LON
 I_LON = 11
 I_SIGMA = 19                    # the first standard deviation
+# the sensors' values' places (``scale_thumb.copy_pairs``: count, then value index, sensor axis)
+PAIRS_ACC = bytes((3, 1, 0, 2, 1, 3, 2))
+PAIRS_GYR = bytes((3, 4, 0, 5, 1, 6, 2))
+PAIRS_MAG = bytes((3, 7, 0, 8, 1, 9, 2))
 
 
 class NavOutput:
@@ -58,11 +63,19 @@ class NavOutput:
         # start when each boots: a JN booted 5 s before its JSD extrapolated 5 s of motion, found
         # with ``tgins twin jn``)
         dt = d.imu_time(epoch_ms) - n.t + IMU_DELAY_S + TIME_FRAME_DELAY_S + d.age_s(d.last_rx_us)
-        lat, lon, h, r, p_, y = n.extrapolate(dt, (g[0] * DEG, g[1] * DEG, g[2] * DEG))
+        if _copy_pairs is not None and n.kt is not None:
+            # a board: the sensors' float32 copied, and the body rate the strapdown's input -- the
+            # newest sample x DEG, which the JN scaled into it on the FPU (``Jn._step``)
+            lat, lon, h, r, p_, y = n.extrapolate(dt, n.w_in)
+            _copy_pairs(v, d.acc, PAIRS_ACC)
+            _copy_pairs(v, g, PAIRS_GYR)
+            _copy_pairs(v, d.mag, PAIRS_MAG)
+        else:
+            lat, lon, h, r, p_, y = n.extrapolate(dt, (g[0] * DEG, g[1] * DEG, g[2] * DEG))
+            v[1], v[2], v[3] = d.acc
+            v[4], v[5], v[6] = g
+            v[7], v[8], v[9] = d.mag
         self.ms = up.ms
-        v[1], v[2], v[3] = d.acc
-        v[4], v[5], v[6] = g
-        v[7], v[8], v[9] = d.mag
         ll = self.ll
         ll[0], ll[1], ll[2], ll[3] = lat[0], lat[1], lon[0], lon[1]
         if FLOAT32:

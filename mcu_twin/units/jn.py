@@ -2,7 +2,8 @@
 
 Ports: ``can`` (receive: ``on_rx``), ``uart`` and ``vcp`` (the same protocol on both: write,
 ``on_rx`` for host requests), ``systick`` (a Timer, 100 Hz).  The CAN callback stores each
-frame's values (``link.jsd_data``); ``service(now_us)`` is one pass of the main loop.
+frame (``link.jsd_data``: no object made); ``service(now_us)`` is one pass of the main loop, which
+first decodes what the callback queued.
 
 * Status "Waiting for data of sensors" until CAN data flows; then the info message and "Start
   init 60 second"; after ``init_s`` of static data the alignment (``nav.align``, the GPS fixes'
@@ -24,6 +25,7 @@ frame's values (``link.jsd_data``); ``service(now_us)`` is one pass of the main 
   them -- GPS course, magnetic heading); the RS-232 UART always carries the thesis layout.
 """
 import math
+from array import array
 
 from mcu_twin.compat import collect_garbage, const, ticks_diff
 from mcu_twin.link import serial_frames as sf
@@ -39,6 +41,11 @@ from mcu_twin.nav.ekf import SLOT_IDLE_A, SLOT_IDLE_B, Ekf, EkfParams
 from mcu_twin.nav.mag_cal import MagCalibration
 from mcu_twin.nav.output import NavOutput
 from mcu_twin.uptime import Uptime
+
+try:                                    # a Cortex-M4F board: the sample to SI on its FPU (scale_thumb)
+    from mcu_twin.dsp import scale_thumb as _scale
+except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
+    _scale = None
 
 DEG = math.pi / 180.0
 G0 = 9.80665
@@ -85,6 +92,10 @@ class Jn:
         self.init_t0 = None
         self.now_us = 0
         self.ticks = 0
+        self.k_deg = array("f", [DEG])  # the kernels' factors, and the body rate less the bias [rad/s]
+        self.k_g0 = array("f", [G0])
+        self.w = array("f", [0.0, 0.0, 0.0])
+        self.zero3 = array("f", [0.0, 0.0, 0.0])
         ports.can.on_rx(self.data.on_frame)
 
     def start(self):
@@ -100,6 +111,8 @@ class Jn:
         """One pass of the main loop at tick ``now_us`` [us]."""
         self.now_us = now_us
         self.data.now_us = now_us
+        if self.data.q_n:               # the frames the CAN callback queued (slow data, the fix)
+            self.data.serve()
         self.up.update(now_us)
         while self.ticks:
             self.ticks -= 1
@@ -151,9 +164,17 @@ class Jn:
                 collect_garbage()
             return
         g, a = d.gyr, d.acc
-        f.predict(t, (g[0] * DEG, g[1] * DEG, g[2] * DEG), (a[0] * G0, a[1] * G0, a[2] * G0))
-        bg = f.nav.bg
-        w = (g[0] * DEG - bg[0], g[1] * DEG - bg[1], g[2] * DEG - bg[2])
+        if _scale is not None and f.nav.kt is not None:     # a board: the same operations, no float object
+            n = f.nav
+            _scale.mul_sub3(n.w_in, g, self.k_deg, self.zero3)
+            _scale.mul_sub3(n.f_in, a, self.k_g0, self.zero3)
+            f.predict(t, n.w_in, n.f_in)
+            w = self.w
+            _scale.mul_sub3(w, g, self.k_deg, n.bg)
+        else:
+            f.predict(t, (g[0] * DEG, g[1] * DEG, g[2] * DEG), (a[0] * G0, a[1] * G0, a[2] * G0))
+            bg = f.nav.bg
+            w = (g[0] * DEG - bg[0], g[1] * DEG - bg[1], g[2] * DEG - bg[2])
         self.gps.fuse(f, d, t, w)
         self.mag.fuse(f, d, t, self.mag_cal)
         self.zupt.fuse(f, self.gps, d, t, w)

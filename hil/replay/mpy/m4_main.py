@@ -142,7 +142,7 @@ def _flush(kind, out):
 
 
 JSD_STEADY_TICKS = 1000           # [ms] the JSD's steady state: from 1 s after its tick started
-JN_STEADY_CYCLES = 100            # the JN's: from 1 s (100 cycles) after its filter started
+JN_STEADY_MS = 1000               # [ms] the JN's: from 1 s (100 cycles) of its run time after its filter started
 
 
 def jsd(n_bytes, unit_kw, boot_heap, lock=False, lock_tags=None):
@@ -181,8 +181,8 @@ def jn(n_bytes, unit_kw, config_json, boot_heap, lock=False, lock_tags=None):
         if unit.state != jn_main.ST_RUN:
             return False
         if run_from[0] < 0:
-            run_from[0] = unit.ticks
-        return unit.ticks - run_from[0] >= JN_STEADY_CYCLES
+            run_from[0] = unit.up.ms
+        return unit.up.ms - run_from[0] >= JN_STEADY_MS
 
     _measure(log, unit, p.systick, outs, extra, flush, boot_heap, steady if lock else None, lock_tags)
 

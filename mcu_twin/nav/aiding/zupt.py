@@ -10,10 +10,17 @@ once; an engine's vibration, smoothed, does not).  After ``WINDOW`` such IMU sam
 as the car's constraint is.  Thresholds: the unit configuration.
 """
 import math
+from array import array
 
-from mcu_twin.compat import const
+from mcu_twin.compat import const, float_array
 from mcu_twin.nav.aiding.correlated import variance_factor
 from mcu_twin.nav.ekf import SLOT_CAR
+
+try:                                    # a Cortex-M4F board: the smoothing on its FPU (zupt_thumb)
+    from mcu_twin.nav.aiding.zupt_thumb import smooth as _smooth
+    from mcu_twin.dsp.scale_thumb import table as _table
+except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
+    _smooth = _table = None
 
 WINDOW = const(50)
 FRESH_S = 0.5              # [s]
@@ -31,9 +38,11 @@ class ZuptAiding:
         self.w_max = cfg.get("filter", "zupt_gyro_dps") * DEG       # [rad/s]
         self.f_max = cfg.get("filter", "zupt_acc_g")                # [g]
         self.v_max = cfg.get("filter", "zupt_gps_speed_mps")
-        self.w = [0.0, 0.0, 0.0]           # smoothed |body rate - bias| [rad/s]
-        self.f_fast = [0.0, 0.0]           # smoothed body x, y specific force [g]
-        self.f_slow = [0.0, 0.0]
+        self.w = float_array(3)            # smoothed |body rate - bias| [rad/s]
+        self.f_fast = float_array(2)       # smoothed body x, y specific force [g]
+        self.f_slow = float_array(2)
+        self.k = array("f", [K_FAST, K_SLOW, self.w_max, self.f_max])   # the kernel's constants
+        self.tab = self.tab_of = self.tab_a = None  # its addresses, and the arrays they were taken of
         self.quiet = 0                     # consecutive quiet samples
         self.standing = False
 
@@ -42,16 +51,21 @@ class ZuptAiding:
         if not self.on:
             return
         w, ff, fs, a = self.w, self.f_fast, self.f_slow, d.acc
-        quiet = True
-        for i in range(3):
-            w[i] += K_FAST * (abs(w_b[i]) - w[i])
-            if w[i] > self.w_max:
-                quiet = False
-        for i in range(2):
-            ff[i] += K_FAST * (a[i] - ff[i])
-            fs[i] += K_SLOW * (a[i] - fs[i])
-            if abs(ff[i] - fs[i]) > self.f_max:
-                quiet = False
+        if _smooth is not None and isinstance(w_b, array):     # a board: the same operations, no float object
+            if self.tab_of is not w_b or self.tab_a is not a:
+                self.tab, self.tab_of, self.tab_a = _table(w, ff, fs, w_b, a, self.k), w_b, a
+            quiet = _smooth(self.tab) == 1
+        else:
+            quiet = True
+            for i in range(3):
+                w[i] += K_FAST * (abs(w_b[i]) - w[i])
+                if w[i] > self.w_max:
+                    quiet = False
+            for i in range(2):
+                ff[i] += K_FAST * (a[i] - ff[i])
+                fs[i] += K_SLOW * (a[i] - fs[i])
+                if abs(ff[i] - fs[i]) > self.f_max:
+                    quiet = False
         self.quiet = self.quiet + 1 if quiet else 0
         self.standing = self.quiet >= WINDOW and gps.slow(d, t, self.v_max, FRESH_S)
         if self.standing and nav.in_slot(SLOT_CAR):
