@@ -95,21 +95,19 @@ def mul_sub3(r0, r1, r2, r3):
     x, to the bit) and the body rate less the gyro bias [rad/s] for the aiding.  r0: dst, r1: src,
     r2: k, r3: b."""
     vldr(s1, [r2, 0])
-    vldr(s0, [r1, 0])
+    mov(r2, 0)
+    label(AXIS)
+    add(r4, r1, r2)
+    vldr(s0, [r4, 0])
     vmul(s0, s0, s1)
-    vldr(s2, [r3, 0])
+    add(r4, r3, r2)
+    vldr(s2, [r4, 0])
     vsub(s0, s0, s2)
-    vstr(s0, [r0, 0])
-    vldr(s0, [r1, 4])
-    vmul(s0, s0, s1)
-    vldr(s2, [r3, 4])
-    vsub(s0, s0, s2)
-    vstr(s0, [r0, 4])
-    vldr(s0, [r1, 8])
-    vmul(s0, s0, s1)
-    vldr(s2, [r3, 8])
-    vsub(s0, s0, s2)
-    vstr(s0, [r0, 8])
+    add(r4, r0, r2)
+    vstr(s0, [r4, 0])
+    add(r2, r2, 4)
+    cmp(r2, 12)
+    blt(AXIS)
 
 
 @micropython.asm_thumb

@@ -158,4 +158,4 @@ def take_frame(data, dst, k):
         _copy(dst, 2 * k, data, 0)
         _copy(dst, 2 * k + 1, data, 1)
     else:
-        dst[8 * k:8 * k + 8] = bytes(data[0:8])
+        dst[8 * k:8 * k + 8] = data[0:8]
