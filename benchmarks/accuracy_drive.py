@@ -96,19 +96,23 @@ def config_variant(run_dir, sets):
     """The JN twin over ``run_dir``'s CAN stream with the shipped configuration changed by ``sets``
     ({"section.key": value}), scored against its truth (t >= 90 s): a dict of figures."""
     from estimator import metrics
-    from hil.rigs.system import DEFAULT_UNIT_CONFIG
+    from hil.rigs.system import unit_config_default
     from mcu_twin.config import UnitConfig
     from tools import bench
-    with open(DEFAULT_UNIT_CONFIG) as f:
-        vals = json.load(f)
+    changed = {}
     for key, v in sets.items():
-        sec, name = key.split(".")
-        if name not in vals.get(sec, {}):
-            raise SystemExit("%s: no such figure in %s" % (key, DEFAULT_UNIT_CONFIG))
-        vals[sec][name] = v
+        sec, _, name = key.partition(".")
+        changed.setdefault(sec, {})[name] = v
+    vals = {sec: dict(fig) for sec, fig in unit_config_default().values.items()}   # the shipped file's
+    for sec, figs in changed.items():
+        vals.setdefault(sec, {}).update(figs)
+    try:
+        cfg = UnitConfig(vals)                 # its own check: a figure the configuration has not is refused
+    except ValueError as e:
+        raise SystemExit("--variant: %s" % e)
     truth = metrics.load_truth(os.path.join(run_dir, "truth.mat"))
     with tempfile.TemporaryDirectory() as d:
-        _, probe, _, _, _ = bench.replay(os.path.join(run_dir, "can.csv"), UnitConfig(vals), d, float(truth["t"][-1]))
+        _, probe, _, _, _ = bench.replay(os.path.join(run_dir, "can.csv"), cfg, d, float(truth["t"][-1]))
     _, err, P = metrics.nav_error_vectors(probe, truth)
     sig2 = np.einsum("nii->ni", P)
     rms, sig = np.sqrt((err ** 2).mean(0)), np.sqrt(sig2.mean(0))
