@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 from mcu_twin.nav import earth
 from mcu_twin.nav import covariance as cov
 from mcu_twin.nav.attitude import heading_of
-from mcu_twin.nav.covariance import IE, N, error_dynamics
+from mcu_twin.nav.covariance import IE, IMS, N, error_dynamics
 from mcu_twin.nav.ekf import Ekf, EkfParams
 from mcu_twin.config import UnitConfig
 from mcu_twin.nav.mechanisation import IA, IBA, IBG, IP, IV
@@ -21,14 +21,16 @@ def _skew(v):
     return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
 
 
-def _nominal_rates(lat, h, v, C, w_meas, f_meas, bg, ba):
-    """Continuous nominal dynamics: (dv/dt [m/s^2], dC/dt) for measured rate/force and biases."""
+def _nominal_rates(lat, h, v, C, w_meas, f_meas, bg, ba, mis=(0.0, 0.0)):
+    """Continuous nominal dynamics: (dv/dt [m/s^2], dC/dt) for measured rate/force, biases and the
+    x, y gyros' misalignment to z (``mis``: their sensitivity to the z rate)."""
     rm, rn = earth.radii(lat)
     wie = np.array([earth.OMEGA_E * math.cos(lat), 0.0, -earth.OMEGA_E * math.sin(lat)])
     wen = np.array([v[1] / (rn + h), -v[0] / (rm + h), -v[1] * math.tan(lat) / (rn + h)])
     f = C @ (f_meas - ba)
     vdot = f + np.array([0, 0, earth.gravity(lat, h)]) - np.cross(2 * wie + wen, v)
-    cdot = C @ _skew(w_meas - bg) - _skew(wie + wen) @ C
+    w = w_meas - bg - np.array([mis[0] * w_meas[2], mis[1] * w_meas[2], 0.0])
+    cdot = C @ _skew(w) - _skew(wie + wen) @ C
     return vdot, cdot, wie, wen
 
 
@@ -41,21 +43,23 @@ def test_error_dynamics_match_finite_differences(seed):
     w_meas = rng.normal(0, 0.2, 3)
     f_meas = C.T @ np.array([0.5, -1.2, -9.8]) + rng.normal(0, 0.3, 3)
     bg, ba = rng.normal(0, 1e-5, 3), rng.normal(0, 1e-3, 3)
-    vdot0, cdot0, wie, wen = _nominal_rates(lat, h, v, C, w_meas, f_meas, bg, ba)
+    mis = rng.normal(0, 1e-3, 2)
+    vdot0, cdot0, wie, wen = _nominal_rates(lat, h, v, C, w_meas, f_meas, bg, ba, mis)
     F = array("f", [0.0] * (N * N))
     rows = tuple(tuple(r) for r in C)
-    error_dynamics(F, rows, tuple(C @ (f_meas - ba)), tuple(wie + wen), tuple(2 * wie + wen), 100.0, 300.0)
+    error_dynamics(F, rows, tuple(C @ (f_meas - ba)), tuple(wie + wen), tuple(2 * wie + wen), 100.0, 300.0, w_meas[2])
     F = np.array(F, dtype=float).reshape(N, N)
     dt = 1e-4
     for col, eps in [(IV + k, 1e-2) for k in range(3)] + [(IA + k, 1e-5) for k in range(3)] + \
-                    [(IBG + k, 1e-6) for k in range(3)] + [(IBA + k, 1e-3) for k in range(3)]:
+                    [(IBG + k, 1e-6) for k in range(3)] + [(IBA + k, 1e-3) for k in range(3)] + \
+                    [(IMS + k, 1e-4) for k in range(2)]:
         d = np.zeros(N)
         d[col] = eps
         # the true state = estimate (+) error (docs/ekf.md conventions)
         v_t = v + d[IV:IV + 3]
         C_t = Rotation.from_rotvec(d[IA:IA + 3]).as_matrix() @ C
         bg_t, ba_t = bg + d[IBG:IBG + 3], ba + d[IBA:IBA + 3]
-        vdot_t, cdot_t, _, _ = _nominal_rates(lat, h, v_t, C_t, w_meas, f_meas, bg_t, ba_t)
+        vdot_t, cdot_t, _, _ = _nominal_rates(lat, h, v_t, C_t, w_meas, f_meas, bg_t, ba_t, mis + d[IMS:IMS + 2])
         dvdot = vdot_t - vdot0
         # attitude error after a short step of both attitudes, by the rotation between them
         C1 = C + cdot0 * dt
@@ -78,7 +82,7 @@ def test_error_dynamics_write_their_whole_pattern_so_a_reused_matrix_needs_no_cl
     def args():
         C = Rotation.from_euler("ZYX", rng.uniform(-3, 3, 3)).as_matrix()
         return (tuple(tuple(r) for r in C), tuple(rng.normal(0, 5, 3)), tuple(rng.normal(0, 1e-4, 3)),
-                tuple(rng.normal(0, 1e-4, 3)), 100.0, 300.0)
+                tuple(rng.normal(0, 1e-4, 3)), 100.0, 300.0, rng.normal(0, 0.3))
     used = array("f", [0.0] * (N * N))
     error_dynamics(used, *args())
     for i in range(N * N):
@@ -238,3 +242,32 @@ def test_car_constraint_jacobian_matches_finite_differences():
             true = v_vehicle(Ct, np.array(nav.v) + dx[IV:IV + 3], np.array(mount) + dx[IBM:IBM + 2])[k]
             lin = -z + sum(h * dx[i] for i, h in zip(hidx, hval))
             assert abs(true - lin) < 2e-7, (k, true, lin)
+
+
+def _tilt_after_turn(mis, gyro_xy_per_wz):
+    """Roll, pitch [rad] after a 1 s turn at 0.5 rad/s (level, at rest, 50 deg N), the filter's
+    misalignment estimate ``mis`` and the gyros' x, y reading ``gyro_xy_per_wz`` x the z rate."""
+    e = Ekf(EkfParams(UnitConfig()))
+    e.init(0.0, 50.0 * DEG, 14.0 * DEG, 300.0, 0.0, 0.0, 0.0, [0.0] * 3, 1.0, 0.05, (1e-4,) * 3)
+    e.mis.m = list(mis)
+    f = (0.0, 0.0, -earth.gravity(50.0 * DEG, 300.0))
+    wz = 0.5
+    for k in range(0, 101):
+        e.predict(k / 100.0, (gyro_xy_per_wz[0] * wz, gyro_xy_per_wz[1] * wz, wz), f)
+    if e.mis.pending:                  # the last interval's compensation, as the next update would
+        e._inject()
+    r, p, _ = e.nav.euler()
+    return r, p
+
+
+def test_misalignment_estimate_compensates_the_turn_as_corrected_gyros_would():
+    """The x and y gyros' misalignment to z (error states IMS): with an estimate m, the filter's
+    attitude after a turn is that of gyros corrected by m w_z -- the compensation, applied per
+    covariance interval into the nominal attitude, does what correcting every sample would (to
+    1e-6 rad of a 1.5e-4 rad effect)."""
+    m = (2e-4, -3e-4)
+    est = _tilt_after_turn(m, m)               # misaligned gyros, the filter knowing m
+    corrected = _tilt_after_turn((0.0, 0.0), (0.0, 0.0))      # the same gyros, corrected
+    raw = _tilt_after_turn((0.0, 0.0), m)      # misaligned, not compensated
+    assert max(abs(est[0] - corrected[0]), abs(est[1] - corrected[1])) < 1e-6, (est, corrected)
+    assert max(abs(raw[0] - corrected[0]), abs(raw[1] - corrected[1])) > 5e-5, (raw, corrected)

@@ -83,7 +83,13 @@ where the accelerations show the heading best: speed updates 187 -> 193, this ru
 0.121 deg (10 s scored), horizontal 0.9928 -> 0.9849 m; the whole drive, seeds 1-5: yaw 0.071 /
 0.046 / 0.050 / 0.038 / 0.036 -> 0.054 / 0.046 / 0.047 / 0.037 / 0.035 deg, horizontal 1.040 /
 0.906 / 2.065 / 1.177 / 1.541 -> 1.039 / 0.899 / 2.060 / 1.167 / 1.542 m, NEES 0.662 / 0.917 /
-0.945 / 0.966 / 0.971 -> 0.647 / 0.918 / 0.947 / 0.963 / 0.969."""
+0.945 / 0.966 / 0.971 -> 0.647 / 0.918 / 0.947 / 0.963 / 0.969.
+Then (issue 12, docs/ekf.md "d_mis"): the x and y gyros' misalignment to z became error states
+25-26 (27 states) in place of their part of the attitude walk -- the JN's output moved, the JSD's
+CAN output did not; every count as before; this run's horizontal RMSE 0.98491 -> 0.98424 m, yaw
+0.1208 -> 0.1212 deg (10 s scored); the whole drive, seeds 1-5: horizontal 1.038 / 0.901 / 2.057 /
+1.167 / 1.544 -> 1.055 / 0.894 / 2.029 / 1.154 / 1.531 m, NEES 0.658 / 0.901 / 0.948 / 0.960 / 0.987
+-> 0.726 / 0.969 / 0.937 / 0.946 / 0.947."""
 import hashlib
 import json
 import os
@@ -110,12 +116,12 @@ def _tgins(*argv):
 
 
 # tgins demo --duration 100 --no-plots (seed 1, two processes), numpy on its x86-64 baseline (SIMD_ENV)
-DEMO_CAPTURE = "2357165ab78f3a67de35a831e33314878f84fa700e353e1d8c216fd6cd2136f6"
-DEMO_UART = "dbdcfb71cc324d2d23f7afa0974aaea7587d92cca3be0be84e5badcbb83ec4e2"
+DEMO_CAPTURE = "543d0456374fc16413e80c02eb07acdc88095ba1fd839d85b5f21262b93795a3"
+DEMO_UART = "050af0cd78ba4f30ee027b71f9ef1ba8b7913ffb3b99a976ebc621807850f2d8"
 DEMO_REPORT = {
-    "pos_h_rmse_m": 0.9849107817649538, "pos_v_rmse_m": 1.489009446977319, "vel_rmse_mps": 0.054472180035613604,
-    "roll_rmse_deg": 0.05389226411823801, "pitch_rmse_deg": 0.024782280997608683,
-    "yaw_rmse_deg": 0.12080242258710168, "pos_h_max_m": 1.149434655720483, "nees_in_bounds_frac": 1.0,
+    "pos_h_rmse_m": 0.9842388061776296, "pos_v_rmse_m": 1.4889801188667233, "vel_rmse_mps": 0.05451037596048786,
+    "roll_rmse_deg": 0.05390938986339788, "pitch_rmse_deg": 0.024830803170001987,
+    "yaw_rmse_deg": 0.12124366212148474, "pos_h_max_m": 1.1481847945199641, "nees_in_bounds_frac": 1.0,
     "data_messages": 3946, "gps_updates": 197, "heading_updates": 395, "speed_updates": 193, "zupt_updates": 0,
     "nhc_updates": 371, "rejected_updates": 0, "decoder_bad": 0, "capture_bytes": 576658,
     "status_messages": ["Waiting for data of sensors", "Start init 60 second", "EKF start"]}

@@ -1,9 +1,10 @@
 """The EKF's covariance maths as functions of plain float32 arrays (docs/ekf.md).
 
 Matrices are flat ``array('f')`` of n*n, row-major; nothing here allocates a matrix, so the
-same functions run on a board.  The error state of the navigation unit is 25 long
+same functions run on a board.  The error state of the navigation unit is 27 long
 (``mcu_twin.nav.ekf``): 15 navigation errors, 3 of the GPS receiver, 1 of the magnetometer, 2
-of the mounting, 1 of the GPS latency, 3 of the accelerometers' thermal residual;
+of the mounting, 1 of the GPS latency, 3 of the accelerometers' thermal residual, 2 of the
+x and y gyros' misalignment to the z axis;
 only ``error_dynamics``, ``transition_pattern`` and ``thermal_shear`` know its blocks.
 """
 from array import array
@@ -46,7 +47,12 @@ IM = const(18)     # the magnetometer's heading error (residual iron, mounting, 
 IBM = const(19)    # the IMU-to-vehicle mounting: pitch, yaw (constants; the car's constraint observes them)
 IL = const(21)     # the GPS receiver's latency, fix epoch to its first NMEA byte (a constant; motion observes it)
 IT = const(22)     # the accelerometers' thermal residual: its slope per kelvin (constants; the bias moves by it)
-N = const(25)
+# the x and y gyros' sensitivity to the rate about z [rad]: their axes' misalignment residual towards
+# z (constants).  A car turns about z: these two tilt its attitude by the angle turned, a turn's worth
+# at a time -- as states the drive's turns and its GPS velocity observe them (the other four
+# misalignments and the scale factors, excited by the small roll and pitch rates, stay process noise)
+IMS = const(25)
+N = const(27)
 
 
 def _skew_into(m, r0, c0, v, s):
@@ -65,13 +71,14 @@ def _block_into(m, r0, c0, c, s):
             m[(r0 + i) * N + c0 + j] = s * c[i][j]
 
 
-def error_dynamics(F, c_nb, f_n, w_in, w_cor, tc_e, tc_m):
+def error_dynamics(F, c_nb, f_n, w_in, w_cor, tc_e, tc_m, w_z):
     """Fill the continuous error-dynamics matrix F (N x N flat) -- docs/ekf.md; ``tc_e``, ``tc_m``:
-    the time constants [s] of the GPS and magnetometer errors (first-order Gauss-Markov).
+    the time constants [s] of the GPS and magnetometer errors (first-order Gauss-Markov); ``w_z``
+    the body's rate about z [rad/s] (it drives the misalignment states).
 
     c_nb: 3x3 (tuple of rows); f_n, w_in = w_ie + w_en, w_cor = 2 w_ie + w_en: NED 3-vectors.
     Every entry of the model's pattern is written each call and no other: F's others must be
-    zero, as allocated -- ``propagate`` only scales F, so they stay so (clearing the 625 took
+    zero, as allocated -- ``propagate`` only scales F, so they stay so (clearing the 625 of 25 states took
     ~0.3 M instructions of a board's covariance step, issue 17).
     """
     for i in range(3):
@@ -83,6 +90,9 @@ def error_dynamics(F, c_nb, f_n, w_in, w_cor, tc_e, tc_m):
     _block_into(F, IV, IBA, c_nb, -1.0)         # -C_nb
     _skew_into(F, IA, IA, w_in, -1.0)           # -[w_in x]
     _block_into(F, IA, IBG, c_nb, -1.0)         # -C_nb
+    for i in range(3):                          # -C_nb [e_x e_y] w_z
+        F[(IA + i) * N + IMS] = -c_nb[i][0] * w_z
+        F[(IA + i) * N + IMS + 1] = -c_nb[i][1] * w_z
 
 
 def alignment_correlations(P, c, sig_ba, g, mag_share, sig_m):
@@ -123,6 +133,8 @@ def transition_pattern():
             for j in range(3):
                 a[r0 + i][c0 + j] = True
     a[IM][IM] = True
+    for i in range(3):
+        a[IA + i][IMS] = a[IA + i][IMS + 1] = True
     for i in range(N):
         for j in range(N):
             if a[i][j]:

@@ -1,7 +1,7 @@
 """Error-state EKF of the navigation unit: equations in docs/ekf.md.
 
 The nominal state is a ``Mechanisation`` (``nav``, double where SPEC 2 needs it); the error state
-x = [dp, dv, phi, db_g, db_a, e_gps, e_mag, d_mount, d_latency, d_thermal] (25, NED, SI) and its covariance live in preallocated
+x = [dp, dv, phi, db_g, db_a, e_gps, e_mag, d_mount, d_latency, d_thermal, d_mis] (27, NED, SI) and its covariance live in preallocated
 ``array('f')`` float32 buffers, worked by the functions of ``nav.covariance``.  Inputs are
 plain samples -- time, body rate [rad/s], specific force [m/s^2] -- so the filter is not welded
 to CAN frames (ROADMAP).  Every noise figure comes from the unit configuration
@@ -25,6 +25,7 @@ from mcu_twin.nav.aiding.correlated import variance_factor
 from mcu_twin.nav.attitude import quat_to_dcm
 from mcu_twin.nav.covariance import IBM, IE, IL, IM, IT, N
 from mcu_twin.nav.mechanisation import IA, IP, IV, Mechanisation
+from mcu_twin.nav.turn_misalignment import TurnMisalignment
 
 COV_STEPS = const(10)      # covariance propagation every 10 IMU samples
 # the JN's aiding in the steps after a covariance step, each in a 10 ms cycle of its own (``in_slot``):
@@ -42,6 +43,9 @@ SLOT_CAR = const(4)
 # the interval, as its 10 cycles allocate a good part of what a 128 KiB heap has free)
 SLOT_IDLE_A = const(5)
 SLOT_IDLE_B = const(9)
+# the step after the aiding's cycles where the misalignment's compensation of the last covariance
+# interval, if no update took it to the nominal attitude, is applied (``Ekf.propagate``)
+SLOT_PENDING = const(6)
 # an update within 4 steps (40 ms) of the covariance step takes that step's covariance (``flush``):
 # over 40 ms the transition is ~I and the process noise ~1e-4 of a fix's variance, and every
 # measurement is compared with the nominal state at its own epoch anyway
@@ -90,6 +94,7 @@ class EkfParams:
         # scale-factor and axis-misalignment residuals: attitude error variance per radian turned
         self.sf2 = (g("scale_factor_ppm") * 1e-6) ** 2
         self.mis2 = (g("axis_misalignment_deg") * DEG) ** 2
+        self.sig_mis = g("axis_misalignment_deg") * DEG     # the x, y gyros' towards z: states (IMS) [rad]
         sc, vf = p("corr_sigma_m"), p("vertical_factor")
         tot = p("cep_m") * CEP_TO_SIGMA
         fast = math.sqrt(max(tot * tot - sc * sc, 0.25 * tot * tot))
@@ -135,6 +140,7 @@ class Ekf:
         self.zupt_updates = self.nhc_updates = self.rejected = 0
         self.rejected_by = [0, 0, 0, 0, 0]      # gps, velocity, mag, zupt, nhc
         self.mount = [0.0, 0.0]                 # IMU-to-vehicle mounting estimate: pitch, yaw [rad]
+        self.mis = TurnMisalignment()           # the x, y gyros' misalignment to z (error states IMS)
         self.rot = float_array(4)               # body rotation per axis (signed) [rad] and the covariance steps it spans (process_noise.ROT_WINDOW_STEPS)
         self.lever_n = [0.0, 0.0, 0.0]          # the antenna lever arm in NED now [m]
         self.gps_latency = params.gps_lat0      # the GPS latency estimate [s]
@@ -170,6 +176,7 @@ class Ekf:
         self.e_mag = 0.0
         self.mount = [p.mount0[0], p.mount0[1]]
         P[IBM * N + IBM] = P[(IBM + 1) * N + IBM + 1] = p.sig_mount * p.sig_mount
+        self.mis.start(P, self.x, p.sig_mis, self.rot[2])
         self.gps_latency = p.gps_lat0
         P[IL * N + IL] = p.sig_lat0 * p.sig_lat0
         self.acc[12] = 0.0
@@ -187,16 +194,20 @@ class Ekf:
         self.acc_n += 1
         if self.acc_n >= COV_STEPS:
             self.propagate()
+        elif self.mis.pending and self.acc_n == SLOT_PENDING:
+            self._inject()
 
     def temperature(self, i, t_c):
         """Accelerometer ``i``'s internal temperature [degC] (the JSD's readings, every 10 s): its bias moves with it by the thermal slope."""
         self.thermal.temperature(i, t_c)
 
     def propagate(self):
-        """The covariance over the accumulated interval, with the interval's mean C_nb and f_n."""
+        """The covariance over the interval (its mean C_nb, f_n); the misalignment's compensation into x."""
         T = self.acc[12]
         if T <= 0.0:
             return
+        if self.mis.pending:            # x must be zero for the transition
+            self._inject()
         acc = self.acc
         inv = 1.0 / T
         c = ((acc[0] * inv, acc[1] * inv, acc[2] * inv),
@@ -214,12 +225,15 @@ class Ekf:
         w_cor = (2 * wie[0] + wen[0], 2 * wie[1] + wen[1], 2 * wie[2] + wen[2])
         F = self.F
         p = self.p
-        cov.error_dynamics(F, c, fn, w_in, w_cor, p.gps_tc_slow, p.mag_tc)
+        rot = self.rot
+        dz = self.mis.turn(rot[2])      # the turn about body z over the interval [rad]
+        cov.error_dynamics(F, c, fn, w_in, w_cor, p.gps_tc_slow, p.mag_tc, dz * inv)
         P = self.P
         cov.propagate(P, F, self.A2, self.M, self.nzr, T)
         phi_e = math.exp(-T / p.gps_tc_slow)
         phi_m = math.exp(-T / p.mag_tc)
-        process_noise.add(P, p, T, self.rot, self.thermal, phi_e, phi_m)
+        process_noise.add(P, p, T, rot, self.thermal, phi_e, phi_m)
+        self.mis.compensate(self.x, c, dz, rot[2])
         process_noise.thermal_steps(P, self.thermal, nav.ba, self.slope)
         for i in range(3):
             self.e_gps[i] *= phi_e
@@ -350,6 +364,7 @@ class Ekf:
         self.e_mag += x[IM]
         for i in range(3):
             self.slope[i] += x[IT + i]
+        self.mis.take(x)
         for i in range(N):
             x[i] = 0.0
 

@@ -51,14 +51,15 @@ def add(P, p, T, rot, thermal, phi_e, phi_m):
     misalignment residuals -- an attitude error that grows with the net angle turned (``rot``: the
     body's signed rotation per axis [rad] and [3] the steps it spans, taken and reset at
     ``ROT_WINDOW_STEPS``: ``rotation_noise``), scale factor on the axis turned about,
-    misalignment on the others (a car's yaw turn leaks into roll and pitch): for the level car,
+    misalignment on the others (a car's yaw turn leaks into roll and pitch: the misalignment
+    states' part, not noise here): for the level car,
     body x, y ~ the horizontal errors, body z ~ the down one.  The accelerometers' bias walks by
     its instability; with no temperatures from the JSD (``thermal``: none seen) by the thermal
     residual too, over the warm-up time (with them, the slope states carry it: the caller's
     ``thermal_shear``)."""
     rot[3] += 1
     if rot[3] >= ROT_WINDOW_STEPS:
-        q_h, q_v = rotation_noise(p, rot)
+        q_h, q_v = rotation_noise(p, rot, True)
     else:
         q_h = q_v = 0.0
     for i in range(3):
@@ -77,11 +78,13 @@ def add(P, p, T, rot, thermal, phi_e, phi_m):
     P[IL * N + IL] += p.q_lat * T
 
 
-def rotation_noise(p, rot):
+def rotation_noise(p, rot, mis_states=False):
     """The attitude error variance [rad^2] the gyros' scale-factor and misalignment residuals add
     over a window in which the body turned by ``rot`` (signed, per body axis [rad]; [3] the
     window's span): horizontal (``q_h``), down (``q_v``); the window is taken -- ``rot`` reset to
-    zero.  The error follows the *net* angle turned -- a turn adds it, the
+    zero.  ``mis_states``: the x and y gyros' misalignment to z is estimated (the EKF's error
+    states ``IMS``), so the yaw turn's leak into the horizontal is not noise (the smoother, without
+    them, takes it as noise).  The error follows the *net* angle turned -- a turn adds it, the
     body's oscillation on its suspension and the engine's vibration, back and forth within the
     window, do not (summing |rate| dt made 13 rad of roll/pitch "turning" of a 30 min drive, a
     0.18 deg yaw sigma from a 0.05 deg misalignment that moves the yaw by ~0.0001 deg)."""
@@ -89,7 +92,10 @@ def rotation_noise(p, rot):
     rot[0] = rot[1] = rot[2] = 0.0
     rot[3] = 0
     rh = r0 + r1
-    return p.sf2 * rh + p.mis2 * (r2 + rh), p.sf2 * r2 + p.mis2 * rh
+    q_h = (p.sf2 + p.mis2) * rh
+    if not mis_states:
+        q_h += p.mis2 * r2
+    return q_h, p.sf2 * r2 + p.mis2 * rh
 
 
 def thermal_prior(P, p, thermal, sig_ba, slope):
