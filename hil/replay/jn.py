@@ -14,12 +14,14 @@ from hil.replay.micropython import run_replay
 from mcu_twin.link import serial_frames as sf
 
 
-def replay_jn(srig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None, runtime="micropython", lock=False):
+def replay_jn(srig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None, runtime="micropython", lock=False,
+              probe=None):
     """Replay a SystemRig's recorded JN port traffic into MicroPython; compare the VCP bytes.
 
     ``runtime`` "m4-float32": the float32 QEMU board (``hil.replay.jsd.run_m4``); the outputs are
     then compared field by field and the differences reported, not refused (float32 arithmetic
-    is not float32 rounding of double results), with the handlers' budgets."""
+    is not float32 rounding of double results), with the handlers' budgets (and ``probe``'s lines:
+    ``hil.replay.jsd.run_m4``)."""
     if srig.jn_hal is None:
         raise ValueError("the system rig was not built with record_hal=True")
     buf = bytes(srig.jn_hal.buf)
@@ -28,7 +30,7 @@ def replay_jn(srig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None, 
     kw = dict(unit_kwargs or {}, power_up_us=srig.power_up_us)
     if runtime == "m4-float32":
         from hil.replay.jsd import run_m4
-        res = run_m4("jn", buf, "%r" % kw, json.dumps(srig.unit_config.values), lock=lock)
+        res = run_m4("jn", buf, "%r" % kw, json.dumps(srig.unit_config.values), lock=lock, probe=probe)
         ref = writes(buf, 6)
         cmp = compare_fields(ref, res["out"])
         return dict(cmp, events=res["records"], vcp_bytes=len(res["out"]), ref_bytes=len(ref),

@@ -83,7 +83,7 @@ def replay(rig, events_path, heap_bytes=64 * 1024 * 1024, unit_kwargs=None, runt
 M4_INSN_PER_COUNT = 40      # hil/replay/mpy/m4_main.INSN_PER_COUNT (that module imports only on the board)
 
 
-def run_m4(unit, log_bytes, unit_kw_src, config_json=None, lock=False):
+def run_m4(unit, log_bytes, unit_kw_src, config_json=None, lock=False, probe=None):
     """Replay ``log_bytes`` into the float32 QEMU board (``hil.replay.qemu``), ``unit`` "jsd" or
     "jn"; returns {"out": the unit's output bytes (CAN frames / VCP), "records", "heap": {...},
     "handlers": {tag letter: {calls, mean_kinsn, max_kinsn, max_kinsn_no_gc (the worst call that did
@@ -92,12 +92,14 @@ def run_m4(unit, log_bytes, unit_kw_src, config_json=None, lock=False):
     in thousands of guest instructions (``steady``: the calls run with the heap locked).
     ``lock``: the steady state's handlers run with the heap locked (``m4_main``); a handler that
     allocates there raises ``ReplayMismatch`` naming it; ``lock`` a string of record tags: only
-    those handlers (a diagnosis: which one allocates)."""
+    those handlers (a diagnosis: which one allocates).  ``probe``: (code run before the replay,
+    code run after it) -- ``hil.replay.alloc_probe``; the lines it prints starting "P " in "probe"."""
     from hil.replay import qemu
     args = "%d, %s" % (len(log_bytes), unit_kw_src) + (", %r" % config_json if config_json is not None else "")
-    code = ("import gc\ngc.collect()\n_h = gc.mem_alloc()\nfrom hil.replay.mpy import m4_main\n"
+    before, after = probe or ("", "")
+    code = (before + "import gc\ngc.collect()\n_h = gc.mem_alloc()\nfrom hil.replay.mpy import m4_main\n"
             "m4_main.%s(%s, _h, %r, %r)\n" % (unit, args, bool(lock),
-                                              tuple(ord(c) for c in lock) if isinstance(lock, str) else None))
+                                              tuple(ord(c) for c in lock) if isinstance(lock, str) else None) + after)
     try:
         lines = qemu.run(code, log_bytes, board=qemu.board_for(unit))
     except qemu.M4Error as e:
@@ -111,10 +113,12 @@ def run_m4(unit, log_bytes, unit_kw_src, config_json=None, lock=False):
                                  % (unit.upper(), hf.INPUT_NAMES.get(int(tag), chr(int(tag))), fn, rec,
                                     " | ".join(where)))
         raise ReplayMismatch(str(e))
-    out, handlers, heap, records, locked, worst_at = bytearray(), {}, {}, 0, 0, {}
+    out, handlers, heap, records, locked, worst_at, probed = bytearray(), {}, {}, 0, 0, {}, []
     for ln in lines:
         kind, _, rest = ln.partition(" ")
-        if kind in ("C", "O"):
+        if kind == "P":
+            probed.append(rest)
+        elif kind in ("C", "O"):
             out += bytes.fromhex(rest)
         elif kind == "N":
             tag, n, tot, mx, asum, amax, gcs, acalls, sn, stot, smx, nmx = (int(x) for x in rest.split())
@@ -139,4 +143,5 @@ def run_m4(unit, log_bytes, unit_kw_src, config_json=None, lock=False):
     for tag, rec in worst_at.items():
         if tag in handlers:
             handlers[tag]["steady"]["worst_record"] = rec
-    return {"out": bytes(out), "records": records, "handlers": handlers, "heap": heap, "locked_calls": locked}
+    return {"out": bytes(out), "records": records, "handlers": handlers, "heap": heap, "locked_calls": locked,
+            "probe": probed}
