@@ -130,3 +130,68 @@ before = gc.mem_alloc()
 for k in range(5):
     a.correct(x)
 print("corrections", ca, "of 30 the same; bytes each", (gc.mem_alloc() - before) // 5)
+
+# the output's values from the kernel's storage (NavOutput.fill on a board: no float object for the
+# position, the velocity and the sensors) against the same values from the extrapolation's results
+# (the fill's path before, which the bytecode also takes): every word, and the heap a fill takes
+import struct
+from mcu_twin.link.jsd_data import IMU_DELAY_S, TIME_FRAME_DELAY_S
+from mcu_twin.nav import output as outm
+from mcu_twin.nav.covariance import N as NS
+
+
+class _Up:
+    ms = 123456
+
+
+class _Data:
+    def __init__(self):
+        self.acc, self.gyr, self.mag = float_array(3), float_array(3), float_array(3)
+        self.last_rx_us, self.gps_course, self.lag = 0, 12.5, 0.01
+
+    def imu_time(self, epoch_ms):
+        return a.t + self.lag
+
+    def age_s(self, us):
+        return 0.004
+
+
+class _Filter:
+    nav = a
+    P = float_array(NS * NS)
+
+    def covariance(self):
+        return self.P
+
+
+d, filt, up = _Data(), _Filter(), _Up()
+o1, o2 = outm.NavOutput(True), outm.NavOutput(True)
+fa = 0
+for k in range(40):
+    d.lag = random.uniform(0.0, 0.04)
+    for i in range(3):
+        a.w_in[i] = random.uniform(-1.5, 1.5) if i == 2 else random.uniform(-0.5, 0.5)
+        d.acc[i], d.gyr[i], d.mag[i] = random.uniform(-2, 2), random.uniform(-90, 90), random.uniform(-600, 600)
+    o1.fill(up, 0, filt, d, 33.0)
+    dt = d.imu_time(0) - a.t + IMU_DELAY_S + TIME_FRAME_DELAY_S + d.age_s(0)
+    lat, lon, h, r, p_, y = a.extrapolate(dt, a.w_in)
+    v, ll = o2.f, o2.ll
+    v[1], v[2], v[3] = d.acc
+    v[4], v[5], v[6] = d.gyr
+    v[7], v[8], v[9] = d.mag
+    ll[0], ll[1], ll[2], ll[3] = lat[0], lat[1], lon[0], lon[1]
+    v[outm.I_LAT], v[outm.I_LON] = lat[0], lon[0]
+    v[12] = h
+    v[13], v[14], v[15] = a.v
+    v[16], v[17], v[18] = r / DEG, p_ / DEG, y / DEG % 360.0
+    if struct.pack("18f4f", *(list(o1.f[1:19]) + list(o1.ll))) == struct.pack("18f4f", *(list(v[1:19]) + list(ll))):
+        fa += 1
+    else:
+        print("fill differs", k, list(o1.f[1:19]), list(v[1:19]))
+d.lag = 0.01                                 # a car's turn, well inside the kernel's rotation series
+a.w_in[0], a.w_in[1], a.w_in[2] = 0.05, -0.02, 0.3
+gc.collect()
+before = gc.mem_alloc()
+for k in range(5):
+    o1.fill(up, 0, filt, d, 33.0)
+print("fills", fa, "of 40 the same; bytes each", (gc.mem_alloc() - before) // 5)

@@ -113,9 +113,10 @@ def test_the_strapdown_kernel_runs_on_the_board_as_its_bytecode():
     of a turning car with corrections between them and four rotations beyond the series (the
     bytecode's steps) -- every word of the state and its history bit for bit -- and a twentieth of
     the heap the bytecode's step takes (the Earth's terms every 10 steps, the interval, the height);
-    the covariance interval's sums (``covariance_thumb.accumulate``) as ``Ekf.predict``'s bytecode."""
+    the covariance interval's sums (``covariance_thumb.accumulate``) as ``Ekf.predict``'s bytecode;
+    the output's values copied from the kernel's storage (``NavOutput.fill``) as from its results."""
     out = qemu.run(open(os.path.join(os.path.dirname(__file__), "m4_strapdown_kernel_check.py")).read())
-    assert len(out) == 4 and out[0] == "sums same", out
+    assert len(out) == 5 and out[0] == "sums same", out
     assert out[1].startswith("thumb True steps 600 fast 4 differ None bytes/step "), out
     kernel, bytecode = int(out[1].split()[-3]), int(out[1].split()[-1])
     assert bytecode > 4000 and kernel < bytecode / 15, out
@@ -123,6 +124,8 @@ def test_the_strapdown_kernel_runs_on_the_board_as_its_bytecode():
     assert out[2].startswith("extrapolations 40 of 40 the same; bytes each ") and int(out[2].split()[-1]) < 500, out
     # and a correction (the filter's injection): ~2.5 KB -> < 0.4 KB
     assert out[3].startswith("corrections 30 of 30 the same; bytes each ") and int(out[3].split()[-1]) < 400, out
+    # the output's values from the kernel's storage: those of the extrapolation's results, ~650 -> < 350 B a fill
+    assert out[4].startswith("fills 40 of 40 the same; bytes each ") and int(out[4].split()[-1]) < 350, out
     from mcu_twin.nav import mechanisation
     assert mechanisation._thumb is None                          # CPython: the bytecode
 

@@ -26,8 +26,9 @@ from mcu_twin.nav.attitude import euler_from_quat, qmul, qnormalize, qrot, quat_
 
 try:                                    # a Cortex-M4F board: the strapdown on its FPU (mechanisation_thumb)
     from mcu_twin.nav import mechanisation_thumb as _thumb
+    from mcu_twin.dsp.scale_thumb import copy_pairs as _copy_pairs
 except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
-    _thumb = None
+    _thumb = _copy_pairs = None
 
 HIST = const(128)          # nominal-state history: 1.28 s at 100 Hz
 DEG = math.pi / 180.0
@@ -64,6 +65,7 @@ ST_XLON = const(62)
 ST_XH = const(64)
 ST_XE = const(65)
 ST_N = const(70)
+PAIRS_XW = bytes((3, ST_XW, 0, ST_XW + 1, 1, ST_XW + 2, 2))     # the body rate into st (``scale_thumb.copy_pairs``)
 
 
 class Mechanisation:
@@ -317,14 +319,25 @@ class Mechanisation:
         return lat, lon, self.h - self.v[2] * dt, r, p, y
 
 
-def _fpu_extrapolate(m, dt, w_b):
-    """``m.extrapolate`` on a board's FPU (``mechanisation_thumb.step(kt, -1, 0)``: the bytecode's
-    operations): its results, or None beyond the rotation's series (the bytecode's then)."""
+def extrapolate_st(m, dt, w_b):
+    """A board: ``m.extrapolate`` on its FPU (``mechanisation_thumb.step(kt, -1, 0)``: the bytecode's
+    operations), its results left in ``m.st`` (``ST_XLAT`` .. ``ST_XE`` + 4); False beyond the
+    rotation's series (the bytecode's then).  ``w_b``: a float32 array (copied without a float object)."""
     st = m.st
     st[ST_XDT], st[ST_H] = dt, m.h
-    st[ST_XW], st[ST_XW + 1], st[ST_XW + 2] = w_b
-    if not _thumb.step(m.kt, -1, 0):
+    if isinstance(w_b, array):
+        _copy_pairs(st, w_b, PAIRS_XW)
+    else:
+        st[ST_XW], st[ST_XW + 1], st[ST_XW + 2] = w_b
+    return _thumb.step(m.kt, -1, 0)
+
+
+def _fpu_extrapolate(m, dt, w_b):
+    """``m.extrapolate`` on a board's FPU (``extrapolate_st``): its results, or None beyond the
+    rotation's series (the bytecode's then)."""
+    if not extrapolate_st(m, dt, w_b):
         return None
+    st = m.st
     lat, lon = m.xlat, m.xlon
     lat[0], lat[1], lon[0], lon[1] = st[ST_XLAT], st[ST_XLAT + 1], st[ST_XLON], st[ST_XLON + 1]
     return (lat, lon, st[ST_XH]) + euler_from_entries(st[ST_XE], st[ST_XE + 1], st[ST_XE + 2], st[ST_XE + 3],

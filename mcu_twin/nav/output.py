@@ -14,7 +14,8 @@ from array import array
 from mcu_twin.compat import float_array
 from mcu_twin.link.jsd_data import IMU_DELAY_S, TIME_FRAME_DELAY_S
 from mcu_twin.nav.covariance import N
-from mcu_twin.nav.mechanisation import IA, IP, IV
+from mcu_twin.nav.attitude import euler_from_entries
+from mcu_twin.nav.mechanisation import IA, IP, IV, ST_XE, ST_XH, ST_XLAT, ST_XLON, extrapolate_st
 from mcu_twin.twofloat import FLOAT32
 
 try:                                    # a Cortex-M4F board: the sigmas on its FPU (output_thumb)
@@ -32,6 +33,11 @@ I_SIGMA = 19                    # the first standard deviation
 PAIRS_ACC = bytes((3, 1, 0, 2, 1, 3, 2))
 PAIRS_GYR = bytes((3, 4, 0, 5, 1, 6, 2))
 PAIRS_MAG = bytes((3, 7, 0, 8, 1, 9, 2))
+# the extrapolation's results in the strapdown's ``st``: LAT, LON (their float32: the high parts) and ALT
+# into the values, the two-floats into ``ll``; the velocity
+PAIRS_POS = bytes((3, I_LAT, ST_XLAT, I_LON, ST_XLON, 12, ST_XH))
+PAIRS_LL = bytes((4, 0, ST_XLAT, 1, ST_XLAT + 1, 2, ST_XLON, 3, ST_XLON + 1))
+PAIRS_VEL = bytes((3, 13, 0, 14, 1, 15, 2))
 
 
 class NavOutput:
@@ -63,9 +69,22 @@ class NavOutput:
         # start when each boots: a JN booted 5 s before its JSD extrapolated 5 s of motion, found
         # with ``tgins twin jn``)
         dt = d.imu_time(epoch_ms) - n.t + IMU_DELAY_S + TIME_FRAME_DELAY_S + d.age_s(d.last_rx_us)
-        if _copy_pairs is not None and n.kt is not None:
-            # a board: the sensors' float32 copied, and the body rate the strapdown's input -- the
-            # newest sample x DEG, which the JN scaled into it on the FPU (``Jn._step``)
+        self.ms = up.ms
+        if FLOAT32 and _copy_pairs is not None and n.kt is not None and extrapolate_st(n, dt, n.w_in):
+            # a board: the body rate the strapdown's input -- the newest sample x DEG, which the JN
+            # scaled into it on the FPU (``Jn._step``) -- the extrapolation's results and the
+            # sensors' float32 copied from the kernel's storage, no float object; the Euler angles
+            _copy_pairs(v, d.acc, PAIRS_ACC)
+            _copy_pairs(v, g, PAIRS_GYR)
+            _copy_pairs(v, d.mag, PAIRS_MAG)
+            st = n.st
+            _copy_pairs(self.ll, st, PAIRS_LL)
+            _copy_pairs(v, st, PAIRS_POS)
+            _copy_pairs(v, n.v, PAIRS_VEL)
+            r, p_, y = euler_from_entries(st[ST_XE], st[ST_XE + 1], st[ST_XE + 2], st[ST_XE + 3], st[ST_XE + 4])
+            self._angles(r, p_, y)
+            return self._rest(filt, d, mag_heading_deg)
+        if _copy_pairs is not None and n.kt is not None:     # a board, beyond the kernel's rotation series
             lat, lon, h, r, p_, y = n.extrapolate(dt, n.w_in)
             _copy_pairs(v, d.acc, PAIRS_ACC)
             _copy_pairs(v, g, PAIRS_GYR)
@@ -75,7 +94,6 @@ class NavOutput:
             v[1], v[2], v[3] = d.acc
             v[4], v[5], v[6] = g
             v[7], v[8], v[9] = d.mag
-        self.ms = up.ms
         ll = self.ll
         ll[0], ll[1], ll[2], ll[3] = lat[0], lat[1], lon[0], lon[1]
         if FLOAT32:
@@ -85,9 +103,19 @@ class NavOutput:
             v[I_LON] = lon[0] + lon[1]
         v[12] = h
         v[13], v[14], v[15] = n.v
+        self._angles(r, p_, y)
+        return self._rest(filt, d, mag_heading_deg)
+
+    def _angles(self, r, p_, y):
+        """Roll, pitch, yaw [rad] into the values [deg], the yaw 0..360."""
+        v = self.f
         v[16] = r / DEG
         v[17] = p_ / DEG
         v[18] = y / DEG % 360.0
+
+    def _rest(self, filt, d, mag_heading_deg):
+        """The sigmas (the extended layout), the GPS course and the magnetic heading [deg]."""
+        v = self.f
         k = I_SIGMA
         if self.sigmas:
             P = filt.covariance()
