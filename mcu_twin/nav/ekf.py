@@ -93,8 +93,8 @@ class EkfParams:
         self.sig_bg0 = g("turn_on_bias_deg_h") * DEG / 3600.0
         # scale-factor and axis-misalignment residuals: attitude error variance per radian turned
         self.sf2 = (g("scale_factor_ppm") * 1e-6) ** 2
-        self.mis2 = (g("axis_misalignment_deg") * DEG) ** 2
         self.sig_mis = g("axis_misalignment_deg") * DEG     # the x, y gyros' towards z: states (IMS) [rad]
+        self.mis2 = self.sig_mis ** 2
         sc, vf = p("corr_sigma_m"), p("vertical_factor")
         tot = p("cep_m") * CEP_TO_SIGMA
         fast = math.sqrt(max(tot * tot - sc * sc, 0.25 * tot * tot))
