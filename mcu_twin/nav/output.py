@@ -70,25 +70,23 @@ class NavOutput:
         # with ``tgins twin jn``)
         dt = d.imu_time(epoch_ms) - n.t + IMU_DELAY_S + TIME_FRAME_DELAY_S + d.age_s(d.last_rx_us)
         self.ms = up.ms
-        if FLOAT32 and _copy_pairs is not None and n.kt is not None and extrapolate_st(n, dt, n.w_in):
-            # a board: the body rate the strapdown's input -- the newest sample x DEG, which the JN
-            # scaled into it on the FPU (``Jn._step``) -- the extrapolation's results and the
-            # sensors' float32 copied from the kernel's storage, no float object; the Euler angles
+        if _copy_pairs is not None and n.kt is not None:
+            # a board: the sensors' float32 copied, and the body rate the strapdown's input -- the
+            # newest sample x DEG, which the JN scaled into it on the FPU (``Jn._step``)
             _copy_pairs(v, d.acc, PAIRS_ACC)
             _copy_pairs(v, g, PAIRS_GYR)
             _copy_pairs(v, d.mag, PAIRS_MAG)
-            st = n.st
-            _copy_pairs(self.ll, st, PAIRS_LL)
-            _copy_pairs(v, st, PAIRS_POS)
-            _copy_pairs(v, n.v, PAIRS_VEL)
-            r, p_, y = euler_from_entries(st[ST_XE], st[ST_XE + 1], st[ST_XE + 2], st[ST_XE + 3], st[ST_XE + 4])
-            self._angles(r, p_, y)
-            return self._rest(filt, d, mag_heading_deg)
-        if _copy_pairs is not None and n.kt is not None:     # a board, beyond the kernel's rotation series
-            lat, lon, h, r, p_, y = n.extrapolate(dt, n.w_in)
-            _copy_pairs(v, d.acc, PAIRS_ACC)
-            _copy_pairs(v, g, PAIRS_GYR)
-            _copy_pairs(v, d.mag, PAIRS_MAG)
+            if FLOAT32 and extrapolate_st(n, dt, n.w_in):
+                # the extrapolation's results copied from the kernel's storage, no float object;
+                # the Euler angles in bytecode
+                st = n.st
+                _copy_pairs(self.ll, st, PAIRS_LL)
+                _copy_pairs(v, st, PAIRS_POS)
+                _copy_pairs(v, n.v, PAIRS_VEL)
+                r, p_, y = euler_from_entries(st[ST_XE], st[ST_XE + 1], st[ST_XE + 2], st[ST_XE + 3], st[ST_XE + 4])
+                self._angles(r, p_, y)
+                return self._rest(filt, d, mag_heading_deg)
+            lat, lon, h, r, p_, y = n.extrapolate(dt, n.w_in)     # beyond the kernel's rotation series
         else:
             lat, lon, h, r, p_, y = n.extrapolate(dt, (g[0] * DEG, g[1] * DEG, g[2] * DEG))
             v[1], v[2], v[3] = d.acc
