@@ -7,6 +7,7 @@ runtime lacks them -- CPython, and the MicroPython WebAssembly ports), and the
 through ``ticks_diff`` and advanced only through ``ticks_add``.  Float storage that allocates
 nothing per value (``float_array``) and views of a buffer's bytes without a copy (``byte_view``):
 the hot paths' tools for a board, where every float result is a heap object (issue 17).
+``np``: numpy on CPython (ulab's stand-in, the only numpy ``mcu_twin`` sees), None on MicroPython.
 """
 import sys
 from array import array
@@ -57,6 +58,11 @@ except ImportError:
         half = TICKS_PERIOD >> 1
         return ((a - b + half) % TICKS_PERIOD) - half
 
+
+if IS_MICROPYTHON:     # the firmware asks no ulab of a board: its products are Thumb kernels (``*_thumb``)
+    np = None
+else:                  # CPython: numpy, ulab's stand-in, for the vectorised sums (``nav.covariance_numpy``)
+    import numpy as np
 
 FLOAT32 = 1.0 + 1e-8 == 1.0        # [bool] single-precision floats: a board's MicroPython
 FLOAT_TYPECODE = "f" if FLOAT32 else "d"    # the array type that holds this interpreter's floats exactly

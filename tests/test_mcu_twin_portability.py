@@ -9,6 +9,8 @@ ROOT = os.path.join(os.path.dirname(__file__), "..", "mcu_twin")
 ALLOWED = {"array", "struct", "math", "micropython", "gc", "sys", "time", "json", "mcu_twin"}
 # a board's hardware modules and memory by address (uctypes: boards/memory.py): only in mcu_twin/boards
 BOARD_ONLY = {"pyb", "machine", "uctypes"}
+# numpy (ulab's CPython stand-in) and ulab: only through compat
+COMPAT_ONLY = {"numpy", "ulab"}
 
 
 def _files():
@@ -30,6 +32,7 @@ def test_only_micropython_imports():
             else:
                 continue
             ok = ALLOWED | (BOARD_ONLY if os.sep + "boards" + os.sep in p else set())
+            ok = ok | (COMPAT_ONLY if os.path.basename(p) == "compat.py" and os.path.dirname(p) == ROOT else set())
             bad += [f"{p}:{n.lineno} {m}" for m in names if m.split(".")[0] not in ok]
     assert not bad, bad
 

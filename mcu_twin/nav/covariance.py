@@ -1,7 +1,8 @@
 """The EKF's covariance maths as functions of plain float32 arrays (docs/ekf.md).
 
 Matrices are flat ``array('f')`` of n*n, row-major; nothing here allocates a matrix, so the
-same functions run on a board.  The error state of the navigation unit is 27 long
+same functions run on a board (its products in ``covariance_thumb``; on CPython in
+``covariance_numpy``, bit-identical to the loops here).  The error state of the navigation unit is 27 long
 (``mcu_twin.nav.ekf``): 15 navigation errors, 3 of the GPS receiver, 1 of the magnetometer, 2
 of the mounting, 1 of the GPS latency, 3 of the accelerometers' thermal residual, 2 of the
 x and y gyros' misalignment to the z axis;
@@ -9,13 +10,17 @@ only ``error_dynamics``, ``transition_pattern`` and ``thermal_shear`` know its b
 """
 from array import array
 
-from mcu_twin.compat import const
+from mcu_twin.compat import const, np
 from mcu_twin.nav.mechanisation import IA, IBA, IBG, IP, IV
 
 try:                                    # a Cortex-M4F board: the products on its FPU (covariance_thumb)
     from mcu_twin.nav import covariance_thumb as _thumb
 except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
     _thumb = None
+if np is not None:                      # CPython: the same sums vectorised (covariance_numpy)
+    from mcu_twin.nav import covariance_numpy as _vec
+else:                                   # a MicroPython: not even looked for
+    _vec = None
 
 
 def thumb_table(*bufs):
@@ -203,6 +208,9 @@ def propagate(P, F, A2, M, nzr, T):
         _thumb.phi_p(A2, P, M, csr)
         _thumb.m_phit(A2, P, M, csr)
         return
+    if _vec is not None:                # the same sums in numpy
+        _vec.propagate(P, F, A2, M, n, T)
+        return
     for i in range(n * n):
         F[i] *= T
     for i in range(n):
@@ -249,6 +257,8 @@ def scalar_update(P, x, ph, k, z, hidx, hval, r, gate_sigma):
             hint[3 + m] = hidx[m] * 4
             _hval[m] = hval[m]
         _thumb.p_ht(P, hint, _hval, ph)
+    elif _vec is not None:
+        _vec.p_ht(P, hidx, hval, ph, n)
     else:
         for i in range(n):
             s = 0.0
@@ -265,6 +275,9 @@ def scalar_update(P, x, ph, k, z, hidx, hval, r, gate_sigma):
     innov = z - hx
     if innov * innov > gate_sigma ** 2 * s_inn:
         return False
+    if _vec is not None:
+        _vec.gain_and_joseph(P, x, ph, k, s_inn, innov, n)
+        return True
     if _thumb is not None:
         _gctl[1] = s_inn
         _gctl[2] = innov
