@@ -2,13 +2,14 @@
 
 ``covariance.propagate`` and ``scalar_update`` run these on CPython, their Thumb kernels on a board
 and their bytecode on any other MicroPython.  On CPython they were half of the navigation unit's
-time and the JN side bounds ``tgins demo`` (docs/speed.md).  Each value is the bytecode's: the
-same double products and sums in the same order -- a sum over k is accumulated k by k as outer
-products, never by a matrix product (BLAS blocks the sums and fuses multiply-adds) -- rounded to
-float32 where the bytecode stores into its float32 arrays, so the covariance is bit-identical
-(``tests/test_covariance_numpy.py``; the drives' goldens).  The bytecode skips the transition's
-structural zeros, these add them: a product with an exact zero adds +-0 to a sum that starts at
-+0.0, which changes no bit of it (the matrices are finite).
+time (docs/speed.md).  Each value is the bytecode's: the same double products and sums in the same
+order -- a sum over k is accumulated k by k (``np.add.accumulate`` along k), never by a matrix
+product (BLAS blocks the sums and fuses multiply-adds) -- rounded to float32 where the bytecode
+stores into its float32 arrays, so the covariance is bit-identical (``tests/test_covariance_numpy.py``;
+the drives' goldens).  The bytecode skips the transition's structural zeros, these add them: a
+product with an exact zero adds +-0 to a sum that starts at +0.0, which changes no bit of it (the
+matrices are finite); and they write Phi's structural zeros, which the bytecode leaves as
+allocated -- the same +0.0, as F is zero off its pattern (``covariance.error_dynamics``).
 """
 from mcu_twin.compat import IS_MICROPYTHON, np
 
