@@ -24,7 +24,7 @@ def prop(seed):
     cov.propagate(P, F, A2, M, nzr, 0.01)
     x = array("f", [random.uniform(-1, 1) for _ in range(N)])
     ph = array("f", [0.0] * N); k = array("f", [0.0] * N)
-    ok = cov.scalar_update(P, x, ph, k, 0.3, (0, 3, 7), (1.0, -0.5, 0.25), 0.04, 100.0)
+    ok = cov.scalar_update(P, x, ph, k, 0.3, (0, 3, 7), (1.0, -0.5, 0.25), 0.04, 10000.0)
     return struct.pack("%df" % (N * N), *P) + struct.pack("%df" % N, *x), ok
 th = cov._thumb
 a = [prop(s) for s in range(5)]
@@ -38,7 +38,7 @@ for name, t in (("thumb", th), ("bytecode", None)):
     gc.collect(); a0 = gc.mem_alloc(); t0 = time.ticks_us()
     cov.propagate(P, F, A2, M, nzr, 0.01)
     t1 = time.ticks_us(); a1 = gc.mem_alloc()
-    cov.scalar_update(P, x, ph, k, 0.3, (0, 3, 7), (1.0, -0.5, 0.25), 0.04, 100.0)
+    cov.scalar_update(P, x, ph, k, 0.3, (0, 3, 7), (1.0, -0.5, 0.25), 0.04, 10000.0)
     t2 = time.ticks_us(); a2 = gc.mem_alloc()
     print(name, "propagate kinsn", time.ticks_diff(t1, t0), "alloc", a1 - a0, "update kinsn", time.ticks_diff(t2, t1), "alloc", a2 - a1)
 # the longest measurement row (the car's constraint: 8 non-zeros) and one longer than the kernel's
@@ -49,6 +49,18 @@ for hidx, hval in (((3, 4, 5, 6, 7, 8, 19, 20), (0.5, -0.25, 1.0, 0.1, -0.2, 0.3
         cov._thumb = t
         P, F = setup(11)
         x = array("f", [0.5] * N); ph = array("f", [0.0] * N); k = array("f", [0.0] * N)
-        ok = cov.scalar_update(P, x, ph, k, 0.1, hidx, hval, 0.01, 100.0)
+        ok = cov.scalar_update(P, x, ph, k, 0.1, hidx, hval, 0.01, 10000.0)
         res.append((ok, struct.pack("%df" % (N * N), *P) + struct.pack("%df" % N, *x) + struct.pack("%df" % N, *k)))
     print("row", len(hidx), res[0] == res[1], res[0][0])
+# the gate (4 sigma: 16): the same verdicts across its edge, the innovation from 0.9 to 1.1 of it
+res = []
+for t in (th, None):
+    cov._thumb = t
+    v = []
+    for i in range(41):
+        P, F = setup(13)
+        x = array("f", [0.0] * N); ph = array("f", [0.0] * N); k = array("f", [0.0] * N)
+        z = (0.9 + 0.005 * i) * 4.0 * (P[0] + 0.04) ** 0.5
+        v.append(cov.scalar_update(P, x, ph, k, z, (0,), (1.0,), 0.04, 16.0))
+    res.append(v)
+print("gate", res[0] == res[1], sum(res[0]))

@@ -97,6 +97,6 @@ def test_a_gated_out_update_changes_nothing_in_either(loops):
     for vec in (True, False):
         p, x = array("f", p0), array("f", [0.0] * N)
         ph, k = array("f", [0.0] * N), array("f", [0.0] * N)
-        call = lambda: cov.scalar_update(p, x, ph, k, 1e6, (0,), (1.0,), 1.0, 4.0)     # noqa: E731
+        call = lambda: cov.scalar_update(p, x, ph, k, 1e6, (0,), (1.0,), 1.0, 16.0)     # noqa: E731
         assert (call() if vec else loops(call)) is False
         assert p.tobytes() == p0.tobytes() and not any(x)

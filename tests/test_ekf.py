@@ -112,7 +112,7 @@ def test_scalar_joseph_update_equals_the_matrix_form():
     H = np.zeros(N)
     H[IA], H[IA + 2] = 0.3, 1.0
     R = 0.04
-    assert cov.scalar_update(e.P, e.x, e.ph, e.k, 0.1, (IA, IA + 2), (0.3, 1.0), R, 5.0)
+    assert cov.scalar_update(e.P, e.x, e.ph, e.k, 0.1, (IA, IA + 2), (0.3, 1.0), R, 25.0)
     S = H @ P0 @ H + R
     K = P0 @ H / S
     I_KH = np.eye(N) - np.outer(K, H)
@@ -129,8 +129,8 @@ def test_gating_rejects_an_outlier():
         e.P[i * N + i] = 1.0
     assert not e._scalar(100.0, (IP,), (1.0,), 1.0, 0) and e.rejected == 1
     assert all(x == 0.0 for x in e.x)
-    assert not cov.scalar_update(e.P, e.x, e.ph, e.k, 5.01, (IP,), (1.0,), 0.0, 5.0)     # just past 5 sigma
-    assert cov.scalar_update(e.P, e.x, e.ph, e.k, 4.99, (IP,), (1.0,), 0.0, 5.0) and e.x[IP] != 0.0
+    assert not cov.scalar_update(e.P, e.x, e.ph, e.k, 5.01, (IP,), (1.0,), 0.0, 25.0)     # just past 5 sigma
+    assert cov.scalar_update(e.P, e.x, e.ph, e.k, 4.99, (IP,), (1.0,), 0.0, 25.0) and e.x[IP] != 0.0
 
 
 def test_ekf_in_micropython(micropython):

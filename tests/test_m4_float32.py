@@ -355,6 +355,9 @@ def test_the_covariance_kernels_run_on_the_board_bit_identical_to_its_bytecode()
     assert th[5] == "0"                                          # propagate allocates nothing
     assert int(th[3]) * 20 < int(bc[3])                          # > 20x fewer instructions (measured ~88x)
     assert int(th[8]) * 4 < int(bc[8])                           # the scalar update (measured 7.3x)
+    assert th[10] == "0"                                         # nor does the scalar update (its innovation a kernel)
     assert out[4:6] == ["row 8 True True", "row 9 True True"], out     # the longest row; a longer one: bytecode
+    g = out[6].split()                                           # the gate's verdicts across its edge, the same
+    assert g[:2] == ["gate", "True"] and 0 < int(g[2]) < 41, out
     from mcu_twin.nav import covariance
     assert covariance._thumb is None                             # CPython: the bytecode

@@ -182,12 +182,11 @@ def pattern_csr(nzr):
 
 
 _csr = [None, None]                     # the pattern of the last call and its table (one per unit)
-_jctl = array("f", [N, 0.0])            # joseph's [n, S]
 _sctl = array("f", [N * N, 0.0])        # scale's [count, t]
-_gctl = array("f", [N, 0.0, 0.0])       # gain_and_state's [n, S, innov]
 MAX_H = const(8)                        # non-zeros of a measurement row (the car's constraint: 8)
-_hint = array("i", [0, N * 4, N] + [0] * MAX_H)     # p_ht's [nh*4, n*4, n, hidx*4 ...]
-_hval = array("f", [0.0] * MAX_H)
+_hint = array("i", [0, N * 4, N] + [0] * MAX_H)     # p_ht's and innovation's [nh*4, n*4, n, hidx*4 ...]
+# the scalar update's kernels' [n, S, innov, z, r, gate2, hval ...]
+_uctl = array("f", [N, 0.0, 0.0, 0.0, 0.0, 0.0] + [0.0] * MAX_H)
 
 
 def _csr_of(nzr):
@@ -243,21 +242,30 @@ def propagate(P, F, A2, M, nzr, T):
             P[rj + i] = s
 
 
-def scalar_update(P, x, ph, k, z, hidx, hval, r, gate_sigma):
+def scalar_update(P, x, ph, k, z, hidx, hval, r, gate2):
     """One scalar measurement z = H x + noise (variance ``r``; H sparse: indices ``hidx``, values
     ``hval``) into state ``x`` and covariance ``P`` (Joseph form; ``ph``, ``k``: scratch of n).
-    Returns False, changing nothing, when it is gated out (|innovation| > ``gate_sigma``
-    standard deviations of the innovation)."""
+    Returns False, changing nothing, when it is gated out (innovation^2 > ``gate2`` times its
+    variance: ``gate2`` the gate's standard deviations squared)."""
     n = N
     nh = len(hidx)
-    if _thumb is not None and nh <= MAX_H:      # the same sums on the FPU
+    if _thumb is not None and nh <= MAX_H:      # the same sums on the FPU, and no float object made
+        u = _uctl
         hint = _hint
         hint[0] = nh * 4
         for m in range(nh):
             hint[3 + m] = hidx[m] * 4
-            _hval[m] = hval[m]
-        _thumb.p_ht(P, hint, _hval, ph)
-    elif _vec is not None:
+            u[6 + m] = hval[m]
+        _thumb.p_ht(P, hint, u, ph)
+        u[3] = z
+        u[4] = r
+        u[5] = gate2
+        if not _thumb.innovation(ph, x, hint, u):
+            return False
+        _thumb.gain_and_state(ph, k, x, u)
+        _thumb.joseph(P, ph, k, u)
+        return True
+    if _vec is not None:
         _vec.p_ht(P, hidx, hval, ph, n)
     else:
         for i in range(n):
@@ -273,24 +281,22 @@ def scalar_update(P, x, ph, k, z, hidx, hval, r, gate_sigma):
         hx += hval[m] * x[hidx[m]]
     s_inn = hph + r
     innov = z - hx
-    if innov * innov > gate_sigma ** 2 * s_inn:
+    if innov * innov > gate2 * s_inn:
         return False
     if _vec is not None:
         _vec.gain_and_joseph(P, x, ph, k, s_inn, innov, n)
         return True
-    if _thumb is not None:
-        _gctl[1] = s_inn
-        _gctl[2] = innov
-        _thumb.gain_and_state(ph, k, x, _gctl)
-    else:
-        for i in range(n):
-            k[i] = ph[i] / s_inn
-            x[i] += k[i] * innov
-    # Joseph form for a scalar update: P - K PH^T - PH K^T + S K K^T (symmetric by construction)
-    if _thumb is not None:              # the same sums on the FPU
-        _jctl[1] = s_inn
-        _thumb.joseph(P, ph, k, _jctl)
+    if _thumb is not None:              # a board, a row longer than the kernels' (its P H^T above)
+        u = _uctl
+        u[1] = s_inn
+        u[2] = innov
+        _thumb.gain_and_state(ph, k, x, u)
+        _thumb.joseph(P, ph, k, u)
         return True
+    for i in range(n):
+        k[i] = ph[i] / s_inn
+        x[i] += k[i] * innov
+    # Joseph form for a scalar update: P - K PH^T - PH K^T + S K K^T (symmetric by construction)
     for i in range(n):
         ri = i * n
         ki = k[i]

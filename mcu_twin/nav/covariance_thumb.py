@@ -152,7 +152,7 @@ def m_phit(r0, r1, r2, r3):
 def joseph(r0, r1, r2, r3):
     """The scalar update's P - K PH^T - PH K^T + S K K^T, upper triangle mirrored:
     P[i][j] = ((P[i][j] - k_i ph_j) - ph_i k_j) + (S k_i) k_j.
-    r0: P (n*n float32), r1: ph (n), r2: k (n), r3: float32 [n, S]."""
+    r0: P (n*n float32), r1: ph (n), r2: k (n), r3: float32 [n, S, ...] (``covariance._uctl``)."""
     vldr(s7, [r3, 0])
     vcvt_s32_f32(s7, s7)
     vmov(r5, s7)
@@ -311,7 +311,8 @@ def phi_of(r0, r1, r2, r3):
 @micropython.asm_thumb
 def p_ht(r0, r1, r2, r3):
     """ph = P H^T for a sparse row H: ph[i] = sum over m of P[i][hidx[m]] hval[m].
-    r0: P (n*n float32), r1: int32 [nh*4, n*4, n, hidx[0]*4, ...], r2: hval (float32), r3: ph."""
+    r0: P (n*n float32), r1: int32 [nh*4, n*4, n, hidx[0]*4, ...], r2: float32 u (hval from word 6,
+    ``covariance._uctl``), r3: ph."""
     ldr(r7, [r1, 8])            # rows left
     label(ROW)
     mov(r6, 0)
@@ -326,7 +327,7 @@ def p_ht(r0, r1, r2, r3):
     add(r5, r0, r5)
     vldr(s1, [r5, 0])           # P[i][hidx[m]]
     add(r5, r2, r4)
-    vldr(s2, [r5, 0])           # hval[m]
+    vldr(s2, [r5, 24])          # hval[m]
     vmul(s1, s1, s2)
     vadd(s0, s0, s1)
     add(r4, r4, 4)
@@ -342,9 +343,56 @@ def p_ht(r0, r1, r2, r3):
 
 
 @micropython.asm_thumb
+def innovation(r0, r1, r2, r3):
+    """The scalar update's innovation and its gate, the bytecode's sums in its order:
+        hph = sum over m of hval[m] ph[hidx[m]],  hx = sum over m of hval[m] x[hidx[m]]  (from +0.0)
+        S = hph + r,  innov = z - hx  (into u[1], u[2]);  returns 0 if innov^2 > gate2 S, else 1
+    (a NaN is never "greater", as in the bytecode).  r0: ph, r1: x (float32, n), r2: int32
+    [nh*4, n*4, n, hidx[0]*4, ...], r3: float32 u = [n, S, innov, z, r, gate2, hval ...]."""
+    mov(r6, 0)
+    vmov(s0, r6)                # hph = 0.0
+    vmov(s1, r6)                # hx = 0.0
+    mov(r4, 0)                  # m*4
+    label(M)
+    ldr(r6, [r2, 0])
+    cmp(r4, r6)
+    bge(MDONE)
+    add(r5, r2, r4)
+    ldr(r5, [r5, 12])           # hidx[m]*4
+    add(r6, r3, r4)
+    vldr(s2, [r6, 24])          # hval[m]
+    add(r6, r0, r5)
+    vldr(s3, [r6, 0])
+    vmul(s3, s2, s3)
+    vadd(s0, s0, s3)            # hph += hval[m] ph[hidx[m]]
+    add(r6, r1, r5)
+    vldr(s3, [r6, 0])
+    vmul(s3, s2, s3)
+    vadd(s1, s1, s3)            # hx += hval[m] x[hidx[m]]
+    add(r4, r4, 4)
+    b(M)
+    label(MDONE)
+    vldr(s2, [r3, 16])
+    vadd(s0, s0, s2)            # S = hph + r
+    vstr(s0, [r3, 4])
+    vldr(s2, [r3, 12])
+    vsub(s1, s2, s1)            # innov = z - hx
+    vstr(s1, [r3, 8])
+    vmul(s1, s1, s1)
+    vldr(s2, [r3, 20])
+    vmul(s2, s2, s0)            # gate2 S
+    mov(r0, 1)
+    vcmp(s1, s2)
+    vmrs(APSR_nzcv, FPSCR)
+    ble(KEEP)                   # not greater: LE holds for less, equal and unordered (a NaN)
+    mov(r0, 0)
+    label(KEEP)
+
+
+@micropython.asm_thumb
 def gain_and_state(r0, r1, r2, r3):
     """k[i] = ph[i] / S; x[i] = x[i] + k[i] innov.  r0: ph, r1: k, r2: x (float32, n),
-    r3: float32 [n, S, innov]."""
+    r3: float32 [n, S, innov, ...] (``covariance._uctl``)."""
     vldr(s0, [r3, 0])
     vcvt_s32_f32(s0, s0)
     vmov(r7, s0)

@@ -113,6 +113,7 @@ class EkfParams:
         self.mag_sig_b = cfg.get("mag", "bias_sigma_deg") * DEG
         self.mag_tc = cfg.get("mag", "bias_tc_s")
         self.gate_sigma = cfg.get("filter", "gate_sigma")
+        self.gate2 = self.gate_sigma ** 2              # the gate's sigmas squared (an innovation's test)
         m = cfg.get("install", "imu_to_vehicle_deg")
         self.mount0 = (m[1] * DEG, m[2] * DEG)           # the installation's measured mounting: pitch, yaw
         self.sig_mount = cfg.get("install", "imu_to_vehicle_sigma_deg") * DEG
@@ -257,7 +258,7 @@ class Ekf:
     # ------------------------------------------------------------------ updates
     def _scalar(self, z, hidx, hval, r, src):
         """One scalar update z = H x + noise; False (counted, per source ``src``) if gated out."""
-        if cov.scalar_update(self.P, self.x, self.ph, self.k, z, hidx, hval, r, self.p.gate_sigma):
+        if cov.scalar_update(self.P, self.x, self.ph, self.k, z, hidx, hval, r, self.p.gate2):
             return True
         self.rejected += 1
         self.rejected_by[src] += 1
