@@ -30,6 +30,9 @@ THIRD_PARTY = {
     "tools": None,                       # anything
 }
 PROJECT = {"mcu_twin", "hil", "tools", "estimator", "mavlink_out"}
+# one file's own allowance beyond its room's: numpy in the firmware only through compat, as ulab's
+# CPython stand-in (the brief; ``compat.np``)
+THIRD_PARTY_FILES = {"mcu_twin/compat.py": ("numpy",)}
 
 
 def _files(top):
@@ -71,7 +74,8 @@ def import_violations(sources):
             top = mod.split(".")[0]
             if any(mod == f or mod.startswith(f + ".") for f in NEVER[room]):
                 bad.append(f"{p}:{line} imports {mod} (room {room} never imports it)")
-            elif top not in PROJECT and THIRD_PARTY[room] is not None and top in _THIRD and top not in THIRD_PARTY[room]:
+            elif (top not in PROJECT and THIRD_PARTY[room] is not None and top in _THIRD and top not in THIRD_PARTY[room]
+                  and top not in THIRD_PARTY_FILES.get(p.replace(os.sep, "/"), ())):
                 bad.append(f"{p}:{line} imports {mod} (not a dependency of room {room})")
     return bad
 
@@ -92,6 +96,12 @@ def test_the_import_rule_catches_a_violation():
         (os.path.join("estimator", "x.py"), "from hil.world import scenarios\nimport numpy\n"),
         (os.path.join("hil", "rigs", "x.py"), "from hil.world.world import World\nfrom hil.replay.hal_log import HalRecorder\n")])
     assert len(bad) == 4, bad          # the rig, the host, python-can in the world; the world in the estimator
+
+
+def test_numpy_in_the_firmware_only_through_compat():
+    bad = import_violations([(os.path.join("mcu_twin", "compat.py"), "import numpy as np\n"),
+                             (os.path.join("mcu_twin", "nav", "x.py"), "import numpy\n")])
+    assert bad == ["mcu_twin/nav/x.py:1 imports numpy (not a dependency of room mcu_twin)"], bad
 
 
 def underscore_reaches(sources):
