@@ -9,13 +9,14 @@ DRDY edge while the unit reports ``quiet`` (that pass would do nothing); until t
 synchronised its 1 kHz tick, an idle pass runs every 1 ms as well (time-outs, retries).  The unit's clock is the
 scenario clock (both boot at t = 0), seen as a board's wrapping tick counter (``unit_ticks``; ``tick_offset_us``
 sets its value at power-up).  CAN frames go to a ``SimCan``: kept in
-``rig.can.sent``, optionally on a python-can bus and in python-can log
-writers (ASC, BLF, candump .log, chosen by file suffix).
+``rig.can.sent``, optionally on a python-can bus and in a log (CSV, ASC, BLF, candump .log,
+chosen by file suffix: python-can's formats).
 """
 import types
 
 import can
 
+from hil.rigs.can_csv import CsvFrameLog
 from hil.rigs.ports import SimCan, SimResetPin, SimSpi, SimTimer, SimUart
 from hil.world.world import World
 from mcu_twin.drivers import dsp3100, hmr2300, neo6
@@ -85,10 +86,15 @@ class JsdRig:
             self.open_can_log(can_log)
 
     def open_can_log(self, path):
-        """Log every CAN frame the JSD sends (python-can's writer for the suffix; stamped with its
-        send time: a replay puts it on the bus, ``hil.rigs.can_replay``)."""
-        self.logger = can.Logger(path)
-        self.can.listeners.append(self.logger)
+        """Log every CAN frame the JSD sends (python-can's format for the suffix; stamped with its
+        send time: a replay puts it on the bus, ``hil.rigs.can_replay``).  A ``.csv``: python-can's
+        CSV, written from the frames (``can_csv``: the same bytes, no message object a frame);
+        any other suffix: python-can's writer."""
+        if path.lower().endswith(".csv"):
+            self.logger = self.can.log = CsvFrameLog(path)
+        else:
+            self.logger = can.Logger(path)
+            self.can.listeners.append(self.logger)
 
     def run(self, until_s):
         self.world.run(until_s)
@@ -96,4 +102,4 @@ class JsdRig:
     def close(self):
         if self.logger is not None:
             self.logger.stop()
-            self.logger = None
+            self.logger = self.can.log = None

@@ -103,7 +103,8 @@ class SimCan(hal.Can):
     """CAN controller on a python-can bus, with bus faults injected from the scenario.
 
     ``send`` puts a ``can.Message`` (timestamp = simulated time [s]) on the bus
-    and hands it to ``listeners`` (e.g. python-can log writers); while a fault
+    and hands it to ``listeners`` (e.g. python-can log writers), and the frame to ``log`` (a CSV
+    log without a message object: ``hil.rigs.can_csv``); while a fault
     window is active, or after an error until ``reinit``, it reports
     ``CAN_ERR_NO_ACK``/``CAN_ERR_BUS_OFF`` through the error callback instead.
     ``deliver(can_id, data)`` passes a frame from the bus to the firmware.  With
@@ -123,6 +124,7 @@ class SimCan(hal.Can):
         self.busy_until = 0
         self.faults = [(int(a * 1e9), int((a + d) * 1e9)) for a, d in fault_windows]
         self.listeners = []
+        self.log = None     # or a frame log: ``log.frame(t_ns, id, bytes)`` per frame sent (``can_csv.CsvFrameLog``)
         self.sent = [] if keep_sent else None      # (t_ns, id, bytes) of every frame (a long run: keep_sent=False)
         self.frames_sent = 0
         self.errors = 0
@@ -148,6 +150,8 @@ class SimCan(hal.Can):
         if self.remote is not None:                   # frames leave one after another on the bus
             self.busy_until = max(self.busy_until, t) + self.FRAME_NS
             self.remote.append((self.busy_until, can_id, payload))
+        if self.log is not None:
+            self.log.frame(t, can_id, payload)
         if self.bus is not None or self.listeners:
             import can
             msg = can.Message(arbitration_id=can_id, data=payload, is_extended_id=False, timestamp=t / 1e9)
