@@ -3,9 +3,9 @@
 The same file as python-can's ``can.io.CSVWriter`` writes (header, then ``repr`` of the timestamp
 [s], the id in hex, the extended / remote / error flags, the length, the data in base64 -- tested
 byte for byte against it, ``tests/test_can_csv.py``), so python-can's reader and ``tgins bench``
-read it as before; but without a ``can.Message`` and a writer call per frame: on the JSD side of
-``tgins demo`` those were ~40 % of its process's time (~660 frames a simulated second), and that
-process bounds the demo (docs/speed.md).  Each line goes to the file's buffer as the frame is sent
+read it as before; but without a ``can.Message`` and a writer call per frame (~660 frames a
+simulated second): on the JSD side of ``tgins demo``, the process that bounds it, ~7 % of its time
+(docs/speed.md).  Each line goes to the file's buffer as the frame is sent
 (a run's log is on disk up to the last buffer when it stops, as python-can's is).
 """
 from base64 import b64encode
