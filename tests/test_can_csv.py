@@ -41,3 +41,36 @@ def test_the_jsd_rigs_csv_log_is_what_it_sent(tmp_path):
     back = [(round(m.timestamp * 1e9), m.arbitration_id, bytes(m.data)) for m in can.io.CSVReader(str(tmp_path / "can.csv"))]
     assert back == [(t, c, d) for t, c, d in rig.can.sent] and len(back) > 500
     assert rig.can.log is None            # closed: nothing more is written
+
+
+def test_the_reader_parses_as_python_cans(tmp_path):
+    """Data, remote and error frames, extended ids, CRLF line ends: the same records as can.io.CSVReader's."""
+    from hil.rigs.can_csv import CsvFrameReader
+    rng = random.Random(5)
+    w = can.io.CSVWriter(str(tmp_path / "x.csv"))
+    for i in range(500):
+        ext = rng.random() < 0.2
+        w.on_message_received(can.Message(
+            timestamp=1.7e9 + i * 0.001 if i % 2 else i * 1e-3, arbitration_id=rng.randrange(0x20000000 if ext else 0x800),
+            is_extended_id=ext, is_remote_frame=rng.random() < 0.05, is_error_frame=rng.random() < 0.05,
+            data=bytes(rng.randrange(256) for _ in range(rng.randrange(9)))))
+    w.stop()
+    text = (tmp_path / "x.csv").read_bytes()
+    (tmp_path / "crlf.csv").write_bytes(text.replace(b"\n", b"\r\n"))
+    (tmp_path / "empty.csv").write_bytes(text.split(b"\n")[0] + b"\n")
+    for name in ("x.csv", "crlf.csv", "empty.csv"):
+        ours = list(CsvFrameReader(str(tmp_path / name)))
+        theirs = [(m.timestamp, m.arbitration_id, m.is_remote_frame, m.is_error_frame, bytes(m.data))
+                  for m in can.io.CSVReader(str(tmp_path / name))]
+        assert ours == theirs and len(ours) == (0 if name == "empty.csv" else 500)
+
+
+def test_a_damaged_csv_log_is_one_clear_error(tmp_path):
+    import pytest
+    from hil.rigs.can_replay import CanLogError, read_log
+    p = tmp_path / "bad.csv"
+    p.write_text("timestamp,arbitration_id,extended,remote,error,dlc,data\n0.001,0x14b,0,0,0,8,AAAAAAAAAAA=\n0.002,0x14b,0\n")
+    with pytest.raises(CanLogError, match="unreadable line"):
+        list(read_log(str(p)))
+    with pytest.raises(CanLogError, match="cannot read CAN log"):
+        list(read_log(str(tmp_path / "missing.csv")))

@@ -14,6 +14,7 @@ stamps (a real bus logger: more than ``ABSOLUTE_S``) is moved so that its first 
 ``REAL_LOG_START_S`` after the JN powers up.  ``taps``: callables ``tap(t_ns, can_id, data)``
 that see every frame at its delivery (the smoother's sensor record, ``estimator.sensor_record``).
 """
+from hil.rigs.can_csv import CsvFrameReader
 from hil.rigs.jn_side import JnSide
 from hil.rigs.ports import SimCan
 from hil.rigs.system import CHUNK_S
@@ -27,26 +28,36 @@ class CanLogError(ValueError):
     """A CAN log that cannot be read: one line for the user."""
 
 
+def _records(path):
+    """(records of ``(timestamp [s], id, remote, error, data)``, the reader): python-can's CSV by
+    ``can_csv`` (the same parse, no message object a frame), any other format by python-can."""
+    if path.lower().endswith(".csv"):
+        reader = CsvFrameReader(path)
+        return reader, reader
+    import can
+    reader = can.LogReader(path)
+    return ((float(m.timestamp), int(m.arbitration_id), m.is_remote_frame, m.is_error_frame, bytes(m.data))
+            for m in reader), reader
+
+
 def read_log(path):
     """Yield ``(t_ns, can_id, bytes)`` of every data frame of a python-can log, in file order."""
-    import can
     try:
-        reader = can.LogReader(path)
+        records, reader = _records(path)
     except (ValueError, OSError) as e:
         raise CanLogError("cannot read CAN log %r: %s" % (path, e))
     shift, last = None, None
     try:
-        for msg in reader:
-            if msg.is_error_frame or msg.is_remote_frame:
+        for ts, can_id, remote, error, data in records:
+            if error or remote:
                 continue
-            ts = float(msg.timestamp)
             if shift is None:
                 shift = (REAL_LOG_START_S - ts) if ts > ABSOLUTE_S else 0.0
             t_ns = int(round((ts + shift) * 1e9))
             if last is not None and t_ns < last:
                 raise CanLogError("CAN log %r: time goes back at %.6f s (frames must be in time order)" % (path, ts))
             last = t_ns
-            yield t_ns, int(msg.arbitration_id), bytes(msg.data)
+            yield t_ns, can_id, data
     except (ValueError, IndexError, KeyError, UnicodeDecodeError) as e:
         if isinstance(e, CanLogError):
             raise
