@@ -3,7 +3,10 @@
 # covariance diagonals -- negative, zero, -0 and NaN entries among them -- bit for bit; and the data
 # message from the value storage (DataEncoder.encode_into: views of the float32 values, the float64
 # fields from their two-floats' bits) against ``encode`` of the same values, byte for byte; both
-# with the heap locked (they make no object).
+# with the heap locked (they make no object).  The Euler angles (nav.output_thumb.euler: its own
+# float32 atan2 and asin) against the bytecode's (libm's atan2f / asinf) on random attitudes and the
+# edges -- zeros of either sign, |c20| at and beyond 1, the yaw's wrap: how many the same, and the
+# largest difference in units in the last place -- heap locked.
 import math
 import micropython
 import random
@@ -60,4 +63,49 @@ for n in range(100):
         lo[output.I_LAT], lo[output.I_LON] = ll[1], ll[3]
         m2 = bytes(enc.encode(vals, lo))
         ok[e] += m1 == m2
+
+
+def ulps(a, b):
+    """|a - b| in float32 steps (a and b of the same sign, or both zeros)."""
+    ia, ib = struct.unpack("<ii", struct.pack("<ff", a, b))
+    ia = ia if ia >= 0 else -(ia & 0x7FFFFFFF)
+    ib = ib if ib >= 0 else -(ib & 0x7FFFFFFF)
+    return abs(ia - ib)
+
+
+from mcu_twin.nav.attitude import euler_from_entries  # noqa: E402
+st = float_array(5)
+out, ref = float_array(19), float_array(19)
+EDGES = [(0.0, 1.0, 0.0, 0.0, 1.0), (-0.0, 1.0, -0.0, -0.0, 1.0), (0.0, -1.0, 1.0, 0.0, -1.0),
+         (-0.0, -1.0, -1.0, -0.0, -1.0), (0.0, 0.0, 1.0000001, 0.0, 0.0), (1e-30, 1.0, -1.0000002, -1e-30, 1.0),
+         (0.5, 0.5, 0.5, -0.5, -0.5), (1.0, 0.0, 0.99999994, -1e-7, -1.0), (-3e-8, 1.0, 3e-8, -1e-38, 1.0)]
+n_same = worst = 0
+M2 = 3000
+for n in range(M2 + len(EDGES)):
+    if n < M2:
+        r_, p_, y_ = random.uniform(-3.2, 3.2), random.uniform(-1.58, 1.58), random.uniform(-3.2, 3.2)
+        sr, cr, sp, cp, sy, cy = math.sin(r_), math.cos(r_), math.sin(p_), math.cos(p_), math.sin(y_), math.cos(y_)
+        e = (sr * cp, cr * cp, -sp, cp * sy, cp * cy)        # C_nb's c21, c22, c20, c10, c00
+        if n % 7 == 0:                                       # tiny and huge magnitudes: the ratios count
+            f = 10.0 ** random.randint(-30, 30)
+            e = (e[0] * f, e[1] * f, e[2], e[3] * f, e[4] * f)
+    else:
+        e = EDGES[n - M2]
+    for i in range(5):
+        st[i] = e[i]
+    micropython.heap_lock()
+    output._euler(st, out, o.euler_k, 0)
+    micropython.heap_unlock()
+    r, p_, y = euler_from_entries(st[0], st[1], st[2], st[3], st[4])
+    ref[16], ref[17], ref[18] = r / output.DEG, p_ / output.DEG, y / output.DEG % 360.0
+    for i in (16, 17, 18):
+        a_, b_ = out[i], ref[i]
+        if struct.pack("f", a_) == struct.pack("f", b_):
+            n_same += 1
+        else:
+            worst = max(worst, ulps(a_, b_) if (a_ < 0.0) == (b_ < 0.0) else 10 ** 9)
+    # the words, for the host to measure both against the angles in double
+    print("e", struct.pack("<11f", st[0], st[1], st[2], st[3], st[4], out[16], out[17], out[18],
+                           ref[16], ref[17], ref[18]).hex())
 print("sigmas", kern is not None, M, same, "messages", ok[0], ok[1])
+print("angles", 3 * (M2 + len(EDGES)), "same", n_same, "worst ulps", worst)

@@ -133,7 +133,8 @@ print("corrections", ca, "of 30 the same; bytes each", (gc.mem_alloc() - before)
 
 # the output's values from the kernel's storage (NavOutput.fill on a board: no float object for the
 # position, the velocity and the sensors) against the same values from the extrapolation's results
-# (the fill's path before, which the bytecode also takes): every word, and the heap a fill takes
+# (the fill's path before, which the bytecode also takes): every word (the angles within 8 x 2**-23 of
+# their size: the kernel's own atan2 / asin), and the heap a fill takes
 import struct
 from mcu_twin.link.jsd_data import IMU_DELAY_S, TIME_FRAME_DELAY_S
 from mcu_twin.nav import output as outm
@@ -184,7 +185,10 @@ for k in range(40):
     v[12] = h
     v[13], v[14], v[15] = a.v
     v[16], v[17], v[18] = r / DEG, p_ / DEG, y / DEG % 360.0
-    if struct.pack("18f4f", *(list(o1.f[1:19]) + list(o1.ll))) == struct.pack("18f4f", *(list(v[1:19]) + list(ll))):
+    # every word but the angles', which the kernel's own atan2 / asin give within a few ulps of libm's
+    # (tests/m4_output_kernels_check.py measures both against the angles in double)
+    angles_near = all(abs(o1.f[i] - v[i]) <= 8 * 2.0 ** -23 * max(1.0, abs(v[i])) for i in (16, 17, 18))
+    if struct.pack("15f4f", *(list(o1.f[1:16]) + list(o1.ll))) == struct.pack("15f4f", *(list(v[1:16]) + list(ll))) and angles_near:
         fa += 1
     else:
         print("fill differs", k, list(o1.f[1:19]), list(v[1:19]))

@@ -103,9 +103,41 @@ def test_the_output_s_sigmas_and_message_run_on_the_board_as_its_bytecode_withou
     the value storage (``DataEncoder.encode_into``) against ``encode`` of the same values, both
     layouts, byte for byte -- both with the heap locked."""
     out = qemu.run(open(os.path.join(os.path.dirname(__file__), "m4_output_kernels_check.py")).read())
-    assert out == ["sigmas True 200 200 messages 100 100"], out
+    assert out[-2] == "sigmas True 200 200 messages 100 100", out[-2:]
     from mcu_twin.nav import output
-    assert output._sigmas is None                                # CPython: the bytecode
+    assert output._sigmas is None and output._euler is None     # CPython: the bytecode
+    # the Euler angles (``output_thumb.euler``, heap locked): near libm's on the board ...
+    words, n, _, same, _, _, worst = out[-1].split()
+    assert words == "angles" and int(n) == 9027 and int(same) > 0.5 * int(n) and int(worst) <= 8, out[-1]
+    # ... and both measured against the angles in double from the same float32 entries: the kernel
+    # within 2.5 float32 steps of the degrees (measured 2.40 / 2.30 / 2.16; libm's 2.02 / 4.29 / 1.97)
+    err = _angle_errors([bytes.fromhex(line[2:]) for line in out if line.startswith("e ")])
+    assert len(err["kernel"]) == 3009 and max(map(max, zip(*err["kernel"]))) <= 2.5, \
+        [max(e) for e in zip(*err["kernel"])]
+    assert max(map(max, zip(*err["libm"]))) > 1.0               # the measure can see an ulp
+
+
+def _angle_errors(records):
+    """Per record (five float32 entries c21, c22, c20, c10, c00, the kernel's roll, pitch, yaw [deg],
+    the bytecode's): each angle's distance from the double-precision angle, in float32 steps there."""
+    import math
+    import struct
+    import numpy as np
+    deg = float(np.float32(math.pi / 180.0))
+    out = {"kernel": [], "libm": []}
+    for rec in records:
+        w = struct.unpack("<11f", rec)
+        c21, c22, c20, c10, c00 = w[:5]
+        truth = (math.atan2(c21, c22) / deg, -math.asin(max(-1.0, min(1.0, c20))) / deg,
+                 (math.atan2(c10, c00) / deg) % 360.0)
+        for name, vals in (("kernel", w[5:8]), ("libm", w[8:11])):
+            e = []
+            for v, t in zip(vals, truth):
+                if t > 359.999 and v < 0.001:             # the wrap: 360 - tiny is 0 in float32's steps
+                    t -= 360.0
+                e.append(abs(v - t) / float(np.spacing(np.float32(max(abs(t), 1e-30)))))
+            out[name].append(e)
+    return out
 
 
 def test_the_strapdown_kernel_runs_on_the_board_as_its_bytecode():
@@ -124,8 +156,8 @@ def test_the_strapdown_kernel_runs_on_the_board_as_its_bytecode():
     assert out[2].startswith("extrapolations 40 of 40 the same; bytes each ") and int(out[2].split()[-1]) < 500, out
     # and a correction (the filter's injection): ~2.5 KB -> < 0.4 KB
     assert out[3].startswith("corrections 30 of 30 the same; bytes each ") and int(out[3].split()[-1]) < 400, out
-    # the output's values from the kernel's storage: those of the extrapolation's results, ~650 -> < 350 B a fill
-    assert out[4].startswith("fills 40 of 40 the same; bytes each ") and int(out[4].split()[-1]) < 350, out
+    # the output's values from the kernel's storage, the angles by its kernel: ~650 -> < 100 B a fill
+    assert out[4].startswith("fills 40 of 40 the same; bytes each ") and int(out[4].split()[-1]) < 100, out
     from mcu_twin.nav import mechanisation
     assert mechanisation._thumb is None                          # CPython: the bytecode
 

@@ -9,20 +9,20 @@ position NED [m], velocity [m/s], attitude [deg]), the GPS course [deg] and the 
 heading [deg] (``serial_frames.layout_fields``).
 """
 import math
+import struct
 from array import array
 
 from mcu_twin.compat import float_array
 from mcu_twin.link.jsd_data import IMU_DELAY_S, TIME_FRAME_DELAY_S
 from mcu_twin.nav.covariance import N
-from mcu_twin.nav.attitude import euler_from_entries
 from mcu_twin.nav.mechanisation import IA, IP, IV, ST_XE, ST_XH, ST_XLAT, ST_XLON, extrapolate_st
 from mcu_twin.twofloat import FLOAT32
 
-try:                                    # a Cortex-M4F board: the sigmas on its FPU (output_thumb)
-    from mcu_twin.nav.output_thumb import sigmas as _sigmas
+try:                                    # a Cortex-M4F board: the sigmas and the angles on its FPU (output_thumb)
+    from mcu_twin.nav.output_thumb import euler as _euler, sigmas as _sigmas
     from mcu_twin.dsp.scale_thumb import copy_pairs as _copy_pairs
 except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
-    _sigmas = _copy_pairs = None
+    _euler = _sigmas = _copy_pairs = None
 
 DEG = math.pi / 180.0
 N1 = N + 1                      # the covariance's diagonal stride
@@ -38,6 +38,13 @@ PAIRS_MAG = bytes((3, 7, 0, 8, 1, 9, 2))
 PAIRS_POS = bytes((3, I_LAT, ST_XLAT, I_LON, ST_XLON, 12, ST_XH))
 PAIRS_LL = bytes((4, 0, ST_XLAT, 1, ST_XLAT + 1, 2, ST_XLON, 3, ST_XLON + 1))
 PAIRS_VEL = bytes((3, 13, 0, 14, 1, 15, 2))
+# ``output_thumb.euler``'s constants (its ``EK_*`` order): 0, 1, tan(pi/8), pi/4, pi/2, pi, Cephes'
+# atanf coefficients (z^6 .. z^0 of atan(z) = z + z^3 p(z^2)), DEG (the bytecode's), 360, and the
+# rests of pi/4, pi/2 and pi beyond their float32 -- as float32 words, each the correctly rounded
+# value: a board's decimal parse and its ``math.pi`` are an ulp off (its pi is 3.1415925)
+_EK = struct.unpack("<14f", bytes.fromhex("000000000000803fcd13d43edb0f493fdb0fc93fdb0f4940d1f0a43d851b0ebe"
+                                          "5f924c3e2aaaaabe0000b4432ebdbbb22ebd3bb32ebdbbb3"))
+EULER_K = _EK[:10] + (DEG,) + _EK[10:]
 
 
 class NavOutput:
@@ -56,6 +63,7 @@ class NavOutput:
         # the covariance's words of the nine sigmas (position, velocity, attitude) and the kernel's 0, DEG
         self.sig_src = array("H", [(b + i) * N1 for b in (IP, IV, IA) for i in range(3)])
         self.sig_k = array("f", [0.0, DEG])
+        self.euler_k = array("f", EULER_K)
 
     def fill(self, up, epoch_ms, filt, d, mag_heading_deg):
         """The values now -- the unit's run time ``up`` (``uptime.Uptime``), the filter's time being
@@ -77,14 +85,13 @@ class NavOutput:
             _copy_pairs(v, g, PAIRS_GYR)
             _copy_pairs(v, d.mag, PAIRS_MAG)
             if FLOAT32 and extrapolate_st(n, dt, n.w_in):
-                # the extrapolation's results copied from the kernel's storage, no float object;
-                # the Euler angles in bytecode
+                # the extrapolation's results copied from the kernel's storage and the Euler angles
+                # from its attitude on the FPU: no float object
                 st = n.st
                 _copy_pairs(self.ll, st, PAIRS_LL)
                 _copy_pairs(v, st, PAIRS_POS)
                 _copy_pairs(v, n.v, PAIRS_VEL)
-                r, p_, y = euler_from_entries(st[ST_XE], st[ST_XE + 1], st[ST_XE + 2], st[ST_XE + 3], st[ST_XE + 4])
-                self._angles(r, p_, y)
+                _euler(st, v, self.euler_k, ST_XE * 4)
                 return self._rest(filt, d, mag_heading_deg)
             lat, lon, h, r, p_, y = n.extrapolate(dt, n.w_in)     # beyond the kernel's rotation series
         else:
