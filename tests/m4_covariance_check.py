@@ -64,3 +64,46 @@ for t in (th, None):
         v.append(cov.scalar_update(P, x, ph, k, z, (0,), (1.0,), 0.04, 16.0))
     res.append(v)
 print("gate", res[0] == res[1], sum(res[0]))
+# the process noise (process_noise.StepNoise): its increments summed on the FPU (covariance_thumb.
+# add_scaled, add_at) against the bytecode's loops, bit for bit over 70 steps -- the rotation window's steps, a
+# step of another length, the accelerometers' temperatures arriving -- and the heap a steady step takes
+from mcu_twin.nav import process_noise as pn
+a = b = res = P = F = x = ph = k = None       # the checks above: their arrays freed for these
+gc.collect()
+
+
+class _P:
+    q_a, q_g, q_bg, q_ba_bi, q_ba = 1.1e-5, 3.3e-11, 2.2e-15, 4.4e-10, [5.5e-9, 6.6e-9, 7.7e-9]
+    gps_sig_slow, sig_slope, q_slope_rel = (1.3, 1.3, 2.1), [1e-4, 2e-4, 3e-4], 1.0 / 36000.0
+    mag_sig_b, q_lat, gps_tc_slow, mag_tc, sf2, mis2 = 0.0087, 2.7e-9, 150.0, 300.0, 1e-8, 7.6e-7
+
+
+class _Th:
+    seen = 0
+
+
+res = []
+kern = pn._add_scaled
+diag = list(pn.WALKS[1:]) + list(pn.MARKOV)
+for t in (kern, None):
+    pn._add_scaled = t
+    P, F = setup(21)
+    F = None
+    gc.collect()
+    rot = array("f", [0.0] * 4)
+    sn, th_, pp, words = pn.StepNoise(), _Th(), _P(), []
+    random.seed(23)
+    for k in range(70):
+        for i in range(3):
+            rot[i] += random.uniform(-0.02, 0.02)
+        th_.seen = 0 if k < 30 else (1 if k < 45 else 7)
+        T = 0.1 if k % 25 != 24 else 0.09999
+        sn.add(P, pp, T, rot, th_)
+        words.append(struct.pack("22f", *([P[j] for j in diag] + [sn.phi_e, sn.phi_m])))
+    gc.collect(); a0 = gc.mem_alloc()
+    for k in range(5):
+        sn.add(P, pp, 0.1, rot, th_)
+    res.append((words, (gc.mem_alloc() - a0) // 5, P))
+pn._add_scaled = kern
+same_p = all(res[0][2][i] == res[1][2][i] for i in range(N * N))
+print("noise", kern is not None, res[0][0] == res[1][0] and same_p, "bytes/step", res[0][1], "bytecode", res[1][1])

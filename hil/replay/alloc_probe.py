@@ -2,6 +2,7 @@
 
 ``code(functions, start)`` gives the two pieces of MicroPython that ``hil.replay.jsd.run_m4``
 runs before and after the replay (its ``probe``): before, each function ``module.Class.method``
+(or ``module.function``, class None: seen where it is called through its module, ``cov.f(...)``)
 is replaced by a wrapper of the same arity that reads ``gc.mem_alloc()`` around the call; the
 counting starts at the ``start``-th call of the first function (the unit's steady state: for the
 JN, strapdown steps after the filter started) and the totals are printed after it.  Counts are
@@ -32,6 +33,15 @@ JN_FUNCTIONS = (
     ("mcu_twin.link.host_link", "HostLink", "send_data", 1),
     ("mcu_twin.link.jsd_data", "JsdData", "serve", 0),
     ("mcu_twin.link.jsd_data", "JsdData", "imu_time", 1),
+    # inside Ekf.propagate (the covariance step): what its heap goes to
+    ("mcu_twin.nav.earth", None, "transport_rate_n", 4),
+    ("mcu_twin.nav.covariance", None, "error_dynamics", 8),
+    ("mcu_twin.nav.covariance", None, "propagate", 6),
+    ("mcu_twin.nav.process_noise", "StepNoise", "add", 5),
+    ("mcu_twin.nav.process_noise", "StepNoise", "_decays", 2),
+    ("mcu_twin.nav.process_noise", None, "thermal_steps", 4),
+    ("mcu_twin.nav.turn_misalignment", "TurnMisalignment", "turn", 1),
+    ("mcu_twin.nav.turn_misalignment", "TurnMisalignment", "compensate", 4),
 )
 
 
@@ -40,9 +50,10 @@ def code(functions, start):
     n = len(functions)
     lines = ["import gc", "_pa = [0] * %d" % n, "_pc = [0] * %d" % n, "_pn = [0]"]
     for i, (mod, cls, meth, nargs) in enumerate(functions):
-        sig = ", ".join(["self"] + ["a%d" % k for k in range(nargs)])
+        sig = ", ".join(([] if cls is None else ["self"]) + ["a%d" % k for k in range(nargs)])
+        owner = "_pm%d" % i if cls is None else "_pm%d.%s" % (i, cls)
         count = ["    _pn[0] += 1"] if i == 0 else []
-        lines += ["import %s as _pm%d" % (mod, i), "_pf%d = _pm%d.%s.%s" % (i, i, cls, meth),
+        lines += ["import %s as _pm%d" % (mod, i), "_pf%d = %s.%s" % (i, owner, meth),
                   "def _pw%d(%s):" % (i, sig)] + count + [
                   "    m = gc.mem_alloc()",
                   "    r = _pf%d(%s)" % (i, sig),
@@ -50,7 +61,7 @@ def code(functions, start):
                   "        _pa[%d] += gc.mem_alloc() - m" % i,
                   "        _pc[%d] += 1" % i,
                   "    return r",
-                  "_pm%d.%s.%s = _pw%d" % (i, cls, meth, i)]
+                  "%s.%s = _pw%d" % (owner, meth, i)]
     after = ["for _i in range(%d):" % n, "    print('P', _i, _pc[_i], _pa[_i])"]
     return "\n".join(lines) + "\n", "\n".join(after) + "\n"
 
@@ -61,5 +72,5 @@ def results(lines, functions):
     for ln in lines:
         i, calls, nbytes = (int(x) for x in ln.split())
         mod, cls, meth, _ = functions[i]
-        out["%s.%s" % (cls, meth)] = (calls, nbytes)
+        out["%s.%s" % (cls or mod.rsplit(".", 1)[-1], meth)] = (calls, nbytes)
     return out

@@ -142,12 +142,13 @@ class Ekf:
         self.rejected_by = [0, 0, 0, 0, 0]      # gps, velocity, mag, zupt, nhc
         self.mount = [0.0, 0.0]                 # IMU-to-vehicle mounting estimate: pitch, yaw [rad]
         self.mis = TurnMisalignment()           # the x, y gyros' misalignment to z (error states IMS)
-        self.rot = float_array(4)               # body rotation per axis (signed) [rad] and the covariance steps it spans (process_noise.ROT_WINDOW_STEPS)
+        self.rot = float_array(4)               # body rotation per axis (signed) [rad] over the window (process_noise.StepNoise counts its steps)
         self.lever_n = [0.0, 0.0, 0.0]          # the antenna lever arm in NED now [m]
         self.gps_latency = params.gps_lat0      # the GPS latency estimate [s]
         self.slope = [0.0, 0.0, 0.0]            # the accelerometers' thermal slope estimate [m/s^2/K]
         self.sig_ba = [0.0, 0.0, 0.0]           # the accelerometer bias sigmas at the start [m/s^2]
         self.thermal = process_noise.TemperatureSteps()
+        self.noise = process_noise.StepNoise()
         n = self.nav                            # a board: the sums on its FPU (covariance_thumb.accumulate)
         self.acc_table = None if n.kt is None else cov.thumb_table(self.acc, n.c, n.fn, self.rot, n.w_in, n.st)
 
@@ -231,14 +232,12 @@ class Ekf:
         cov.error_dynamics(F, c, fn, w_in, w_cor, p.gps_tc_slow, p.mag_tc, dz * inv)
         P = self.P
         cov.propagate(P, F, self.A2, self.M, self.nzr, T)
-        phi_e = math.exp(-T / p.gps_tc_slow)
-        phi_m = math.exp(-T / p.mag_tc)
-        process_noise.add(P, p, T, rot, self.thermal, phi_e, phi_m)
+        noise = self.noise.add(P, p, T, rot, self.thermal)
         self.mis.compensate(self.x, c, dz, rot[2])
         process_noise.thermal_steps(P, self.thermal, nav.ba, self.slope)
         for i in range(3):
-            self.e_gps[i] *= phi_e
-        self.e_mag *= phi_m
+            self.e_gps[i] *= noise.phi_e
+        self.e_mag *= noise.phi_m
 
     def at_step(self):
         """The covariance was just propagated to now: the aiding fuses here (10 Hz), so no update

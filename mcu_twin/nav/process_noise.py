@@ -1,14 +1,23 @@
 """The EKF's process noise: what each error source adds to the covariance per step (docs/ekf.md).
 
-``add`` puts one covariance step's noise into P (flat float32, ``nav.covariance`` layout) from the
-filter's parameters (``nav.ekf.EkfParams``); ``TemperatureSteps`` counts the accelerometers'
-measured temperature changes, which move their bias by the thermal residual's slope
-(``nav.covariance.thermal_shear``).  Nothing here allocates.
+``StepNoise`` puts one covariance step's noise into P (flat float32, ``nav.covariance`` layout)
+from the filter's parameters (``nav.ekf.EkfParams``); ``TemperatureSteps`` counts the
+accelerometers' measured temperature changes, which move their bias by the thermal residual's
+slope (``nav.covariance.thermal_shear``).  Nothing here makes a list or a tuple a step; on a board
+the steady state's step makes no float object either.
 """
 import math
+from array import array
+
+from mcu_twin.compat import float_array
 
 from mcu_twin.nav.covariance import IE, IL, IM, IT, N, thermal_shear
 from mcu_twin.nav.mechanisation import IA, IBA, IBG, IV
+
+try:                                    # a Cortex-M4F board: the diagonal's sums on its FPU
+    from mcu_twin.nav.covariance_thumb import add_at as _add_at, add_scaled as _add_scaled
+except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
+    _add_at = _add_scaled = None
 
 TEMP_STEP_C = 0.05         # [K] the smallest temperature change that moves the bias
 # [s] the window the body's net rotation is taken over (scale factor, misalignment): longer than a
@@ -45,37 +54,91 @@ class TemperatureSteps:
         return d
 
 
-def add(P, p, T, rot, thermal, phi_e, phi_m):
-    """One covariance step of ``T`` [s]: the white noises and walks, the Gauss-Markov states'
-    driving noise (``phi_e``, ``phi_m``: their one-step decays), and the gyros' scale-factor and
-    misalignment residuals -- an attitude error that grows with the net angle turned (``rot``: the
-    body's signed rotation per axis [rad] and [3] the steps it spans, taken and reset at
-    ``ROT_WINDOW_STEPS``: ``rotation_noise``), scale factor on the axis turned about,
-    misalignment on the others (a car's yaw turn leaks into roll and pitch: the misalignment
-    states' part, not noise here): for the level car,
-    body x, y ~ the horizontal errors, body z ~ the down one.  The accelerometers' bias walks by
-    its instability; with no temperatures from the JSD (``thermal``: none seen) by the thermal
-    residual too, over the warm-up time (with them, the slope states carry it: the caller's
-    ``thermal_shear``)."""
-    rot[3] += 1
-    if rot[3] >= ROT_WINDOW_STEPS:
-        q_h, q_v = rotation_noise(p, rot, True)
-    else:
-        q_h = q_v = 0.0
-    for i in range(3):
-        P[(IV + i) * N + IV + i] += p.q_a * T
-        P[(IA + i) * N + IA + i] += p.q_g * T + (q_v if i == 2 else q_h)
-        P[(IBG + i) * N + IBG + i] += p.q_bg * T
-        if thermal.seen & (1 << i):
-            P[(IBA + i) * N + IBA + i] += p.q_ba_bi * T
+# the walks' diagonal words, whose increment is a rate times the step: velocity, gyro bias,
+# accelerometer bias, thermal slope (three each), latency, then the attitude (three; on the rotation
+# window's step with the window's noise, in bytecode) -- each array its count first
+WALKS = array("H", [16] + [(b + i) * (N + 1) for b in (IV, IBG, IBA, IT) for i in range(3)]
+              + [IL * (N + 1)] + [(IA + i) * (N + 1) for i in range(3)])
+WALKS_NO_ATT = array("H", [13] + list(WALKS[1:14]))
+# the Gauss-Markov states' diagonal words (increments from their one-step decays): GPS error x 3, magnetometer
+MARKOV = array("H", [(IE + i) * (N + 1) for i in range(3)] + [IM * (N + 1)])
+
+
+class StepNoise:
+    """One covariance step's process noise into P (``add``) without recomputing what does not
+    change (a board's bytecode made ~85 float objects a step of it, 1.35 KB): the walks' rates
+    once per thermal state, the Gauss-Markov states' increments once per step length (the step's
+    float32 length changes in its last bits) -- the same floats, so the same sums as computing all
+    at every step (on a board ``covariance_thumb.add_scaled`` and ``add_at``, elsewhere the loops).
+    ``phi_e``, ``phi_m``: the Gauss-Markov states' one-step decays exp(-T / tau) for the step last
+    added."""
+
+    def __init__(self):
+        self.T = -1.0
+        self.seen = -1
+        self.p = None
+        self.steps = 0                     # the covariance steps since the rotation window was taken
+        self.phi_e = self.phi_m = 1.0
+        self.rate = float_array(16)        # the walks' variance rates [unit^2/s], ``WALKS``' order
+        self.markov = float_array(4)       # the Gauss-Markov states' increments, ``MARKOV``'s order
+        self.tv = float_array(1)           # the step [s], for the kernel
+
+    def _rates(self, p, seen):
+        self.p, self.seen, self.T = p, seen, -1.0
+        r = self.rate
+        for i in range(3):
+            r[i] = p.q_a
+            r[3 + i] = p.q_bg
+            r[6 + i] = p.q_ba_bi if seen & (1 << i) else p.q_ba[i]
+            s = p.sig_slope[i]
+            r[9 + i] = s * s * p.q_slope_rel
+            r[13 + i] = p.q_g
+        r[12] = p.q_lat
+
+    def _decays(self, p, T):
+        self.T = T
+        phi_e = self.phi_e = math.exp(-T / p.gps_tc_slow)
+        phi_m = self.phi_m = math.exp(-T / p.mag_tc)
+        g = self.markov
+        for i in range(3):
+            s = p.gps_sig_slow[i]
+            g[i] = s * s * (1.0 - phi_e * phi_e)
+        g[3] = p.mag_sig_b * p.mag_sig_b * (1.0 - phi_m * phi_m)
+
+    def add(self, P, p, T, rot, thermal):
+        """One covariance step of ``T`` [s]: the white noises and walks, the Gauss-Markov states'
+        driving noise (their decays ``phi_e``, ``phi_m``), and the gyros' scale-factor and
+        misalignment residuals -- an attitude error that grows with the net angle turned (``rot``:
+        the body's signed rotation per axis [rad], taken and reset every ``ROT_WINDOW_STEPS``
+        steps: ``rotation_noise``), scale factor on the axis turned about,
+        misalignment on the others (a car's yaw turn leaks into roll and pitch: the misalignment
+        states' part, not noise here): for the level car, body x, y ~ the horizontal errors, body
+        z ~ the down one.  The accelerometers' bias walks by its instability; with no temperatures
+        from the JSD (``thermal``: none seen) by the thermal residual too, over the warm-up time
+        (with them, the slope states carry it: the caller's ``thermal_shear``).  Returns self."""
+        if thermal.seen != self.seen or p is not self.p:
+            self._rates(p, thermal.seen)
+        if T != self.T:
+            self._decays(p, T)
+        self.steps += 1
+        window = self.steps >= ROT_WINDOW_STEPS
+        walks = WALKS_NO_ATT if window else WALKS
+        rate, markov = self.rate, self.markov
+        if _add_scaled is not None:         # a board: the same sums on its FPU
+            self.tv[0] = T
+            _add_scaled(P, walks, rate, self.tv)
+            _add_at(P, MARKOV, markov, 4)
         else:
-            P[(IBA + i) * N + IBA + i] += p.q_ba[i] * T
-        s = p.gps_sig_slow[i]
-        P[(IE + i) * N + IE + i] += s * s * (1.0 - phi_e * phi_e)
-        s = p.sig_slope[i]
-        P[(IT + i) * N + IT + i] += s * s * p.q_slope_rel * T
-    P[IM * N + IM] += p.mag_sig_b * p.mag_sig_b * (1.0 - phi_m * phi_m)
-    P[IL * N + IL] += p.q_lat * T
+            for k in range(walks[0]):
+                P[walks[1 + k]] += rate[k] * T
+            for k in range(4):
+                P[MARKOV[k]] += markov[k]
+        if window:                          # the attitude's walk and the window's noise, one sum each
+            self.steps = 0
+            q_h, q_v = rotation_noise(p, rot, True)
+            for i in range(3):
+                P[(IA + i) * N + IA + i] += p.q_g * T + (q_v if i == 2 else q_h)
+        return self
 
 
 def rotation_noise(p, rot, mis_states=False):
