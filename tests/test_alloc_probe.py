@@ -16,3 +16,16 @@ def test_the_probe_counts_calls_after_its_start_and_their_heap(micropython):
     calls, nbytes = res["TemperatureSteps.temperature"]
     assert calls == 8 and nbytes > 0            # the 3rd to 10th call; a float difference each
     assert res["TemperatureSteps.take"] == (8, 0)     # a list's item returned, a constant stored
+
+
+def test_the_jn_s_probed_functions_exist_with_the_arity_given():
+    """Each of ``JN_FUNCTIONS`` is there and takes the arguments its wrapper passes (a wrong count
+    would stop the board's replay)."""
+    import importlib
+    import inspect
+    for mod, cls, meth, nargs in alloc_probe.JN_FUNCTIONS:
+        owner = importlib.import_module(mod)
+        f = getattr(owner if cls is None else getattr(owner, cls), meth)
+        params = list(inspect.signature(f).parameters.values())[0 if cls is None else 1:]
+        required = [p for p in params if p.default is inspect.Parameter.empty]
+        assert len(required) <= nargs <= len(params), (mod, cls, meth, nargs, params)

@@ -35,8 +35,19 @@ def _transition(rng):
     w_in = (rng.gauss(0.0, 5e-5), 0.0, rng.gauss(0.0, 5e-5))
     w_cor = tuple(2.0 * w for w in w_in)
     f = array("f", [0.0] * (N * N))
-    cov.error_dynamics(f, c_nb, f_n, w_in, w_cor, 300.0, 300.0, rng.gauss(0.0, 0.3))
+    cov.error_dynamics(f, interval(c_nb, f_n, w_in, w_cor, 300.0, 300.0, rng.gauss(0.0, 0.3)))
     return f
+
+
+def interval(c_nb, f_n, w_in, w_cor, tc_e, tc_m, w_z):
+    """``covariance.interval_array`` holding C_nb (rows), f_n, w_in, w_cor and w_z."""
+    m = cov.interval_array(tc_e, tc_m)
+    for i in range(3):
+        for j in range(3):
+            m[cov.M_C + 3 * i + j] = c_nb[i][j]
+        m[cov.M_FN + i], m[cov.M_WIN + i], m[cov.M_WCOR + i] = f_n[i], w_in[i], w_cor[i]
+    m[cov.M_WZ] = w_z
+    return m
 
 
 @pytest.fixture

@@ -9,10 +9,11 @@ from scipy.spatial.transform import Rotation
 from mcu_twin.nav import earth
 from mcu_twin.nav import covariance as cov
 from mcu_twin.nav.attitude import heading_of
-from mcu_twin.nav.covariance import IE, IMS, N, error_dynamics
+from mcu_twin.nav.covariance import IE, IM, IMS, N, error_dynamics
 from mcu_twin.nav.ekf import Ekf, EkfParams
 from mcu_twin.config import UnitConfig
 from mcu_twin.nav.mechanisation import IA, IBA, IBG, IP, IV
+from test_covariance_numpy import interval
 
 DEG = math.pi / 180.0
 
@@ -47,7 +48,8 @@ def test_error_dynamics_match_finite_differences(seed):
     vdot0, cdot0, wie, wen = _nominal_rates(lat, h, v, C, w_meas, f_meas, bg, ba, mis)
     F = array("f", [0.0] * (N * N))
     rows = tuple(tuple(r) for r in C)
-    error_dynamics(F, rows, tuple(C @ (f_meas - ba)), tuple(wie + wen), tuple(2 * wie + wen), 100.0, 300.0, w_meas[2])
+    error_dynamics(F, interval(rows, tuple(C @ (f_meas - ba)), tuple(wie + wen), tuple(2 * wie + wen), 100.0, 300.0,
+                               w_meas[2]))
     F = np.array(F, dtype=float).reshape(N, N)
     dt = 1e-4
     for col, eps in [(IV + k, 1e-2) for k in range(3)] + [(IA + k, 1e-5) for k in range(3)] + \
@@ -84,16 +86,61 @@ def test_error_dynamics_write_their_whole_pattern_so_a_reused_matrix_needs_no_cl
         return (tuple(tuple(r) for r in C), tuple(rng.normal(0, 5, 3)), tuple(rng.normal(0, 1e-4, 3)),
                 tuple(rng.normal(0, 1e-4, 3)), 100.0, 300.0, rng.normal(0, 0.3))
     used = array("f", [0.0] * (N * N))
-    error_dynamics(used, *args())
+    error_dynamics(used, interval(*args()))
     for i in range(N * N):
         used[i] *= 0.1
     a = args()
-    error_dynamics(used, *a)
+    error_dynamics(used, interval(*a))
     fresh = array("f", [0.0] * (N * N))
-    error_dynamics(fresh, *a)
+    error_dynamics(fresh, interval(*a))
     assert list(used) == list(fresh)
     nzr = transition_pattern()
     assert all(fresh[i * N + j] == 0.0 for i in range(N) for j in range(N) if j not in nzr[i])
+
+
+def _error_dynamics_blocks(F, c_nb, f_n, w_in, w_cor, tc_e, tc_m, w_z):
+    """The error dynamics as written block by block before its table (``covariance.DYNAMICS``)."""
+    def skew(r0, c0, v, s):
+        F[r0 * N + c0 + 1] = -s * v[2]
+        F[r0 * N + c0 + 2] = s * v[1]
+        F[(r0 + 1) * N + c0] = s * v[2]
+        F[(r0 + 1) * N + c0 + 2] = -s * v[0]
+        F[(r0 + 2) * N + c0] = -s * v[1]
+        F[(r0 + 2) * N + c0 + 1] = s * v[0]
+
+    def block(r0, c0, s):
+        for i in range(3):
+            for j in range(3):
+                F[(r0 + i) * N + c0 + j] = s * c_nb[i][j]
+    for i in range(3):
+        F[(IP + i) * N + IV + i] = 1.0
+        F[(IE + i) * N + IE + i] = -1.0 / tc_e
+    F[IM * N + IM] = -1.0 / tc_m
+    skew(IV, IA, f_n, -1.0)
+    skew(IV, IV, w_cor, -1.0)
+    block(IV, IBA, -1.0)
+    skew(IA, IA, w_in, -1.0)
+    block(IA, IBG, -1.0)
+    for i in range(3):
+        F[(IA + i) * N + IMS] = -c_nb[i][0] * w_z
+        F[(IA + i) * N + IMS + 1] = -c_nb[i][1] * w_z
+
+
+def test_error_dynamics_from_its_table_are_the_blocks_bit_for_bit():
+    """The table (one definition for the bytecode and the board's kernel) writes what the blocks
+    wrote: every word, zeros of either sign among the inputs."""
+    rng = np.random.default_rng(8)
+    for k in range(40):
+        C = Rotation.from_euler("ZYX", rng.uniform(-3, 3, 3)).as_matrix()
+        if k % 10 == 9:
+            C[0, 1], C[2, 0] = 0.0, -0.0
+        a = (tuple(tuple(r) for r in C), tuple(rng.normal(0, 5, 3)), (rng.normal(0, 1e-4), -0.0, rng.normal(0, 1e-4)),
+             tuple(rng.normal(0, 1e-4, 3)), float(rng.uniform(50, 500)), float(rng.uniform(50, 500)),
+             0.0 if k % 7 == 0 else float(rng.normal(0, 0.3)))
+        f_table, f_blocks = array("f", [0.0] * (N * N)), array("f", [0.0] * (N * N))
+        error_dynamics(f_table, interval(*a))
+        _error_dynamics_blocks(f_blocks, *a)
+        assert f_table.tobytes() == f_blocks.tobytes(), k
 
 
 def _orth(M):

@@ -374,6 +374,16 @@ def test_the_fpu_kernels_run_on_the_board_bit_identical_to_its_bytecode():
     assert fir._push_phase is None and sem._apply9 is None      # CPython
 
 
+def test_the_error_dynamics_run_on_the_board_as_their_bytecode_without_a_heap():
+    """``covariance_thumb.means`` (the interval's mean C_nb and f_n, 1 / T, the sums cleared) and
+    ``covariance_thumb.dynamics`` (F from ``covariance.DYNAMICS``) against the bytecode side by side
+    on 30 random intervals, zeros of either sign among the inputs: every word; no float object."""
+    out = qemu.run(open(os.path.join(os.path.dirname(__file__), "m4_dynamics_check.py")).read())
+    d = out[-1].split()
+    assert d[:3] == ["dynamics", "True", "True"] and d[4:6] == ["0", "0"], out
+    assert int(d[7]) > 100 and int(d[8]) > 200, out             # the bytecode made float objects
+
+
 def test_the_covariance_kernels_run_on_the_board_bit_identical_to_its_bytecode():
     """``covariance_thumb`` (the scaling, Phi = I + A + A^2/2, Phi P, M Phi^T; P H^T, the gain and the
     state, the Joseph update) on

@@ -35,7 +35,8 @@ JN_FUNCTIONS = (
     ("mcu_twin.link.jsd_data", "JsdData", "imu_time", 1),
     # inside Ekf.propagate (the covariance step): what its heap goes to
     ("mcu_twin.nav.earth", None, "transport_rate_n", 4),
-    ("mcu_twin.nav.covariance", None, "error_dynamics", 8),
+    ("mcu_twin.nav.covariance", None, "interval_means", 2),
+    ("mcu_twin.nav.covariance", None, "error_dynamics", 2),
     ("mcu_twin.nav.covariance", None, "propagate", 6),
     ("mcu_twin.nav.process_noise", "StepNoise", "add", 5),
     ("mcu_twin.nav.process_noise", "StepNoise", "_decays", 2),

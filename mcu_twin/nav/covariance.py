@@ -6,11 +6,11 @@ same functions run on a board (its products in ``covariance_thumb``; on CPython 
 (``mcu_twin.nav.ekf``): 15 navigation errors, 3 of the GPS receiver, 1 of the magnetometer, 2
 of the mounting, 1 of the GPS latency, 3 of the accelerometers' thermal residual, 2 of the
 x and y gyros' misalignment to the z axis;
-only ``error_dynamics``, ``transition_pattern`` and ``thermal_shear`` know its blocks.
+only ``error_dynamics`` (its table, ``DYNAMICS``), ``transition_pattern`` and ``thermal_shear`` know its blocks.
 """
 from array import array
 
-from mcu_twin.compat import const, np
+from mcu_twin.compat import const, float_array, np
 from mcu_twin.nav.mechanisation import IA, IBA, IBG, IP, IV
 
 try:                                    # a Cortex-M4F board: the products on its FPU (covariance_thumb)
@@ -60,44 +60,96 @@ IMS = const(25)
 N = const(27)
 
 
-def _skew_into(m, r0, c0, v, s):
-    """Write s * [v x] into the N x N flat matrix m at block (r0, c0)."""
-    m[r0 * N + c0 + 1] = -s * v[2]
-    m[r0 * N + c0 + 2] = s * v[1]
-    m[(r0 + 1) * N + c0] = s * v[2]
-    m[(r0 + 1) * N + c0 + 2] = -s * v[0]
-    m[(r0 + 2) * N + c0] = -s * v[1]
-    m[(r0 + 2) * N + c0 + 1] = s * v[0]
+# the error dynamics' inputs in one float array (``interval_array``): the covariance interval's mean
+# C_nb (row-major) and f_n [m/s^2], w_in = w_ie + w_en and w_cor = 2 w_ie + w_en [rad/s], the body's
+# rate about z [rad/s], 1 / T [1/s], and the constants F holds: 1, -1 / tc_e, -1 / tc_m [1/s]
+M_C = const(0)
+M_FN = const(9)
+M_WIN = const(12)
+M_WCOR = const(15)
+M_WZ = const(18)
+M_INV = const(19)
+M_ONE = const(20)
+M_GM_E = const(21)
+M_GM_M = const(22)
+M_LEN = const(23)
 
 
-def _block_into(m, r0, c0, c, s):
+def interval_array(tc_e, tc_m):
+    """The error dynamics' input array, its constants set: ``tc_e``, ``tc_m`` the time constants [s]
+    of the GPS and magnetometer errors (first-order Gauss-Markov)."""
+    m = float_array(M_LEN)
+    m[M_ONE] = 1.0
+    m[M_GM_E] = -1.0 / tc_e
+    m[M_GM_M] = -1.0 / tc_m
+    return m
+
+
+def interval_means(acc, m):
+    """The covariance interval's means from its sums (``accumulate``; ``acc[12]`` its length T > 0):
+    C_nb and f_n into ``m`` (``interval_array``), 1 / T into m[M_INV]; the sums cleared.  A board:
+    ``covariance_thumb.means``, the same operations."""
+    if _thumb is not None:
+        _thumb.means(acc, m)
+        return
+    inv = m[M_INV] = 1.0 / acc[12]
+    for k in range(12):
+        m[k] = acc[k] * inv
+    for k in range(13):
+        acc[k] = 0.0
+
+
+def _dynamics_table():
+    """``error_dynamics``' entries, its count first, then (F's word, m's index | op << 8) each: op 0
+    F = m, 1 F = -m, 2 F = -(m w_z) -- docs/ekf.md's model, block by block."""
+    t = []
+
+    def put(r, c, j, op):
+        t.extend((r * N + c, j | op << 8))
     for i in range(3):
-        for j in range(3):
-            m[(r0 + i) * N + c0 + j] = s * c[i][j]
+        put(IP + i, IV + i, M_ONE, 0)
+        put(IE + i, IE + i, M_GM_E, 0)
+    put(IM, IM, M_GM_M, 0)
+    # -[v x]: -[f_n x] on the attitude, -(2 w_ie + w_en) x on the velocity, -[w_in x]
+    for r0, c0, v in ((IV, IA, M_FN), (IV, IV, M_WCOR), (IA, IA, M_WIN)):
+        put(r0, c0 + 1, v + 2, 0)
+        put(r0, c0 + 2, v + 1, 1)
+        put(r0 + 1, c0, v + 2, 1)
+        put(r0 + 1, c0 + 2, v, 0)
+        put(r0 + 2, c0, v + 1, 0)
+        put(r0 + 2, c0 + 1, v, 1)
+    for r0, c0 in ((IV, IBA), (IA, IBG)):      # -C_nb on the accelerometer and gyro biases
+        for i in range(3):
+            for j in range(3):
+                put(r0 + i, c0 + j, M_C + 3 * i + j, 1)
+    for i in range(3):                          # -C_nb [e_x e_y] w_z: the misalignment states
+        put(IA + i, IMS, M_C + 3 * i, 2)
+        put(IA + i, IMS + 1, M_C + 3 * i + 1, 2)
+    return array("H", [len(t) // 2] + t)
 
 
-def error_dynamics(F, c_nb, f_n, w_in, w_cor, tc_e, tc_m, w_z):
-    """Fill the continuous error-dynamics matrix F (N x N flat) -- docs/ekf.md; ``tc_e``, ``tc_m``:
-    the time constants [s] of the GPS and magnetometer errors (first-order Gauss-Markov); ``w_z``
-    the body's rate about z [rad/s] (it drives the misalignment states).
+DYNAMICS = _dynamics_table()
 
-    c_nb: 3x3 (tuple of rows); f_n, w_in = w_ie + w_en, w_cor = 2 w_ie + w_en: NED 3-vectors.
+
+def error_dynamics(F, m):
+    """Fill the continuous error-dynamics matrix F (N x N flat) -- docs/ekf.md -- from ``m``
+    (``interval_array``: the interval's mean C_nb and f_n, w_in, w_cor, the body's rate about z,
+    which drives the misalignment states, and the Gauss-Markov states' -1 / tc).
     Every entry of the model's pattern is written each call and no other: F's others must be
     zero, as allocated -- ``propagate`` only scales F, so they stay so (clearing the 625 of 25 states took
-    ~0.3 M instructions of a board's covariance step, issue 17).
+    ~0.3 M instructions of a board's covariance step, issue 17).  A board: ``covariance_thumb.dynamics``
+    of the same table, the same values (copies, negations, the products' float32 rounding).
     """
-    for i in range(3):
-        F[(IP + i) * N + IV + i] = 1.0
-        F[(IE + i) * N + IE + i] = -1.0 / tc_e
-    F[IM * N + IM] = -1.0 / tc_m
-    _skew_into(F, IV, IA, f_n, -1.0)           # -[f_n x]
-    _skew_into(F, IV, IV, w_cor, -1.0)          # -(2 w_ie + w_en) x
-    _block_into(F, IV, IBA, c_nb, -1.0)         # -C_nb
-    _skew_into(F, IA, IA, w_in, -1.0)           # -[w_in x]
-    _block_into(F, IA, IBG, c_nb, -1.0)         # -C_nb
-    for i in range(3):                          # -C_nb [e_x e_y] w_z
-        F[(IA + i) * N + IMS] = -c_nb[i][0] * w_z
-        F[(IA + i) * N + IMS + 1] = -c_nb[i][1] * w_z
+    if _thumb is not None:
+        _thumb.dynamics(F, DYNAMICS, m)
+        return
+    t = DYNAMICS
+    wz = m[M_WZ]
+    for k in range(1, 2 * t[0] + 1, 2):
+        j = t[k + 1]
+        v = m[j & 0xFF]
+        op = j >> 8
+        F[t[k]] = v if op == 0 else (-v if op == 1 else -(v * wz))
 
 
 def alignment_correlations(P, c, sig_ba, g, mag_share, sig_m):

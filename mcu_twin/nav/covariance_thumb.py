@@ -498,3 +498,65 @@ def add_scaled(r0, r1, r2, r3):
     sub(r3, 1)
     b(LOOP)
     label(DONE)
+
+
+@micropython.asm_thumb
+def means(r0, r1):
+    """``covariance.interval_means``: inv = 1 / acc[12] into m[19] (M_INV; the 1 from m[20], M_ONE),
+    m[k] = acc[k] inv for k < 12, acc[0..12] = 0 -- the bytecode's float32 division and products, no
+    float object.  r0: acc (float32, 13), r1: m (float32, ``covariance.interval_array``)."""
+    vldr(s1, [r1, 80])
+    vldr(s2, [r0, 48])
+    vdiv(s1, s1, s2)
+    vstr(s1, [r1, 76])
+    mov(r3, 0)
+    vmov(s3, r3)                # +0.0
+    mov(r2, 12)
+    label(LOOP)
+    vldr(s0, [r0, 0])
+    vmul(s0, s0, s1)
+    vstr(s0, [r1, 0])
+    vstr(s3, [r0, 0])
+    add(r0, 4)
+    add(r1, 4)
+    sub(r2, 1)
+    cmp(r2, 0)
+    bgt(LOOP)
+    vstr(s3, [r0, 0])           # acc[12], the interval's length
+
+
+@micropython.asm_thumb
+def dynamics(r0, r1, r2):
+    """``covariance.error_dynamics``: for each entry of the table, F[word] = m[j], -m[j] or
+    -(m[j] w_z) (op 0, 1, 2; w_z = m[18], M_WZ) -- the bytecode's copies, negations and float32
+    products, no float object.  r0: F (float32), r1: table (uint16: the count, then (word,
+    j | op << 8) pairs, ``covariance.DYNAMICS``), r2: m (float32)."""
+    vldr(s2, [r2, 72])          # w_z
+    ldrh(r3, [r1, 0])
+    add(r1, 2)
+    label(LOOP)
+    cmp(r3, 0)
+    beq(DONE)
+    ldrh(r4, [r1, 2])
+    mov(r5, 0xFF)
+    and_(r5, r4)
+    lsl(r5, r5, 2)
+    add(r5, r2, r5)
+    vldr(s0, [r5, 0])
+    lsr(r4, r4, 8)
+    cmp(r4, 0)
+    beq(STORE)
+    cmp(r4, 1)
+    beq(NEGATE)
+    vmul(s0, s0, s2)
+    label(NEGATE)
+    vneg(s0, s0)
+    label(STORE)
+    ldrh(r5, [r1, 0])
+    lsl(r5, r5, 2)
+    add(r5, r0, r5)
+    vstr(s0, [r5, 0])
+    add(r1, 4)
+    sub(r3, 1)
+    b(LOOP)
+    label(DONE)

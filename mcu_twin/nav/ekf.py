@@ -149,6 +149,7 @@ class Ekf:
         self.sig_ba = [0.0, 0.0, 0.0]           # the accelerometer bias sigmas at the start [m/s^2]
         self.thermal = process_noise.TemperatureSteps()
         self.noise = process_noise.StepNoise()
+        self.im = cov.interval_array(params.gps_tc_slow, params.mag_tc)
         n = self.nav                            # a board: the sums on its FPU (covariance_thumb.accumulate)
         self.acc_table = None if n.kt is None else cov.thumb_table(self.acc, n.c, n.fn, self.rot, n.w_in, n.st)
 
@@ -210,30 +211,25 @@ class Ekf:
             return
         if self.mis.pending:            # x must be zero for the transition
             self._inject()
-        acc = self.acc
-        inv = 1.0 / T
-        c = ((acc[0] * inv, acc[1] * inv, acc[2] * inv),
-             (acc[3] * inv, acc[4] * inv, acc[5] * inv),
-             (acc[6] * inv, acc[7] * inv, acc[8] * inv))
-        fn = (acc[9] * inv, acc[10] * inv, acc[11] * inv)
-        for i in range(13):
-            acc[i] = 0.0
+        m = self.im                     # the interval's means, rates and the model's constants
+        cov.interval_means(self.acc, m)
         self.acc_n = 0
         nav = self.nav
         v = nav.v
         wie = earth.earth_rate_n(nav.lat)
         wen = earth.transport_rate_n(nav.lat, nav.h, v[0], v[1])
-        w_in = (wie[0] + wen[0], wie[1] + wen[1], wie[2] + wen[2])
-        w_cor = (2 * wie[0] + wen[0], 2 * wie[1] + wen[1], 2 * wie[2] + wen[2])
-        F = self.F
+        for i in range(3):
+            m[cov.M_WIN + i] = wie[i] + wen[i]
+            m[cov.M_WCOR + i] = 2 * wie[i] + wen[i]
         p = self.p
         rot = self.rot
         dz = self.mis.turn(rot[2])      # the turn about body z over the interval [rad]
-        cov.error_dynamics(F, c, fn, w_in, w_cor, p.gps_tc_slow, p.mag_tc, dz * inv)
+        m[cov.M_WZ] = dz * m[cov.M_INV]
+        cov.error_dynamics(self.F, m)
         P = self.P
-        cov.propagate(P, F, self.A2, self.M, self.nzr, T)
+        cov.propagate(P, self.F, self.A2, self.M, self.nzr, T)
         noise = self.noise.add(P, p, T, rot, self.thermal)
-        self.mis.compensate(self.x, c, dz, rot[2])
+        self.mis.compensate(self.x, m, dz, rot[2])
         process_noise.thermal_steps(P, self.thermal, nav.ba, self.slope)
         for i in range(3):
             self.e_gps[i] *= noise.phi_e

@@ -31,12 +31,13 @@ class TurnMisalignment:
 
     def compensate(self, x, c, dz, rot_z):
         """After the covariance step: the estimate's attitude correction for the interval's turn
-        ``dz`` [rad] (``c``: the interval's mean C_nb, rows) into x; ``rot_z`` the sum from now on."""
+        ``dz`` [rad] (``c``: the interval's mean C_nb, row-major: ``covariance.interval_array``) into
+        x; ``rot_z`` the sum from now on."""
         self.rot_z0 = rot_z
         m0, m1 = self.m
         if m0 != 0.0 or m1 != 0.0:
             for i in range(3):
-                x[IA + i] = -(c[i][0] * m0 + c[i][1] * m1) * dz
+                x[IA + i] = -(c[3 * i] * m0 + c[3 * i + 1] * m1) * dz
             self.pending = True
 
     def take(self, x):
