@@ -65,7 +65,7 @@ for t in (th, None):
     res.append(v)
 print("gate", res[0] == res[1], sum(res[0]))
 # the process noise (process_noise.StepNoise): its increments summed on the FPU (covariance_thumb.
-# add_scaled, add_at) against the bytecode's loops, bit for bit over 70 steps -- the rotation window's steps, a
+# add_scaled) against the bytecode's loops, bit for bit over 70 steps -- the rotation window's steps, a
 # step of another length, the accelerometers' temperatures arriving -- and the heap a steady step takes
 from mcu_twin.nav import process_noise as pn
 a = b = res = P = F = x = ph = k = None       # the checks above: their arrays freed for these
@@ -84,7 +84,7 @@ class _Th:
 
 res = []
 kern = pn._add_scaled
-diag = list(pn.WALKS[1:]) + list(pn.MARKOV)
+diag = list(pn.WALKS[1:]) + list(pn.MARKOV[1:])
 for t in (kern, None):
     pn._add_scaled = t
     P, F = setup(21)

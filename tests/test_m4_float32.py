@@ -401,7 +401,7 @@ def test_the_covariance_kernels_run_on_the_board_bit_identical_to_its_bytecode()
     assert out[4:6] == ["row 8 True True", "row 9 True True"], out     # the longest row; a longer one: bytecode
     g = out[6].split()                                           # the gate's verdicts across its edge, the same
     assert g[:2] == ["gate", "True"] and 0 < int(g[2]) < 41, out
-    # the process noise's step (process_noise.StepNoise, its sums by covariance_thumb.add_at): the
+    # the process noise's step (process_noise.StepNoise, its sums by covariance_thumb.add_scaled): the
     # bytecode's words over 70 steps, and no float object a steady step (the bytecode's loop ~960 B)
     n = out[7].split()
     assert n[:3] == ["noise", "True", "True"] and n[4] == "0" and int(n[6]) > 500, out

@@ -453,31 +453,10 @@ def accumulate(r0):
 
 
 @micropython.asm_thumb
-def add_at(r0, r1, r2, r3):
-    """P[idx[k]] += inc[k] for k < n: the bytecode's float32 sums (VADD.F32 rounds as its ``+``),
-    no float object (``process_noise.StepNoise``).  r0: P (float32), r1: idx (uint16 word
-    indices), r2: inc (float32), r3: n."""
-    label(LOOP)
-    cmp(r3, 0)
-    beq(DONE)
-    ldrh(r4, [r1, 0])
-    lsl(r4, r4, 2)
-    add(r4, r0, r4)
-    vldr(s0, [r4, 0])
-    vldr(s1, [r2, 0])
-    vadd(s0, s0, s1)
-    vstr(s0, [r4, 0])
-    add(r1, 2)
-    add(r2, 4)
-    sub(r3, 1)
-    b(LOOP)
-    label(DONE)
-
-
-@micropython.asm_thumb
 def add_scaled(r0, r1, r2, r3):
     """P[idx[1 + k]] += rate[k] * T for k < idx[0]: the bytecode's float32 product and sum, no float
-    object (``process_noise.StepNoise``'s walks).  r0: P (float32), r1: idx (uint16: the count,
+    object (``process_noise.StepNoise``: its walks, and with T = 1 -- a product that is exact -- its
+    Gauss-Markov increments).  r0: P (float32), r1: idx (uint16: the count,
     then word indices), r2: rate (float32), r3: T (float32, [0])."""
     vldr(s2, [r3, 0])
     ldrh(r3, [r1, 0])

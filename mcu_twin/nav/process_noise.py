@@ -15,9 +15,9 @@ from mcu_twin.nav.covariance import IE, IL, IM, IT, N, thermal_shear
 from mcu_twin.nav.mechanisation import IA, IBA, IBG, IV
 
 try:                                    # a Cortex-M4F board: the diagonal's sums on its FPU
-    from mcu_twin.nav.covariance_thumb import add_at as _add_at, add_scaled as _add_scaled
+    from mcu_twin.nav.covariance_thumb import add_scaled as _add_scaled
 except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
-    _add_at = _add_scaled = None
+    _add_scaled = None
 
 TEMP_STEP_C = 0.05         # [K] the smallest temperature change that moves the bias
 # [s] the window the body's net rotation is taken over (scale factor, misalignment): longer than a
@@ -60,8 +60,9 @@ class TemperatureSteps:
 WALKS = array("H", [16] + [(b + i) * (N + 1) for b in (IV, IBG, IBA, IT) for i in range(3)]
               + [IL * (N + 1)] + [(IA + i) * (N + 1) for i in range(3)])
 WALKS_NO_ATT = array("H", [13] + list(WALKS[1:14]))
-# the Gauss-Markov states' diagonal words (increments from their one-step decays): GPS error x 3, magnetometer
-MARKOV = array("H", [(IE + i) * (N + 1) for i in range(3)] + [IM * (N + 1)])
+# the Gauss-Markov states' diagonal words (increments from their one-step decays): GPS error x 3,
+# magnetometer -- its count first
+MARKOV = array("H", [4] + [(IE + i) * (N + 1) for i in range(3)] + [IM * (N + 1)])
 
 
 class StepNoise:
@@ -69,7 +70,7 @@ class StepNoise:
     change (a board's bytecode made ~85 float objects a step of it, 1.35 KB): the walks' rates
     once per thermal state, the Gauss-Markov states' increments once per step length (the step's
     float32 length changes in its last bits) -- the same floats, so the same sums as computing all
-    at every step (on a board ``covariance_thumb.add_scaled`` and ``add_at``, elsewhere the loops).
+    at every step (on a board ``covariance_thumb.add_scaled``, elsewhere the loops).
     ``phi_e``, ``phi_m``: the Gauss-Markov states' one-step decays exp(-T / tau) for the step last
     added."""
 
@@ -82,6 +83,8 @@ class StepNoise:
         self.rate = float_array(16)        # the walks' variance rates [unit^2/s], ``WALKS``' order
         self.markov = float_array(4)       # the Gauss-Markov states' increments, ``MARKOV``'s order
         self.tv = float_array(1)           # the step [s], for the kernel
+        self.one = float_array(1)          # the Gauss-Markov increments' factor, for the kernel
+        self.one[0] = 1.0
 
     def _rates(self, p, seen):
         self.p, self.seen, self.T = p, seen, -1.0
@@ -124,15 +127,16 @@ class StepNoise:
         window = self.steps >= ROT_WINDOW_STEPS
         walks = WALKS_NO_ATT if window else WALKS
         rate, markov = self.rate, self.markov
-        if _add_scaled is not None:         # a board: the same sums on its FPU
-            self.tv[0] = T
-            _add_scaled(P, walks, rate, self.tv)
-            _add_at(P, MARKOV, markov, 4)
+        if _add_scaled is not None:         # a board: the same sums on its FPU (x 1 is exact)
+            tv = self.tv
+            tv[0] = T
+            _add_scaled(P, walks, rate, tv)
+            _add_scaled(P, MARKOV, markov, self.one)
         else:
             for k in range(walks[0]):
                 P[walks[1 + k]] += rate[k] * T
             for k in range(4):
-                P[MARKOV[k]] += markov[k]
+                P[MARKOV[1 + k]] += markov[k]
         if window:                          # the attitude's walk and the window's noise, one sum each
             self.steps = 0
             q_h, q_v = rotation_noise(p, rot, True)
