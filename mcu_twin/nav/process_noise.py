@@ -3,8 +3,8 @@
 ``StepNoise`` puts one covariance step's noise into P (flat float32, ``nav.covariance`` layout)
 from the filter's parameters (``nav.ekf.EkfParams``); ``TemperatureSteps`` counts the
 accelerometers' measured temperature changes, which move their bias by the thermal residual's
-slope (``nav.covariance.thermal_shear``).  Nothing here makes a list or a tuple a step; on a board
-the steady state's step makes no float object either.
+slope (``nav.covariance.thermal_shear``).  Nothing here makes a list a step; on a board a step
+makes no object at all but on the rotation window's steps and at a new step length.
 """
 import math
 from array import array
