@@ -296,7 +296,7 @@ def _tilt_after_turn(mis, gyro_xy_per_wz):
     misalignment estimate ``mis`` and the gyros' x, y reading ``gyro_xy_per_wz`` x the z rate."""
     e = Ekf(EkfParams(UnitConfig()))
     e.init(0.0, 50.0 * DEG, 14.0 * DEG, 300.0, 0.0, 0.0, 0.0, [0.0] * 3, 1.0, 0.05, (1e-4,) * 3)
-    e.mis.m = list(mis)
+    e.mis.m[0], e.mis.m[1] = mis
     f = (0.0, 0.0, -earth.gravity(50.0 * DEG, 300.0))
     wz = 0.5
     for k in range(0, 101):

@@ -384,6 +384,17 @@ def test_the_error_dynamics_run_on_the_board_as_their_bytecode_without_a_heap():
     assert int(d[7]) > 100 and int(d[8]) > 200, out             # the bytecode made float objects
 
 
+def test_an_updates_injection_of_the_slow_states_is_its_bytecodes_sums_without_a_float_object():
+    """``scale_thumb.add_from`` (``Ekf._inject``: x[IE:] into ``Ekf.est``, the GPS, magnetometer,
+    mounting, latency, thermal slope and misalignment estimates) against the bytecode on 40 random
+    updates, zeros of either sign among the estimates: every word; no float object (the bytecode's
+    sums ~576 B); the latency read from its place."""
+    out = qemu.run(open(os.path.join(os.path.dirname(__file__), "m4_ekf_check.py")).read())
+    d = out[-1].split()
+    assert d[:3] == ["inject", "True", "True"] and d[4] == "0" and d[8] == "True", out
+    assert int(d[6]) > 300, out                                 # the bytecode made float objects
+
+
 def test_the_covariance_kernels_run_on_the_board_bit_identical_to_its_bytecode():
     """``covariance_thumb`` (the scaling, Phi = I + A + A^2/2, Phi P, M Phi^T; P H^T, the gain and the
     state, the Joseph update) on

@@ -246,3 +246,24 @@ def add(r0, r1, r2, r3):
     lsl(r1, r1, 2)
     add(r0, r0, r1)
     vstr(s0, [r0, 0])
+
+
+@micropython.asm_thumb
+def add_from(r0, r1, r2, r3):
+    """dst[k] += src[first + k] for k < n (float32 arrays, no float object): the bytecode's float32
+    sums -- an update's estimate of the filter's slow states into theirs (``Ekf._inject``).
+    r0: dst, r1: src, r2: first, r3: n."""
+    lsl(r2, r2, 2)
+    add(r1, r1, r2)
+    label(LOOP)
+    cmp(r3, 0)
+    beq(DONE)
+    vldr(s0, [r0, 0])
+    vldr(s1, [r1, 0])
+    vadd(s0, s0, s1)
+    vstr(s0, [r0, 0])
+    add(r0, 4)
+    add(r1, 4)
+    sub(r3, 1)
+    b(LOOP)
+    label(DONE)

@@ -23,9 +23,14 @@ from mcu_twin.compat import const, float_array
 from mcu_twin.nav import covariance as cov, earth, measurements as meas, process_noise
 from mcu_twin.nav.aiding.correlated import variance_factor
 from mcu_twin.nav.attitude import quat_to_dcm
-from mcu_twin.nav.covariance import IBM, IE, IL, IM, IT, N
+from mcu_twin.nav.covariance import IBM, IE, IL, IM, IMS, IT, N
 from mcu_twin.nav.mechanisation import IA, IP, IV, Mechanisation
 from mcu_twin.nav.turn_misalignment import TurnMisalignment
+
+try:                                    # a Cortex-M4F board: an update's slow states summed on its FPU
+    from mcu_twin.dsp.scale_thumb import add_from as _add_from
+except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
+    _add_from = None
 
 COV_STEPS = const(10)      # covariance propagation every 10 IMU samples
 # the JN's aiding in the steps after a covariance step, each in a 10 ms cycle of its own (``in_slot``):
@@ -60,6 +65,8 @@ SRC_VEL = const(1)
 SRC_MAG = const(2)
 SRC_ZUPT = const(3)
 SRC_NHC = const(4)
+E_MAG = IM - IE            # the magnetometer's and the latency's places in ``Ekf.est``
+E_LAT = IL - IE
 
 
 class EkfParams:
@@ -134,18 +141,20 @@ class Ekf:
         self.P, self.F, self.A2, self.M = (array("f", [0.0] * (N * N)) for _ in range(4))
         self.x, self.ph, self.k = (array("f", [0.0] * N) for _ in range(3))
         self.nzr = cov.transition_pattern()
-        self.e_gps, self.e_mag = [0.0, 0.0, 0.0], 0.0     # the GPS position and magnetometer heading errors' estimates [m, rad]
+        # x[IE:]'s estimates -- GPS position [m], magnetometer heading [rad], mounting [rad], GPS latency
+        # [s], thermal slope [m/s^2/K], misalignment -- one array, an update adding them in one sum (issue 17):
+        self.est = float_array(N - IE)
+        v = memoryview(self.est)
+        self.e_gps, self.mount, self.slope = v[0:3], v[IBM - IE:IBM - IE + 2], v[IT - IE:IT - IE + 3]
+        self.est[E_LAT] = params.gps_lat0
         self.acc_n = 0                  # the covariance interval's steps so far, and the sums over it
         self.acc = float_array(13)      # of C_nb dt (9), f_n dt (3) [m/s] and dt (the interval [s])
         self.gps_updates = self.heading_updates = self.speed_updates = 0
         self.zupt_updates = self.nhc_updates = self.rejected = 0
         self.rejected_by = [0, 0, 0, 0, 0]      # gps, velocity, mag, zupt, nhc
-        self.mount = [0.0, 0.0]                 # IMU-to-vehicle mounting estimate: pitch, yaw [rad]
-        self.mis = TurnMisalignment()           # the x, y gyros' misalignment to z (error states IMS)
+        self.mis = TurnMisalignment(v[IMS - IE:])   # the x, y gyros' misalignment to z (error states IMS)
         self.rot = float_array(4)               # body rotation per axis (signed) [rad] over the window (process_noise.StepNoise counts its steps)
         self.lever_n = [0.0, 0.0, 0.0]          # the antenna lever arm in NED now [m]
-        self.gps_latency = params.gps_lat0      # the GPS latency estimate [s]
-        self.slope = [0.0, 0.0, 0.0]            # the accelerometers' thermal slope estimate [m/s^2/K]
         self.sig_ba = [0.0, 0.0, 0.0]           # the accelerometer bias sigmas at the start [m/s^2]
         self.thermal = process_noise.TemperatureSteps()
         self.noise = process_noise.StepNoise()
@@ -163,11 +172,12 @@ class Ekf:
         of it from the magnetometer -- carries the magnetometer's error (phi_D = -share e_mag):
         both correlations start in P."""
         self.nav.init(t, lat, lon, h, roll, pitch, yaw, bg)
-        self.e_gps = [0.0, 0.0, 0.0]
         P = self.P
         p = self.p
         for i in range(N * N):
             P[i] = 0.0
+        for i in range(N - IE):
+            self.est[i] = 0.0
         sb = self.sig_ba
         process_noise.thermal_prior(P, p, self.thermal, sb, self.slope)
         diag = (sig_pos, sig_vel, sig_att, p.sig_bg0 if sig_bg is None else sig_bg, sb, p.gps_sig_slow)
@@ -176,11 +186,10 @@ class Ekf:
                 s = diag[b][i] if isinstance(diag[b], (tuple, list)) else diag[b]
                 P[(3 * b + i) * N + 3 * b + i] = s * s
         cov.alignment_correlations(P, quat_to_dcm(self.nav.q), sb, G0, mag_share, p.mag_sig_b)
-        self.e_mag = 0.0
-        self.mount = [p.mount0[0], p.mount0[1]]
+        self.mount[0], self.mount[1] = p.mount0
         P[IBM * N + IBM] = P[(IBM + 1) * N + IBM + 1] = p.sig_mount * p.sig_mount
         self.mis.start(P, self.x, p.sig_mis, self.rot[2])
-        self.gps_latency = p.gps_lat0
+        self.est[E_LAT] = p.gps_lat0
         P[IL * N + IL] = p.sig_lat0 * p.sig_lat0
         self.acc[12] = 0.0
         self.acc_n = 0
@@ -233,7 +242,7 @@ class Ekf:
         process_noise.thermal_steps(P, self.thermal, nav.ba, self.slope)
         for i in range(3):
             self.e_gps[i] *= noise.phi_e
-        self.e_mag *= noise.phi_m
+        self.est[E_MAG] *= noise.phi_m
 
     def at_step(self):
         """The covariance was just propagated to now: the aiding fuses here (10 Hz), so no update
@@ -328,7 +337,7 @@ class Ekf:
         (``measurements.mag_heading``), its error state included."""
         self.flush()
         z0, h = meas.mag_heading(self.nav, m_b, declination)
-        ok = self._scalar(z0 - self.e_mag, (IA, IA + 1, IA + 2, IM), (h[0], h[1], h[2], 1.0), sigma * sigma, SRC_MAG)
+        ok = self._scalar(z0 - self.est[E_MAG], (IA, IA + 1, IA + 2, IM), (h[0], h[1], h[2], 1.0), sigma * sigma, SRC_MAG)
         self._inject()
         if ok:
             self.heading_updates += 1
@@ -352,19 +361,22 @@ class Ekf:
         """The error-state estimate into the nominal state; x back to zero."""
         x = self.x
         self.nav.correct(x)
-        for i in range(3):
-            self.e_gps[i] += x[IE + i]
-        self.mount[0] += x[IBM]
-        self.mount[1] += x[IBM + 1]
-        self.gps_latency += x[IL]
-        self.e_mag += x[IM]
-        for i in range(3):
-            self.slope[i] += x[IT + i]
-        self.mis.take(x)
+        est = self.est
+        if _add_from is not None:       # a board: the bytecode's float32 sums, no float object
+            _add_from(est, x, IE, N - IE)
+        else:
+            for i in range(N - IE):
+                est[i] += x[IE + i]
+        self.mis.pending = False
         for i in range(N):
             x[i] = 0.0
 
     # ------------------------------------------------------------------ outputs
+    @property
+    def gps_latency(self):
+        """The GPS latency estimate [s]: a fix's age at the JN's receipt."""
+        return self.est[E_LAT]
+
     def covariance(self):
         """The error-state covariance (N x N flat float32, docs/ekf.md order)."""
         return self.P

@@ -11,14 +11,15 @@ from mcu_twin.nav.mechanisation import IA
 
 
 class TurnMisalignment:
-    def __init__(self):
-        self.m = [0.0, 0.0]        # the estimate: x and y gyro per rad/s about z [rad]
+    def __init__(self, m):
+        self.m = m                 # the estimate: x and y gyro per rad/s about z [rad] (2 floats: the
+        # filter's slow states, ``Ekf.est``, where an update's estimate is added; ``pending`` False then)
         self.rot_z0 = 0.0          # the body's summed z rotation at the last covariance step [rad]
         self.pending = False       # x holds a compensation not yet applied
 
     def start(self, P, x, sigma, rot_z):
         """The filter's start: no estimate, the prior ``sigma`` [rad] into P, x cleared."""
-        self.m = [0.0, 0.0]
+        self.m[0] = self.m[1] = 0.0
         P[IMS * N + IMS] = P[(IMS + 1) * N + IMS + 1] = sigma * sigma
         self.rot_z0 = rot_z
         self.pending = False
@@ -39,9 +40,3 @@ class TurnMisalignment:
             for i in range(3):
                 x[IA + i] = -(c[3 * i] * m0 + c[3 * i + 1] * m1) * dz
             self.pending = True
-
-    def take(self, x):
-        """An update's estimate (x, before it is cleared) into the misalignment's."""
-        self.m[0] += x[IMS]
-        self.m[1] += x[IMS + 1]
-        self.pending = False
