@@ -1,10 +1,11 @@
 """Runs INSIDE the float32 board (tests/test_m4_float32.py): the filter's own sums around the
-covariance kernels -- an update's injection of the slow states (``scale_thumb.add_from``) against
-the bytecode, side by side, every word, and the heap each takes."""
+covariance kernels -- an update's injection of the slow states (``scale_thumb.add_from``) and the
+Gauss-Markov states' decay (``StepNoise.decay``, ``scale_thumb.mul_into``) against the bytecode,
+side by side, every word, and the heap each takes."""
 from array import array
 import gc, random, struct
 from mcu_twin.config import UnitConfig
-from mcu_twin.nav import ekf as E
+from mcu_twin.nav import ekf as E, process_noise as PN
 from mcu_twin.nav.covariance import IE, N
 
 random.seed(31)
@@ -45,3 +46,29 @@ for k in (kernel, None):
     heap.append((gc.mem_alloc() - a0) // 5)
 E._add_from = kernel
 print("inject", kernel is not None, same == 40, "bytes", heap[0], "bytecode", heap[1], "latency", f.gps_latency == f.est[E.E_LAT])
+# the decay: random estimates and step lengths, the kernel's words against the bytecode's
+sn = f.noise
+dk = PN._mul_into
+dsame = 0
+for r in range(40):
+    sn.add(f.P, f.p, 0.1 + random.uniform(-1e-6, 1e-6) if r % 3 else 0.1, f.rot, f.thermal)
+    for i in range(N - IE):
+        est0[i] = -0.0 if r % 7 == 0 and i == 1 else random.uniform(-2.0, 2.0)
+    words = []
+    for k in (dk, None):
+        PN._mul_into = k
+        for i in range(N - IE):
+            f.est[i] = est0[i]
+        sn.decay(f.est)
+        words.append(struct.pack("%df" % (N - IE), *f.est))
+    dsame += words[0] == words[1]
+dheap = []
+for k in (dk, None):
+    PN._mul_into = k
+    gc.collect(); a0 = gc.mem_alloc()
+    for r in range(5):
+        sn.decay(f.est)
+    dheap.append((gc.mem_alloc() - a0) // 5)
+PN._mul_into = dk
+print("decay", dk is not None, dsame == 40, "bytes", dheap[0], "bytecode", dheap[1])
+

@@ -384,15 +384,69 @@ def test_the_error_dynamics_run_on_the_board_as_their_bytecode_without_a_heap():
     assert int(d[7]) > 100 and int(d[8]) > 200, out             # the bytecode made float objects
 
 
-def test_an_updates_injection_of_the_slow_states_is_its_bytecodes_sums_without_a_float_object():
+def test_the_slow_states_injection_and_decay_are_their_bytecodes_sums_without_a_float_object():
     """``scale_thumb.add_from`` (``Ekf._inject``: x[IE:] into ``Ekf.est``, the GPS, magnetometer,
     mounting, latency, thermal slope and misalignment estimates) against the bytecode on 40 random
     updates, zeros of either sign among the estimates: every word; no float object (the bytecode's
-    sums ~576 B); the latency read from its place."""
+    sums ~576 B); the latency read from its place.  ``scale_thumb.mul_into`` (``StepNoise.decay``)
+    likewise."""
     out = qemu.run(open(os.path.join(os.path.dirname(__file__), "m4_ekf_check.py")).read())
-    d = out[-1].split()
+    d = out[-2].split()
     assert d[:3] == ["inject", "True", "True"] and d[4] == "0" and d[8] == "True", out
     assert int(d[6]) > 300, out                                 # the bytecode made float objects
+    # the Gauss-Markov states' decay (``StepNoise.decay``) likewise, on 40 random steps
+    d = out[-1].split()
+    assert d[:3] == ["decay", "True", "True"] and d[4] == "0" and int(d[6]) > 50, out
+
+
+def _mag_errors(lines):
+    """Per record of tests/m4_mag_check.py (the float32 inputs; the kernel's and the bytecode's
+    heading [deg], z [rad], r [rad^2], H): each one's distance from the double-precision value of
+    the same formulas -- heading and z absolute, r and H relative."""
+    import math
+    import struct
+    import numpy as np
+    out = {"kernel": [], "bytecode": []}
+    for ln in lines:
+        if not ln.startswith("m "):
+            continue
+        _, a, kern, byte, one = ln.split()
+        assert one == "True", ln                                  # H's 1 on the magnetometer's state
+        w, x, y, z, m0, m1, m2, g0, g1, g2, decl, ts, tn, sig2, emag, age = struct.unpack("<16f", bytes.fromhex(a))
+        c = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                      [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+        r, p = math.atan2(c[2, 1], c[2, 2]), -math.asin(max(-1.0, min(1.0, c[2, 0])))
+        sr, cr, sp, cp = math.sin(r), math.cos(r), math.sin(p), math.cos(p)
+        n, e = m0 * cp + (m1 * sr + m2 * cr) * sp, m1 * cr - m2 * sr
+        deg = math.pi / 180.0
+        rate = (g1 * sr + g2 * cr) / cp * deg
+        z0 = math.atan2(-e, n) + decl + rate * (tn - ts) - math.atan2(c[1, 0], c[0, 0])
+        k = 1.0 / (n * n + e * e)
+        h = np.cross(c @ [e * cp * k, (e * sr * sp - n * cr) * k, (e * cr * sp + n * sr) * k], c @ [m0, m1, m2])
+        truth = ((math.atan2(-e, n) + decl) / deg % 360.0, math.atan2(math.sin(z0), math.cos(z0)) - emag,
+                 sig2 + (rate * age) ** 2)
+        for name, hx in (("kernel", kern), ("bytecode", byte)):
+            v = struct.unpack("<6f", bytes.fromhex(hx))
+            dh = abs(v[0] - truth[0])
+            out[name].append((min(dh, 360.0 - dh), abs(v[1] - truth[1]), abs(v[2] - truth[2]) / truth[2],
+                              float(np.linalg.norm(np.array(v[3:]) - h) / np.linalg.norm(h))))
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def test_the_magnetometers_heading_and_its_update_row_on_the_fpu_are_as_near_the_truth_as_libm():
+    """``angles_thumb.angles`` MODE_HEADING and MODE_ROW (``aiding.mag`` on a board: the output's
+    magnetic heading; the update's z, r and H into the covariance's staged row) on 400 random
+    attitudes (every tenth steeply tilted), fields of any magnitude and yaw rates, the heap locked
+    (it makes no object): each within what the board's bytecode (libm's float32) misses the
+    double-precision values by -- measured 2.2e-5 deg, 6.0e-7 rad, 5.8e-8 and 3.7e-7 relative
+    (bytecode 2.1e-5, 5.2e-7, 1.7e-7, 3.7e-7)."""
+    out = qemu.run(open(os.path.join(os.path.dirname(__file__), "m4_mag_check.py")).read())
+    assert out[-1] == "mag done" and len(out) == 401, out[-3:]
+    e = _mag_errors(out)
+    kern, byte = e["kernel"].max(axis=0), e["bytecode"].max(axis=0)
+    assert kern[0] < 5e-5 and kern[1] < 1.5e-6 and kern[2] < 3e-7 and kern[3] < 1e-6, (kern, byte)
+    assert (kern <= 2.0 * byte + 1e-9).all(), (kern, byte)       # no worse than libm's by more than 2x
 
 
 def test_the_covariance_kernels_run_on_the_board_bit_identical_to_its_bytecode():

@@ -22,6 +22,7 @@ JN_FUNCTIONS = (
     ("mcu_twin.nav.ekf", "Ekf", "update_gps_deg", 6),
     ("mcu_twin.nav.ekf", "Ekf", "update_velocity", 4),
     ("mcu_twin.nav.ekf", "Ekf", "update_mag", 3),
+    ("mcu_twin.nav.ekf", "Ekf", "update_mag_staged", 0),
     ("mcu_twin.nav.ekf", "Ekf", "update_zero_velocity", 1),
     ("mcu_twin.nav.ekf", "Ekf", "update_nhc", 2),
     ("mcu_twin.nav.aiding.gps", "GpsAiding", "fuse", 4),

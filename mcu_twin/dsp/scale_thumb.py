@@ -267,3 +267,22 @@ def add_from(r0, r1, r2, r3):
     sub(r3, 1)
     b(LOOP)
     label(DONE)
+
+
+@micropython.asm_thumb
+def mul_into(r0, r1, r2):
+    """dst[k] *= src[k] for k < n (float32 arrays, no float object): the bytecode's float32
+    products -- the Gauss-Markov states' estimates decayed (``process_noise.StepNoise.decay``).
+    r0: dst, r1: src, r2: n."""
+    label(LOOP)
+    cmp(r2, 0)
+    beq(DONE)
+    vldr(s0, [r0, 0])
+    vldr(s1, [r1, 0])
+    vmul(s0, s0, s1)
+    vstr(s0, [r0, 0])
+    add(r0, 4)
+    add(r1, 4)
+    sub(r2, 1)
+    b(LOOP)
+    label(DONE)

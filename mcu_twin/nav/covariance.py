@@ -239,6 +239,9 @@ MAX_H = const(8)                        # non-zeros of a measurement row (the ca
 _hint = array("i", [0, N * 4, N] + [0] * MAX_H)     # p_ht's and innovation's [nh*4, n*4, n, hidx*4 ...]
 # the scalar update's kernels' [n, S, innov, z, r, gate2, hval ...]
 _uctl = array("f", [N, 0.0, 0.0, 0.0, 0.0, 0.0] + [0.0] * MAX_H)
+U_Z = const(3)                          # its z, r and first H value
+U_R = const(4)
+U_H = const(6)
 
 
 def _csr_of(nzr):
@@ -294,6 +297,48 @@ def propagate(P, F, A2, M, nzr, T):
             P[rj + i] = s
 
 
+def interval_rates(m, wie, wen):
+    """The interval's Earth rate ``wie`` and transport rate ``wen`` (NED [rad/s]) into ``m``
+    (``interval_array``): w_in = wie + wen, and the Coriolis term's 2 wie + wen."""
+    for i in range(3):
+        m[M_WIN + i] = wie[i] + wen[i]
+        m[M_WCOR + i] = 2 * wie[i] + wen[i]
+
+
+def block_variances(P, sigmas):
+    """The diagonal of P's first six 3-blocks (position, velocity, attitude, the biases, the GPS's
+    error: ``Ekf.init``) from ``sigmas``: a standard deviation per block, or a sequence of one per axis."""
+    for b in range(6):
+        for i in range(3):
+            s = sigmas[b][i] if isinstance(sigmas[b], (tuple, list)) else sigmas[b]
+            P[(3 * b + i) * N + 3 * b + i] = s * s
+
+
+def staged_row():
+    """A board's row of the scalar update (float32; None elsewhere), where a kernel that computes a
+    measurement's z, r and H's values writes them (``U_Z``, ``U_R``, ``U_H`` + m) for
+    ``scalar_update_staged``: no float object between them (issue 17; ``angles_thumb``'s heading)."""
+    return _uctl if _thumb is not None else None
+
+
+def scalar_update_staged(P, x, ph, k, hidx, gate2):
+    """``scalar_update`` on a board with z, r and H's values (on ``hidx``, at most ``MAX_H``) in
+    ``staged_row()``."""
+    u = _uctl
+    hint = _hint
+    nh = len(hidx)
+    hint[0] = nh * 4
+    for m in range(nh):
+        hint[3 + m] = hidx[m] * 4
+    _thumb.p_ht(P, hint, u, ph)
+    u[5] = gate2
+    if not _thumb.innovation(ph, x, hint, u):
+        return False
+    _thumb.gain_and_state(ph, k, x, u)
+    _thumb.joseph(P, ph, k, u)
+    return True
+
+
 def scalar_update(P, x, ph, k, z, hidx, hval, r, gate2):
     """One scalar measurement z = H x + noise (variance ``r``; H sparse: indices ``hidx``, values
     ``hval``) into state ``x`` and covariance ``P`` (Joseph form; ``ph``, ``k``: scratch of n).
@@ -303,20 +348,11 @@ def scalar_update(P, x, ph, k, z, hidx, hval, r, gate2):
     nh = len(hidx)
     if _thumb is not None and nh <= MAX_H:      # the same sums on the FPU, and no float object made
         u = _uctl
-        hint = _hint
-        hint[0] = nh * 4
         for m in range(nh):
-            hint[3 + m] = hidx[m] * 4
-            u[6 + m] = hval[m]
-        _thumb.p_ht(P, hint, u, ph)
-        u[3] = z
-        u[4] = r
-        u[5] = gate2
-        if not _thumb.innovation(ph, x, hint, u):
-            return False
-        _thumb.gain_and_state(ph, k, x, u)
-        _thumb.joseph(P, ph, k, u)
-        return True
+            u[U_H + m] = hval[m]
+        u[U_Z] = z
+        u[U_R] = r
+        return scalar_update_staged(P, x, ph, k, hidx, gate2)
     if _vec is not None:
         _vec.p_ht(P, hidx, hval, ph, n)
     else:

@@ -66,6 +66,7 @@ SRC_MAG = const(2)
 SRC_ZUPT = const(3)
 SRC_NHC = const(4)
 E_MAG = IM - IE            # the magnetometer's and the latency's places in ``Ekf.est``
+H_MAG = (IA, IA + 1, IA + 2, IM)    # the heading update's row: the attitude's errors, the magnetometer's
 E_LAT = IL - IE
 
 
@@ -164,13 +165,11 @@ class Ekf:
 
     # ------------------------------------------------------------------ start
     def init(self, t, lat, lon, h, roll, pitch, yaw, bg, sig_pos, sig_vel, sig_att, mag_share=1.0, sig_bg=None):
-        """Start at time ``t`` [s] from the alignment; the sigmas (per axis, or one for all three) are
-        the initial standard deviations of position [m], velocity [m/s], attitude [rad] and gyro
-        bias [rad/s] the alignment gives (``sig_bg`` None: the configuration's turn-on bias); the
-        accelerometer bias's from the configuration.  The levelling took the accelerometer
-        bias for tilt (phi_N = (C b)_E / g, phi_E = -(C b)_N / g at rest), and the yaw -- ``mag_share``
-        of it from the magnetometer -- carries the magnetometer's error (phi_D = -share e_mag):
-        both correlations start in P."""
+        """Start at time ``t`` [s] from the alignment with its sigmas (per axis, or one for all three) of
+        position [m], velocity [m/s], attitude [rad], gyro bias [rad/s] (None: the configuration's
+        turn-on bias); the accelerometer bias's from the configuration.  The levelling took the
+        accelerometer bias for tilt, and the yaw (``mag_share`` of it from the magnetometer) carries
+        the magnetometer's error: both correlations start in P (``covariance.alignment_correlations``)."""
         self.nav.init(t, lat, lon, h, roll, pitch, yaw, bg)
         P = self.P
         p = self.p
@@ -180,11 +179,7 @@ class Ekf:
             self.est[i] = 0.0
         sb = self.sig_ba
         process_noise.thermal_prior(P, p, self.thermal, sb, self.slope)
-        diag = (sig_pos, sig_vel, sig_att, p.sig_bg0 if sig_bg is None else sig_bg, sb, p.gps_sig_slow)
-        for b in range(6):
-            for i in range(3):
-                s = diag[b][i] if isinstance(diag[b], (tuple, list)) else diag[b]
-                P[(3 * b + i) * N + 3 * b + i] = s * s
+        cov.block_variances(P, (sig_pos, sig_vel, sig_att, p.sig_bg0 if sig_bg is None else sig_bg, sb, p.gps_sig_slow))
         cov.alignment_correlations(P, quat_to_dcm(self.nav.q), sb, G0, mag_share, p.mag_sig_b)
         self.mount[0], self.mount[1] = p.mount0
         P[IBM * N + IBM] = P[(IBM + 1) * N + IBM + 1] = p.sig_mount * p.sig_mount
@@ -224,12 +219,7 @@ class Ekf:
         cov.interval_means(self.acc, m)
         self.acc_n = 0
         nav = self.nav
-        v = nav.v
-        wie = earth.earth_rate_n(nav.lat)
-        wen = earth.transport_rate_n(nav.lat, nav.h, v[0], v[1])
-        for i in range(3):
-            m[cov.M_WIN + i] = wie[i] + wen[i]
-            m[cov.M_WCOR + i] = 2 * wie[i] + wen[i]
+        cov.interval_rates(m, earth.earth_rate_n(nav.lat), earth.transport_rate_n(nav.lat, nav.h, nav.v[0], nav.v[1]))
         p = self.p
         rot = self.rot
         dz = self.mis.turn(rot[2])      # the turn about body z over the interval [rad]
@@ -240,9 +230,7 @@ class Ekf:
         noise = self.noise.add(P, p, T, rot, self.thermal)
         self.mis.compensate(self.x, m, dz, rot[2])
         process_noise.thermal_steps(P, self.thermal, nav.ba, self.slope)
-        for i in range(3):
-            self.e_gps[i] *= noise.phi_e
-        self.est[E_MAG] *= noise.phi_m
+        noise.decay(self.est)
 
     def at_step(self):
         """The covariance was just propagated to now: the aiding fuses here (10 Hz), so no update
@@ -262,11 +250,13 @@ class Ekf:
     # ------------------------------------------------------------------ updates
     def _scalar(self, z, hidx, hval, r, src):
         """One scalar update z = H x + noise; False (counted, per source ``src``) if gated out."""
-        if cov.scalar_update(self.P, self.x, self.ph, self.k, z, hidx, hval, r, self.p.gate2):
-            return True
-        self.rejected += 1
-        self.rejected_by[src] += 1
-        return False
+        return self._counted(cov.scalar_update(self.P, self.x, self.ph, self.k, z, hidx, hval, r, self.p.gate2), src)
+
+    def _counted(self, ok, src):
+        if not ok:
+            self.rejected += 1
+            self.rejected_by[src] += 1
+        return ok
 
     def update_gps(self, t_fix, lat, lon, h, dt_fix=0.2):
         """GPS position fix of time ``t_fix`` (lat/lon [rad], h ellipsoidal [m]): ``update_gps_deg``
@@ -337,7 +327,14 @@ class Ekf:
         (``measurements.mag_heading``), its error state included."""
         self.flush()
         z0, h = meas.mag_heading(self.nav, m_b, declination)
-        ok = self._scalar(z0 - self.est[E_MAG], (IA, IA + 1, IA + 2, IM), (h[0], h[1], h[2], 1.0), sigma * sigma, SRC_MAG)
+        return self._heading(self._scalar(z0 - self.est[E_MAG], H_MAG, (h[0], h[1], h[2], 1.0), sigma * sigma, SRC_MAG))
+
+    def update_mag_staged(self):
+        """``update_mag`` on a board, its z, r and H's values in ``covariance.staged_row()``: written
+        after ``flush`` by ``angles_thumb.angles`` (``aiding.mag``), no float object (issue 17)."""
+        return self._heading(self._counted(cov.scalar_update_staged(self.P, self.x, self.ph, self.k, H_MAG, self.p.gate2), SRC_MAG))
+
+    def _heading(self, ok):
         self._inject()
         if ok:
             self.heading_updates += 1

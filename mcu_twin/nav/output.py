@@ -18,8 +18,9 @@ from mcu_twin.nav.covariance import N
 from mcu_twin.nav.mechanisation import IA, IP, IV, ST_XE, ST_XH, ST_XLAT, ST_XLON, extrapolate_st
 from mcu_twin.twofloat import FLOAT32
 
-try:                                    # a Cortex-M4F board: the sigmas and the angles on its FPU (output_thumb)
-    from mcu_twin.nav.output_thumb import euler as _euler, sigmas as _sigmas
+try:                                    # a Cortex-M4F board: the sigmas and the angles on its FPU
+    from mcu_twin.nav.output_thumb import sigmas as _sigmas
+    from mcu_twin.nav.angles_thumb import angles as _euler
     from mcu_twin.dsp.scale_thumb import copy_pairs as _copy_pairs
 except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
     _euler = _sigmas = _copy_pairs = None
@@ -38,7 +39,7 @@ PAIRS_MAG = bytes((3, 7, 0, 8, 1, 9, 2))
 PAIRS_POS = bytes((3, I_LAT, ST_XLAT, I_LON, ST_XLON, 12, ST_XH))
 PAIRS_LL = bytes((4, 0, ST_XLAT, 1, ST_XLAT + 1, 2, ST_XLON, 3, ST_XLON + 1))
 PAIRS_VEL = bytes((3, 13, 0, 14, 1, 15, 2))
-# ``output_thumb.euler``'s constants (its ``EK_*`` order): 0, 1, tan(pi/8), pi/4, pi/2, pi, Cephes'
+# ``angles_thumb.angles``'s constants (its ``EK_*`` order): 0, 1, tan(pi/8), pi/4, pi/2, pi, Cephes'
 # atanf coefficients (z^6 .. z^0 of atan(z) = z + z^3 p(z^2)), DEG (the bytecode's), 360, and the
 # rests of pi/4, pi/2 and pi beyond their float32 -- as float32 words, each the correctly rounded
 # value: a board's decimal parse and its ``math.pi`` are an ulp off (its pi is 3.1415925)

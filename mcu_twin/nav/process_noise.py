@@ -16,8 +16,9 @@ from mcu_twin.nav.mechanisation import IA, IBA, IBG, IV
 
 try:                                    # a Cortex-M4F board: the diagonal's sums on its FPU
     from mcu_twin.nav.covariance_thumb import add_scaled as _add_scaled
+    from mcu_twin.dsp.scale_thumb import mul_into as _mul_into
 except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
-    _add_scaled = None
+    _add_scaled = _mul_into = None
 
 TEMP_STEP_C = 0.05         # [K] the smallest temperature change that moves the bias
 # [s] the window the body's net rotation is taken over (scale factor, misalignment): longer than a
@@ -72,7 +73,7 @@ class StepNoise:
     float32 length changes in its last bits) -- the same floats, so the same sums as computing all
     at every step (on a board ``covariance_thumb.add_scaled``, elsewhere the loops).
     ``phi_e``, ``phi_m``: the Gauss-Markov states' one-step decays exp(-T / tau) for the step last
-    added."""
+    added (``phis``: per state, the GPS error's three and the magnetometer's, for ``decay``)."""
 
     def __init__(self):
         self.T = -1.0
@@ -80,6 +81,7 @@ class StepNoise:
         self.p = None
         self.steps = 0                     # the covariance steps since the rotation window was taken
         self.phi_e = self.phi_m = 1.0
+        self.phis = float_array(4)
         self.rate = float_array(16)        # the walks' variance rates [unit^2/s], ``WALKS``' order
         self.markov = float_array(4)       # the Gauss-Markov states' increments, ``MARKOV``'s order
         self.tv = float_array(1)           # the step [s], for the kernel
@@ -102,11 +104,24 @@ class StepNoise:
         self.T = T
         phi_e = self.phi_e = math.exp(-T / p.gps_tc_slow)
         phi_m = self.phi_m = math.exp(-T / p.mag_tc)
+        ph = self.phis
+        ph[0] = ph[1] = ph[2] = phi_e
+        ph[3] = phi_m
         g = self.markov
         for i in range(3):
             s = p.gps_sig_slow[i]
             g[i] = s * s * (1.0 - phi_e * phi_e)
         g[3] = p.mag_sig_b * p.mag_sig_b * (1.0 - phi_m * phi_m)
+
+    def decay(self, est):
+        """The Gauss-Markov states' estimates (``est``: the filter's from state IE on, ``Ekf.est``)
+        decayed over the step last added -- on a board by ``scale_thumb.mul_into``, no float object."""
+        if _mul_into is not None:
+            _mul_into(est, self.phis, IM - IE + 1)
+        else:
+            ph = self.phis
+            for i in range(IM - IE + 1):
+                est[i] *= ph[i]
 
     def add(self, P, p, T, rot, thermal):
         """One covariance step of ``T`` [s]: the white noises and walks, the Gauss-Markov states'

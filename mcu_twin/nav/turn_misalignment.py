@@ -35,7 +35,7 @@ class TurnMisalignment:
         ``dz`` [rad] (``c``: the interval's mean C_nb, row-major: ``covariance.interval_array``) into
         x; ``rot_z`` the sum from now on."""
         self.rot_z0 = rot_z
-        m0, m1 = self.m
+        m0, m1 = self.m[0], self.m[1]
         if m0 != 0.0 or m1 != 0.0:
             for i in range(3):
                 x[IA + i] = -(c[3 * i] * m0 + c[3 * i + 1] * m1) * dz
