@@ -102,11 +102,27 @@ for k in range(5):
 per_x = (gc.mem_alloc() - before) // 5
 print("extrapolations", xa, "of 40 the same; bytes each", per_x)
 
-# the correction (step(table, -2, x), Ekf._inject's) against its bytecode, from the same state
+# the correction (step(table, -2, x), Ekf._inject's) against its bytecode, from the same state -- the
+# bytecode given the radii and cos(lat) the kernel takes (``earth_thumb.terms``: its own sine and
+# cosine, measured against the truth in tests/m4_earth_check.py)
 from array import array
 b2 = mech.Mechanisation()
 b2.kt = None
 ca = 0
+kr = array("f", [0.0] * 3)
+
+
+class _KernelTerms:
+    def radii(self, lat):
+        a.ein[0], a.ein[1] = lat, 0.0
+        mech._earth(a.etab, kr, 3)
+        return kr[0], kr[1]
+
+    def cos(self, lat):
+        return kr[2]
+
+
+real_earth, real_math = mech.earth, mech.math
 for k in range(30):
     x = array("f", [random.uniform(-0.5, 0.5), random.uniform(-0.5, 0.5), random.uniform(-0.2, 0.2),
                     random.uniform(-0.05, 0.05), random.uniform(-0.05, 0.05), random.uniform(-0.05, 0.05),
@@ -119,8 +135,10 @@ for k in range(30):
         for i in range(len(p)):
             q[i] = p[i]
     b2.h, b2.t, b2.lat, b2.lon, b2.h_i = a.h, a.t, a.lat, a.lon, a.h_i
+    mech.earth = mech.math = _KernelTerms()
     a.correct(x)
     b2.correct(x)
+    mech.earth, mech.math = real_earth, real_math
     if same(a, b2) is None:
         ca += 1
     else:

@@ -43,3 +43,19 @@ def test_a_steps_earth_terms_are_the_separate_functions_values_bit_for_bit():
                                                     earth.transport_rate_n(lat, h, vn, ve), earth.gravity(lat, h))
         q = attitude.qnormalize([float(x) for x in rng.normal(0, 1, 4)])
         assert attitude.euler_from_quat(q) == attitude.euler_from_dcm(attitude.quat_to_dcm(q))
+
+
+def test_the_board_kernels_constants_are_the_correctly_rounded_float32_of_their_values():
+    """``earth.THUMB_K`` (``earth_thumb.terms``' float32 words, from hex: a board's decimal parse is
+    an ulp off) against the double values they stand for, each rounded to float32 here."""
+    import math
+    import struct
+    from mcu_twin.nav import earth as e
+    f32 = lambda x: struct.unpack("<f", struct.pack("<f", x))[0]      # noqa: E731
+    pi2 = f32(math.pi / 2)
+    want = (math.pi / 4, pi2, math.pi / 2 - pi2, -1.6666654611e-1, 8.3321608736e-3, -1.9515295891e-4,
+            4.166664568298827e-2, -1.388731625493765e-3, 2.443315711809948e-5, 0.5, 1.0, e.A, e.E2, 1.0 - e.E2,
+            e.OMEGA_E, e.GAMMA_E, e.K_SOMIGLIANA, 2.0 / e.A * (1.0 + e.F + e.M_RATIO), 2.0 / e.A * 2.0 * e.F,
+            3.0 / (e.A * e.A), 2.0)
+    assert e.THUMB_K == tuple(f32(x) for x in want)
+

@@ -449,6 +449,38 @@ def test_the_magnetometers_heading_and_its_update_row_on_the_fpu_are_as_near_the
     assert (kern <= 2.0 * byte + 1e-9).all(), (kern, byte)       # no worse than libm's by more than 2x
 
 
+def test_the_earths_terms_on_the_fpu_are_as_near_the_truth_as_libm():
+    """``earth_thumb.terms`` (the strapdown's Earth terms, the covariance step's rates, the
+    correction's radii on a board: R_M, R_N, cos(lat), g, 2 w_ie + w_en, w_ie + w_en) on 300 random
+    latitudes, heights and velocities and nine edges (+-0, pi/4's two sides, 89.99 deg), the heap
+    locked: against the double-precision values of the same float32 inputs, in float32 steps (of
+    the vector's norm for the rates) -- to 80 deg within 3 steps and 1 of the board's bytecode
+    (libm's float32; measured 2.7 at most, the bytecode 2.7), beyond within what 1 / cos(lat)
+    leaves both (the D rates ~17 / ~14 steps at 89.99 deg, the bytecode ~9 / ~14)."""
+    import struct
+    import numpy as np
+    from mcu_twin.nav import earth
+    out = qemu.run(open(os.path.join(os.path.dirname(__file__), "m4_earth_check.py")).read())
+    assert out[-1] == "earth done" and len(out) == 310, out[-3:]
+    err = {"kernel": [], "bytecode": []}
+    lats = []
+    for ln in out[:-1]:
+        _, a, kern, byte = ln.split()
+        lat, h, vn, ve = struct.unpack("<4f", bytes.fromhex(a))
+        rm, rn, cl, wie, wen, g = earth.step_terms(lat, h, vn, ve)
+        t = np.array((rm, rn, cl, g) + tuple(2 * wie[i] + wen[i] for i in range(3)) + tuple(wie[i] + wen[i] for i in range(3)))
+        scale = np.abs(t)
+        scale[4:7], scale[7:10] = np.linalg.norm(t[4:7]), np.linalg.norm(t[7:10])
+        step = np.array([float(np.spacing(np.float32(x))) for x in scale])
+        for name, hx in (("kernel", kern), ("bytecode", byte)):
+            err[name].append(np.abs(np.array(struct.unpack("<10f", bytes.fromhex(hx))) - t) / step)
+        lats.append(abs(lat))
+    kern, byte, low = np.array(err["kernel"]), np.array(err["bytecode"]), np.array(lats) < 1.4
+    assert (kern[low].max(axis=0) <= 3.0).all() and (kern[low].max(axis=0) <= byte[low].max(axis=0) + 1.0).all(), \
+        (kern[low].max(axis=0), byte[low].max(axis=0))
+    assert (kern.max(axis=0) <= 20.0).all(), kern.max(axis=0)
+
+
 def test_the_covariance_kernels_run_on_the_board_bit_identical_to_its_bytecode():
     """``covariance_thumb`` (the scaling, Phi = I + A + A^2/2, Phi P, M Phi^T; P H^T, the gain and the
     state, the Joseph update) on

@@ -11,12 +11,13 @@ only ``error_dynamics`` (its table, ``DYNAMICS``), ``transition_pattern`` and ``
 from array import array
 
 from mcu_twin.compat import const, float_array, np
-from mcu_twin.nav.mechanisation import IA, IBA, IBG, IP, IV
+from mcu_twin.nav.mechanisation import ET_COR, ET_ROT, IA, IBA, IBG, IP, IV
 
 try:                                    # a Cortex-M4F board: the products on its FPU (covariance_thumb)
     from mcu_twin.nav import covariance_thumb as _thumb
+    from mcu_twin.dsp.scale_thumb import copy_pairs as _copy_pairs
 except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
-    _thumb = None
+    _thumb = _copy_pairs = None
 if np is not None:                      # CPython: the same sums vectorised (covariance_numpy)
     from mcu_twin.nav import covariance_numpy as _vec
 else:                                   # a MicroPython: not even looked for
@@ -73,6 +74,8 @@ M_ONE = const(20)
 M_GM_E = const(21)
 M_GM_M = const(22)
 M_LEN = const(23)
+# the Earth's terms into it (``interval_rates``: count, then (m's index, the terms' index) pairs)
+PAIRS_RATES = bytes([6] + [k for i in range(3) for k in (M_WIN + i, ET_ROT + i, M_WCOR + i, ET_COR + i)])
 
 
 def interval_array(tc_e, tc_m):
@@ -297,12 +300,16 @@ def propagate(P, F, A2, M, nzr, T):
             P[rj + i] = s
 
 
-def interval_rates(m, wie, wen):
-    """The interval's Earth rate ``wie`` and transport rate ``wen`` (NED [rad/s]) into ``m``
-    (``interval_array``): w_in = wie + wen, and the Coriolis term's 2 wie + wen."""
+def interval_rates(m, et):
+    """The frame's rotation w_in = w_ie + w_en and the Coriolis term's 2 w_ie + w_en [rad/s] into ``m``
+    (``interval_array``) from the Earth's terms ``et`` (``Mechanisation.earth_terms``' layout): on a
+    board copied without a float object (``scale_thumb.copy_pairs``)."""
+    if _copy_pairs is not None:
+        _copy_pairs(m, et, PAIRS_RATES)
+        return
     for i in range(3):
-        m[M_WIN + i] = wie[i] + wen[i]
-        m[M_WCOR + i] = 2 * wie[i] + wen[i]
+        m[M_WIN + i] = et[ET_ROT + i]
+        m[M_WCOR + i] = et[ET_COR + i]
 
 
 def block_variances(P, sigmas):

@@ -3,6 +3,7 @@
 All angles in [rad] unless a name says ``_deg``; heights are ellipsoidal [m].
 """
 import math
+import struct
 
 A = 6378137.0                      # semi-major axis [m]
 F = 1.0 / 298.257223563            # flattening
@@ -14,6 +15,13 @@ G0 = 9.80665                       # standard gravity [m/s^2] (unit conversions)
 GAMMA_E = 9.7803253359             # normal gravity at the equator [m/s^2]
 K_SOMIGLIANA = 0.00193185265241
 M_RATIO = OMEGA_E * OMEGA_E * A * A * B / GM
+# ``earth_thumb.terms``' constants as float32 words, each the correctly rounded double (a board's
+# decimal parse is an ulp off): pi/4, pi/2 and its rest, Cephes' sinf (z^1..z^3) and cosf (z^1..z^3)
+# coefficients, 1/2, 1, A, E2, 1 - E2, OMEGA_E, GAMMA_E, K_SOMIGLIANA, gravity's height terms
+# 2 / A (1 + F + M_RATIO), 2 / A 2 F and 3 / A^2, and 2 (tests/test_earth.py)
+THUMB_K = struct.unpack("<21f", bytes.fromhex(
+    "db0f493fdb0fc93f2ebd3bb3a3aa2abe9e83083cf9a14cb9a5aa2a3d1a06b6bacef5cc370000003f0000803f32a5c24a"
+    "885cdb3b47497e3f3fed9838367c1c413836fd3a117ea934e87e1031320fa62900000040"))
 
 
 def radii(lat):

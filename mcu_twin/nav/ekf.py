@@ -24,7 +24,7 @@ from mcu_twin.nav import covariance as cov, earth, measurements as meas, process
 from mcu_twin.nav.aiding.correlated import variance_factor
 from mcu_twin.nav.attitude import quat_to_dcm
 from mcu_twin.nav.covariance import IBM, IE, IL, IM, IMS, IT, N
-from mcu_twin.nav.mechanisation import IA, IP, IV, Mechanisation
+from mcu_twin.nav.mechanisation import ET_N, IA, IP, IV, Mechanisation
 from mcu_twin.nav.turn_misalignment import TurnMisalignment
 
 try:                                    # a Cortex-M4F board: an update's slow states summed on its FPU
@@ -160,6 +160,7 @@ class Ekf:
         self.thermal = process_noise.TemperatureSteps()
         self.noise = process_noise.StepNoise()
         self.im = cov.interval_array(params.gps_tc_slow, params.mag_tc)
+        self.en = float_array(ET_N)           # the Earth's terms at a covariance step (``Mechanisation.earth_terms``)
         n = self.nav                            # a board: the sums on its FPU (covariance_thumb.accumulate)
         self.acc_table = None if n.kt is None else cov.thumb_table(self.acc, n.c, n.fn, self.rot, n.w_in, n.st)
 
@@ -219,7 +220,8 @@ class Ekf:
         cov.interval_means(self.acc, m)
         self.acc_n = 0
         nav = self.nav
-        cov.interval_rates(m, earth.earth_rate_n(nav.lat), earth.transport_rate_n(nav.lat, nav.h, nav.v[0], nav.v[1]))
+        nav.earth_terms(self.en)        # the Earth's terms now: its rate and the transport rate
+        cov.interval_rates(m, self.en)
         p = self.p
         rot = self.rot
         dz = self.mis.turn(rot[2])      # the turn about body z over the interval [rad]

@@ -19,16 +19,17 @@ import math
 from array import array
 
 from mcu_twin import twofloat
-from mcu_twin.compat import const, float_array
+from mcu_twin.compat import byte_view, const, float_array
 from mcu_twin.nav import earth
 from mcu_twin.nav.attitude import QC1, QC2, QC3, QROT_SERIES_A2, QS1, QS2, QS3, dcm_into, euler_from_entries
 from mcu_twin.nav.attitude import euler_from_quat, qmul, qnormalize, qrot, quat_from_euler
 
 try:                                    # a Cortex-M4F board: the strapdown on its FPU (mechanisation_thumb)
     from mcu_twin.nav import mechanisation_thumb as _thumb
+    from mcu_twin.nav.earth_thumb import terms as _earth
     from mcu_twin.dsp.scale_thumb import copy_pairs as _copy_pairs
 except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
-    _thumb = _copy_pairs = None
+    _thumb = _earth = _copy_pairs = None
 
 HIST = const(128)          # nominal-state history: 1.28 s at 100 Hz
 DEG = math.pi / 180.0
@@ -107,13 +108,9 @@ class Mechanisation:
         self.h_ve = array("f", [0.0] * HIST)
         self.h_i = 0
         self.h_n = 0
-        self.kt = self.kt_src = None        # a board: the kernel's argument table (and the history's sources)
+        self.kt = self.etab = None          # a board: the kernels' argument tables (``board_tables``)
         if _thumb:
-            self.kt_src = _thumb.history_sources(self.st, self.plat, self.plon, self.v)
-            self.kt = _thumb.table(self.st, self.w_in, self.f_in, self.w_prev, self.f_prev, self.bg, self.ba, self.v,
-                                   self.q, self.c, self.fn, self.plat, self.plon, self.et, self.h_t, self.h_lat,
-                                   self.h_lon, self.h_lat_lo, self.h_lon_lo, self.h_h, self.h_vn, self.h_ve,
-                                   _thumb.DCM_PROGRAM, self.kt_src)
+            board_tables(self)
 
     def init(self, t, lat, lon, h, roll, pitch, yaw, bg):
         """Start at rest at time ``t`` [s] with the alignment's attitude [rad] and gyro bias [rad/s]."""
@@ -147,14 +144,17 @@ class Mechanisation:
         self.lat = (self.plat[0] + self.plat[1]) * DEG
         self.lon = (self.plon[0] + self.plon[1]) * DEG
 
-    def earth_terms(self):
-        """The Earth's terms of the strapdown (``et``) at the present position and velocity.  Every
-        TERMS_STEPS steps: in 0.1 s a car moves them by less than a float32 resolves of them
-        (gravity ~3e-7 m/s^2 a metre of height, the transport rate 0.01 deg/h for 0.3 m/s of
-        speed), and they take the sines and roots."""
+    def earth_terms(self, et=None):
+        """The Earth's terms (``ET_*``) at the present position and velocity into ``et`` (None: the
+        strapdown's, every TERMS_STEPS steps: in 0.1 s a car moves them by less than a float32 resolves
+        of them, and they take the sines and roots); on a board by ``earth_thumb.terms``."""
+        et = self.et if et is None else et
+        if self.etab is not None:
+            self.ein[0], self.ein[1] = self.lat, self.h
+            _earth(self.etab, et, ET_N)
+            return
         v = self.v
         rm, rn, cl, wie, wen, g = earth.step_terms(self.lat, self.h, v[0], v[1])
-        et = self.et
         et[ET_RM], et[ET_RN], et[ET_CL], et[ET_G] = rm, rn, cl, g
         for i in range(3):
             et[ET_COR + i] = 2 * wie[i] + wen[i]
@@ -202,9 +202,9 @@ class Mechanisation:
         position [m] N/E/D, velocity [m/s], attitude error [rad] with C_true = (I + [phi x]) C,
         gyro and accelerometer bias errors); on a board with ``x`` a float32 array, the arithmetic
         on its FPU (``mechanisation_thumb``, the same operations)."""
-        rm, rn = earth.radii(self.lat)
-        if self.kt is not None and isinstance(x, array) and _fpu_correct(self, x, rm, rn):
+        if self.kt is not None and isinstance(x, array) and _fpu_correct(self, x):
             return
+        rm, rn = earth.radii(self.lat)
         twofloat.add(self.plat, x[IP] / (rm + self.h) * R2D)
         twofloat.add(self.plon, x[IP + 1] / ((rn + self.h) * math.cos(self.lat)) * R2D)
         self._sync()
@@ -344,11 +344,29 @@ def _fpu_extrapolate(m, dt, w_b):
                                                       st[ST_XE + 4])
 
 
-def _fpu_correct(m, x, rm, rn):
+def board_tables(m):
+    """A board's kernels' argument tables for ``m`` (their arrays live, unresized, with it): the
+    strapdown's (``kt``; ``kt_src`` the history's sources) and the Earth's terms' (``etab``: the
+    latitude and height in ``ein``, the constants ``earth.THUMB_K``; ``st_cr`` the correction's
+    radii and cos(lat) in ``st``)."""
+    m.kt_src = _thumb.history_sources(m.st, m.plat, m.plon, m.v)
+    m.kt = _thumb.table(m.st, m.w_in, m.f_in, m.w_prev, m.f_prev, m.bg, m.ba, m.v, m.q, m.c, m.fn, m.plat, m.plon,
+                        m.et, m.h_t, m.h_lat, m.h_lon, m.h_lat_lo, m.h_lon_lo, m.h_h, m.h_vn, m.h_ve,
+                        _thumb.DCM_PROGRAM, m.kt_src)
+    m.ein, m.ek = float_array(2), float_array(len(earth.THUMB_K))
+    for i in range(len(earth.THUMB_K)):
+        m.ek[i] = earth.THUMB_K[i]
+    m.etab = _thumb.table(m.ein, m.v, m.ek)
+    m.st_cr = byte_view(m.st, ST_CR * 4, 12)
+
+
+def _fpu_correct(m, x):
     """``m.correct(x)`` on a board's FPU (``mechanisation_thumb.step(kt, -2, x)``, ``x`` float32; the
-    radii ``rm``, ``rn`` [m] the bytecode's): False beyond the rotation's series (nothing changed)."""
+    radii and cos(lat) by ``earth_thumb.terms``): False beyond the rotation's series (nothing changed)."""
     st = m.st
-    st[ST_CR], st[ST_CR + 1], st[ST_CR + 2], st[ST_H] = rm, rn, math.cos(m.lat), m.h
+    m.ein[0], m.ein[1] = m.lat, m.h
+    _earth(m.etab, m.st_cr, 3)
+    st[ST_H] = m.h
     if not _thumb.step(m.kt, -2, x):
         return False
     m.h = st[ST_H]
