@@ -1,7 +1,8 @@
 """Runs INSIDE the float32 board (tests/test_m4_float32.py): the filter's own sums around the
 covariance kernels -- an update's injection of the slow states (``scale_thumb.add_from``) and the
-Gauss-Markov states' decay (``StepNoise.decay``, ``scale_thumb.mul_into``) against the bytecode,
-side by side, every word, and the heap each takes."""
+Gauss-Markov states' decay (``StepNoise.decay``, ``scale_thumb.mul_into``) and the output's
+extrapolation interval (``output_thumb.interval``) against the bytecode, side by side, every word,
+and the heap each takes."""
 from array import array
 import gc, random, struct
 from mcu_twin.config import UnitConfig
@@ -71,4 +72,28 @@ for k in (dk, None):
     dheap.append((gc.mem_alloc() - a0) // 5)
 PN._mul_into = dk
 print("decay", dk is not None, dsame == 40, "bytes", dheap[0], "bytecode", dheap[1])
+# the output's interval: random times, ages across the tick counter's wrap, against the bytecode's
+# ``NavOutput.fill`` expression through ``JsdData``'s own time methods
+from mcu_twin.compat import ticks_add, ticks_diff
+from mcu_twin.link.jsd_data import IMU_DELAY_S, TIME_FRAME_DELAY_S, JsdData
+from mcu_twin.nav import output as O
+from mcu_twin.nav.mechanisation import ST_XDT
+d = JsdData()
+o = O.NavOutput(True)
+st = f.nav.st
+isame = 0
+for r in range(200):
+    epoch = random.randint(0, 50000)
+    d.jsd_ms = epoch + random.randint(0, 200000)
+    d.last_rx_us = random.randint(0, (1 << 30) - 1)
+    d.now_us = ticks_add(d.last_rx_us, random.randint(0, 40000) if r % 5 else random.randint(-100, 3000000))
+    t = random.uniform(0.0, 200.0) if r % 7 else (d.jsd_ms - epoch) / 1000.0 - IMU_DELAY_S
+    o.time_k[0] = t
+    O._interval(d.jsd_ms - epoch, ticks_diff(d.now_us, d.last_rx_us), o.time_k, st)
+    want = d.imu_time(epoch) - t + IMU_DELAY_S + TIME_FRAME_DELAY_S + d.age_s(d.last_rx_us)
+    isame += struct.pack("f", st[ST_XDT]) == struct.pack("f", want)
+gc.collect(); a0 = gc.mem_alloc()
+for r in range(5):
+    O._interval(d.jsd_ms - epoch, ticks_diff(d.now_us, d.last_rx_us), o.time_k, st)
+print("interval", O._interval is not None, isame, "bytes", (gc.mem_alloc() - a0) // 5)
 

@@ -154,6 +154,7 @@ print("corrections", ca, "of 30 the same; bytes each", (gc.mem_alloc() - before)
 # (the fill's path before, which the bytecode also takes): every word (the angles within 8 x 2**-23 of
 # their size: the kernel's own atan2 / asin), and the heap a fill takes
 import struct
+from mcu_twin.compat import ticks_diff
 from mcu_twin.link.jsd_data import IMU_DELAY_S, TIME_FRAME_DELAY_S
 from mcu_twin.nav import output as outm
 from mcu_twin.nav.covariance import N as NS
@@ -163,16 +164,16 @@ class _Up:
     ms = 123456
 
 
-class _Data:
+class _Data:                    # ``JsdData``'s values and time methods (the output's interval)
     def __init__(self):
         self.acc, self.gyr, self.mag = float_array(3), float_array(3), float_array(3)
-        self.last_rx_us, self.gps_course, self.lag = 0, 12.5, 0.01
+        self.last_rx_us, self.now_us, self.gps_course, self.jsd_ms = 0, 4000, 12.5, 0
 
     def imu_time(self, epoch_ms):
-        return a.t + self.lag
+        return (self.jsd_ms - epoch_ms) / 1000.0 - IMU_DELAY_S
 
     def age_s(self, us):
-        return 0.004
+        return ticks_diff(self.now_us, us) / 1e6
 
 
 class _Filter:
@@ -187,7 +188,7 @@ d, filt, up = _Data(), _Filter(), _Up()
 o1, o2 = outm.NavOutput(True), outm.NavOutput(True)
 fa = 0
 for k in range(40):
-    d.lag = random.uniform(0.0, 0.04)
+    d.jsd_ms = int(a.t * 1000.0) + random.randint(0, 40)
     for i in range(3):
         a.w_in[i] = random.uniform(-1.5, 1.5) if i == 2 else random.uniform(-0.5, 0.5)
         d.acc[i], d.gyr[i], d.mag[i] = random.uniform(-2, 2), random.uniform(-90, 90), random.uniform(-600, 600)

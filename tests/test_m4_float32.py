@@ -389,14 +389,17 @@ def test_the_slow_states_injection_and_decay_are_their_bytecodes_sums_without_a_
     mounting, latency, thermal slope and misalignment estimates) against the bytecode on 40 random
     updates, zeros of either sign among the estimates: every word; no float object (the bytecode's
     sums ~576 B); the latency read from its place.  ``scale_thumb.mul_into`` (``StepNoise.decay``)
-    likewise."""
+    and the output's interval (``output_thumb.interval``) likewise."""
     out = qemu.run(open(os.path.join(os.path.dirname(__file__), "m4_ekf_check.py")).read())
-    d = out[-2].split()
+    d = out[-3].split()
     assert d[:3] == ["inject", "True", "True"] and d[4] == "0" and d[8] == "True", out
     assert int(d[6]) > 300, out                                 # the bytecode made float objects
     # the Gauss-Markov states' decay (``StepNoise.decay``) likewise, on 40 random steps
-    d = out[-1].split()
+    d = out[-2].split()
     assert d[:3] == ["decay", "True", "True"] and d[4] == "0" and int(d[6]) > 50, out
+    # the output's extrapolation interval (``output_thumb.interval``): the bytecode's word on 200
+    # random times and ages (the tick counter's wrap among them), no float object
+    assert out[-1].split() == ["interval", "True", "200", "bytes", "0"], out
 
 
 def _mag_errors(lines):

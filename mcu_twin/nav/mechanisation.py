@@ -322,9 +322,12 @@ class Mechanisation:
 def extrapolate_st(m, dt, w_b):
     """A board: ``m.extrapolate`` on its FPU (``mechanisation_thumb.step(kt, -1, 0)``: the bytecode's
     operations), its results left in ``m.st`` (``ST_XLAT`` .. ``ST_XE`` + 4); False beyond the
-    rotation's series (the bytecode's then).  ``w_b``: a float32 array (copied without a float object)."""
+    rotation's series (the bytecode's then).  ``w_b``: a float32 array (copied without a float object);
+    ``dt`` None: the interval is in ``st[ST_XDT]`` already (``output_thumb.interval``)."""
     st = m.st
-    st[ST_XDT], st[ST_H] = dt, m.h
+    if dt is not None:
+        st[ST_XDT] = dt
+    st[ST_H] = m.h
     if isinstance(w_b, array):
         _copy_pairs(st, w_b, PAIRS_XW)
     else:

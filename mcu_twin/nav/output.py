@@ -12,18 +12,18 @@ import math
 import struct
 from array import array
 
-from mcu_twin.compat import float_array
+from mcu_twin.compat import float_array, ticks_diff
 from mcu_twin.link.jsd_data import IMU_DELAY_S, TIME_FRAME_DELAY_S
 from mcu_twin.nav.covariance import N
-from mcu_twin.nav.mechanisation import IA, IP, IV, ST_XE, ST_XH, ST_XLAT, ST_XLON, extrapolate_st
+from mcu_twin.nav.mechanisation import IA, IP, IV, ST_XDT, ST_XE, ST_XH, ST_XLAT, ST_XLON, extrapolate_st
 from mcu_twin.twofloat import FLOAT32
 
 try:                                    # a Cortex-M4F board: the sigmas and the angles on its FPU
-    from mcu_twin.nav.output_thumb import sigmas as _sigmas
+    from mcu_twin.nav.output_thumb import interval as _interval, sigmas as _sigmas
     from mcu_twin.nav.angles_thumb import angles as _euler
     from mcu_twin.dsp.scale_thumb import copy_pairs as _copy_pairs
 except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
-    _euler = _sigmas = _copy_pairs = None
+    _euler = _sigmas = _copy_pairs = _interval = None
 
 DEG = math.pi / 180.0
 N1 = N + 1                      # the covariance's diagonal stride
@@ -65,6 +65,7 @@ class NavOutput:
         self.sig_src = array("H", [(b + i) * N1 for b in (IP, IV, IA) for i in range(3)])
         self.sig_k = array("f", [0.0, DEG])
         self.euler_k = array("f", EULER_K)
+        self.time_k = array("f", [0.0, IMU_DELAY_S, TIME_FRAME_DELAY_S, 1000.0, 1e6])   # ``output_thumb.interval``'s
 
     def fill(self, up, epoch_ms, filt, d, mag_heading_deg):
         """The values now -- the unit's run time ``up`` (``uptime.Uptime``), the filter's time being
@@ -77,15 +78,17 @@ class NavOutput:
         # stamp and the time frame's transit -- never the two units' clocks against each other (they
         # start when each boots: a JN booted 5 s before its JSD extrapolated 5 s of motion, found
         # with ``tgins twin jn``)
-        dt = d.imu_time(epoch_ms) - n.t + IMU_DELAY_S + TIME_FRAME_DELAY_S + d.age_s(d.last_rx_us)
         self.ms = up.ms
         if _copy_pairs is not None and n.kt is not None:
             # a board: the sensors' float32 copied, and the body rate the strapdown's input -- the
-            # newest sample x DEG, which the JN scaled into it on the FPU (``Jn._step``)
+            # newest sample x DEG, which the JN scaled into it on the FPU (``Jn._step``); the interval
+            # as below into the kernel's storage (``output_thumb.interval``: the same word)
             _copy_pairs(v, d.acc, PAIRS_ACC)
             _copy_pairs(v, g, PAIRS_GYR)
             _copy_pairs(v, d.mag, PAIRS_MAG)
-            if FLOAT32 and extrapolate_st(n, dt, n.w_in):
+            self.time_k[0] = n.t
+            _interval(d.jsd_ms - epoch_ms, ticks_diff(d.now_us, d.last_rx_us), self.time_k, n.st)
+            if FLOAT32 and extrapolate_st(n, None, n.w_in):
                 # the extrapolation's results copied from the kernel's storage and the Euler angles
                 # from its attitude on the FPU: no float object
                 st = n.st
@@ -94,8 +97,9 @@ class NavOutput:
                 _copy_pairs(v, n.v, PAIRS_VEL)
                 _euler(st, v, self.euler_k, ST_XE * 4)
                 return self._rest(filt, d, mag_heading_deg)
-            lat, lon, h, r, p_, y = n.extrapolate(dt, n.w_in)     # beyond the kernel's rotation series
+            lat, lon, h, r, p_, y = n.extrapolate(n.st[ST_XDT], n.w_in)     # beyond the kernel's rotation series
         else:
+            dt = d.imu_time(epoch_ms) - n.t + IMU_DELAY_S + TIME_FRAME_DELAY_S + d.age_s(d.last_rx_us)
             lat, lon, h, r, p_, y = n.extrapolate(dt, (g[0] * DEG, g[1] * DEG, g[2] * DEG))
             v[1], v[2], v[3] = d.acc
             v[4], v[5], v[6] = g

@@ -44,3 +44,30 @@ def sigmas(r0, r1, r2, r3):
     add(r4, 1)
     cmp(r4, 9)
     blt(LOOP)
+
+
+@micropython.asm_thumb
+def interval(r0, r1, r2, r3):
+    """st[ST_XDT] = the output's extrapolation interval [s] as ``NavOutput.fill``'s bytecode:
+    ((((ms / 1000 - IMU_DELAY) - t) + IMU_DELAY) + FRAME_DELAY) + us / 1e6, in its order, the two
+    integers converted as the interpreter converts them (VCVT.F32.S32, round to nearest) -- the
+    same word, no float object.  r0: ms (the newest sample's JSD time less the epoch [ms]), r1: us
+    (its receipt's age, ``ticks_diff`` [us]), r2: k (float32: t, the filter's time [s], IMU_DELAY_S,
+    TIME_FRAME_DELAY_S, 1000, 1e6), r3: st (float32; ``mechanisation.ST_XDT`` = 56)."""
+    vmov(s0, r0)
+    vcvt_f32_s32(s0, s0)
+    vldr(s1, [r2, 12])
+    vdiv(s0, s0, s1)
+    vldr(s2, [r2, 4])
+    vsub(s0, s0, s2)
+    vldr(s1, [r2, 0])
+    vsub(s0, s0, s1)
+    vadd(s0, s0, s2)
+    vldr(s1, [r2, 8])
+    vadd(s0, s0, s1)
+    vmov(s1, r1)
+    vcvt_f32_s32(s1, s1)
+    vldr(s2, [r2, 16])
+    vdiv(s1, s1, s2)
+    vadd(s0, s0, s1)
+    vstr(s0, [r3, 224])
