@@ -1,6 +1,6 @@
 """Runs INSIDE the float32 board (tests/test_m4_float32.py): the filter's own sums around the
-covariance kernels -- an update's injection of the slow states (``scale_thumb.add_from``) and the
-Gauss-Markov states' decay (``StepNoise.decay``, ``scale_thumb.mul_into``) and the output's
+covariance kernels -- an update's injection of the slow states (``scale_thumb.combine``) and the
+Gauss-Markov states' decay (``StepNoise.decay``, ``scale_thumb.combine``) and the output's
 extrapolation interval (``output_thumb.interval``) against the bytecode, side by side, every word,
 and the heap each takes."""
 from array import array
@@ -13,12 +13,12 @@ random.seed(31)
 DEG = E.DEG
 f = E.Ekf(E.EkfParams(UnitConfig()))
 f.init(0.0, 50.0 * DEG, 14.4 * DEG, 300.0, 0.01, -0.02, 1.3, (1e-6, -2e-6, 3e-6), 1.0, 0.05, 1e-3)
-kernel = E._add_from
+kernel = E._combine
 x0, est0 = array("f", [0.0] * N), array("f", [0.0] * (N - IE))
 
 
 def inject(k):
-    E._add_from = k
+    E._combine = k
     for i in range(N):
         f.x[i] = x0[i]
     for i in range(N - IE):
@@ -36,7 +36,7 @@ for r in range(40):
     same += inject(kernel) == inject(None)
 heap = []
 for k in (kernel, None):
-    E._add_from = k
+    E._combine = k
     gc.collect(); a0 = gc.mem_alloc()
     for r in range(5):
         if k is None:
@@ -45,11 +45,11 @@ for k in (kernel, None):
         else:
             k(f.est, f.x, IE, N - IE)
     heap.append((gc.mem_alloc() - a0) // 5)
-E._add_from = kernel
+E._combine = kernel
 print("inject", kernel is not None, same == 40, "bytes", heap[0], "bytecode", heap[1], "latency", f.gps_latency == f.est[E.E_LAT])
 # the decay: random estimates and step lengths, the kernel's words against the bytecode's
 sn = f.noise
-dk = PN._mul_into
+dk = PN._combine
 dsame = 0
 for r in range(40):
     sn.add(f.P, f.p, 0.1 + random.uniform(-1e-6, 1e-6) if r % 3 else 0.1, f.rot, f.thermal)
@@ -57,7 +57,7 @@ for r in range(40):
         est0[i] = -0.0 if r % 7 == 0 and i == 1 else random.uniform(-2.0, 2.0)
     words = []
     for k in (dk, None):
-        PN._mul_into = k
+        PN._combine = k
         for i in range(N - IE):
             f.est[i] = est0[i]
         sn.decay(f.est)
@@ -65,12 +65,12 @@ for r in range(40):
     dsame += words[0] == words[1]
 dheap = []
 for k in (dk, None):
-    PN._mul_into = k
+    PN._combine = k
     gc.collect(); a0 = gc.mem_alloc()
     for r in range(5):
         sn.decay(f.est)
     dheap.append((gc.mem_alloc() - a0) // 5)
-PN._mul_into = dk
+PN._combine = dk
 print("decay", dk is not None, dsame == 40, "bytes", dheap[0], "bytecode", dheap[1])
 # the output's interval: random times, ages across the tick counter's wrap, against the bytecode's
 # ``NavOutput.fill`` expression through ``JsdData``'s own time methods

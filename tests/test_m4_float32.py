@@ -385,10 +385,10 @@ def test_the_error_dynamics_run_on_the_board_as_their_bytecode_without_a_heap():
 
 
 def test_the_slow_states_injection_and_decay_are_their_bytecodes_sums_without_a_float_object():
-    """``scale_thumb.add_from`` (``Ekf._inject``: x[IE:] into ``Ekf.est``, the GPS, magnetometer,
+    """``scale_thumb.combine`` (``Ekf._inject``: x[IE:] into ``Ekf.est``, the GPS, magnetometer,
     mounting, latency, thermal slope and misalignment estimates) against the bytecode on 40 random
     updates, zeros of either sign among the estimates: every word; no float object (the bytecode's
-    sums ~576 B); the latency read from its place.  ``scale_thumb.mul_into`` (``StepNoise.decay``)
+    sums ~576 B); the latency read from its place.  its products (``StepNoise.decay``)
     and the output's interval (``output_thumb.interval``) likewise."""
     out = qemu.run(open(os.path.join(os.path.dirname(__file__), "m4_ekf_check.py")).read())
     d = out[-3].split()

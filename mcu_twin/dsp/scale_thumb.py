@@ -248,41 +248,35 @@ def add(r0, r1, r2, r3):
     vstr(s0, [r0, 0])
 
 
+COMBINE_MUL = 1 << 8        # ``combine``'s operation bit: the products, not the sums
+
+
 @micropython.asm_thumb
-def add_from(r0, r1, r2, r3):
-    """dst[k] += src[first + k] for k < n (float32 arrays, no float object): the bytecode's float32
-    sums -- an update's estimate of the filter's slow states into theirs (``Ekf._inject``).
-    r0: dst, r1: src, r2: first, r3: n."""
+def combine(r0, r1, r2, r3):
+    """dst[k] += src[first + k] -- or, with ``COMBINE_MUL`` in r3, dst[k] *= src[first + k] -- for
+    k < n (float32 arrays, no float object): the bytecode's float32 sums or products, an update's
+    estimate of the filter's slow states into theirs (``Ekf._inject``) and the Gauss-Markov ones'
+    decay (``process_noise.StepNoise.decay``).  r0: dst, r1: src, r2: first, r3: n | operation."""
     lsl(r2, r2, 2)
     add(r1, r1, r2)
+    mov(r4, 0xFF)
+    and_(r4, r3)                # n
+    lsr(r3, r3, 8)              # the operation
     label(LOOP)
+    cmp(r4, 0)
+    beq(DONE)
+    vldr(s0, [r0, 0])
+    vldr(s1, [r1, 0])
     cmp(r3, 0)
-    beq(DONE)
-    vldr(s0, [r0, 0])
-    vldr(s1, [r1, 0])
+    bne(MUL)
     vadd(s0, s0, s1)
-    vstr(s0, [r0, 0])
-    add(r0, 4)
-    add(r1, 4)
-    sub(r3, 1)
-    b(LOOP)
-    label(DONE)
-
-
-@micropython.asm_thumb
-def mul_into(r0, r1, r2):
-    """dst[k] *= src[k] for k < n (float32 arrays, no float object): the bytecode's float32
-    products -- the Gauss-Markov states' estimates decayed (``process_noise.StepNoise.decay``).
-    r0: dst, r1: src, r2: n."""
-    label(LOOP)
-    cmp(r2, 0)
-    beq(DONE)
-    vldr(s0, [r0, 0])
-    vldr(s1, [r1, 0])
+    b(STORE)
+    label(MUL)
     vmul(s0, s0, s1)
+    label(STORE)
     vstr(s0, [r0, 0])
     add(r0, 4)
     add(r1, 4)
-    sub(r2, 1)
+    sub(r4, 1)
     b(LOOP)
     label(DONE)

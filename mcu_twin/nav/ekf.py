@@ -28,9 +28,9 @@ from mcu_twin.nav.mechanisation import ET_N, IA, IP, IV, Mechanisation
 from mcu_twin.nav.turn_misalignment import TurnMisalignment
 
 try:                                    # a Cortex-M4F board: an update's slow states summed on its FPU
-    from mcu_twin.dsp.scale_thumb import add_from as _add_from
+    from mcu_twin.dsp.scale_thumb import combine as _combine
 except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
-    _add_from = None
+    _combine = None
 
 COV_STEPS = const(10)      # covariance propagation every 10 IMU samples
 # the JN's aiding in the steps after a covariance step, each in a 10 ms cycle of its own (``in_slot``):
@@ -361,8 +361,8 @@ class Ekf:
         x = self.x
         self.nav.correct(x)
         est = self.est
-        if _add_from is not None:       # a board: the bytecode's float32 sums, no float object
-            _add_from(est, x, IE, N - IE)
+        if _combine is not None:        # a board: the bytecode's float32 sums, no float object
+            _combine(est, x, IE, N - IE)
         else:
             for i in range(N - IE):
                 est[i] += x[IE + i]

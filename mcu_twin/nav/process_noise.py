@@ -16,9 +16,9 @@ from mcu_twin.nav.mechanisation import IA, IBA, IBG, IV
 
 try:                                    # a Cortex-M4F board: the diagonal's sums on its FPU
     from mcu_twin.nav.covariance_thumb import add_scaled as _add_scaled
-    from mcu_twin.dsp.scale_thumb import mul_into as _mul_into
+    from mcu_twin.dsp.scale_thumb import COMBINE_MUL, combine as _combine
 except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
-    _add_scaled = _mul_into = None
+    _add_scaled = _combine = None
 
 TEMP_STEP_C = 0.05         # [K] the smallest temperature change that moves the bias
 # [s] the window the body's net rotation is taken over (scale factor, misalignment): longer than a
@@ -115,9 +115,9 @@ class StepNoise:
 
     def decay(self, est):
         """The Gauss-Markov states' estimates (``est``: the filter's from state IE on, ``Ekf.est``)
-        decayed over the step last added -- on a board by ``scale_thumb.mul_into``, no float object."""
-        if _mul_into is not None:
-            _mul_into(est, self.phis, IM - IE + 1)
+        decayed over the step last added -- on a board by ``scale_thumb.combine``, no float object."""
+        if _combine is not None:
+            _combine(est, self.phis, 0, (IM - IE + 1) | COMBINE_MUL)
         else:
             ph = self.phis
             for i in range(IM - IE + 1):
