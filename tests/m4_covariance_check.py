@@ -31,6 +31,9 @@ a = [prop(s) for s in range(5)]
 cov._thumb = None
 b = [prop(s) for s in range(5)]
 print("identical", a == b, [r[1] for r in a])
+del a, b                    # ~30 KB of words: the board's heap is small
+gc.collect()
+t0 = t1 = t2 = a0 = a1 = a2 = 0        # the names made before the measurement (a new global can grow the dict)
 for name, t in (("thumb", th), ("bytecode", None)):
     cov._thumb = t
     P, F = setup(9); A2 = array("f", [0.0] * (N * N)); M = array("f", [0.0] * (N * N))

@@ -97,3 +97,55 @@ for r in range(5):
     O._interval(d.jsd_ms - epoch, ticks_diff(d.now_us, d.last_rx_us), o.time_k, st)
 print("interval", O._interval is not None, isame, "bytes", (gc.mem_alloc() - a0) // 5)
 
+# the car's constraint (Ekf.update_nhc): its rows staged on the FPU (measurements.NhcRows) against
+# the bytecode's rows, side by side from the same filter state -- every word of P, x's injection
+# into the state and the slow states -- and the heap each call takes
+del o, d, x0, est0
+gc.collect()
+from mcu_twin.compat import byte_view
+from mcu_twin.nav.attitude import qnormalize, quat_from_euler
+rows = f.nhc_rows
+P0, P1, E0 = array("f", f.P), array("f", f.P), array("f", f.est)
+views = (byte_view(f.P, 0, 4 * N * N), byte_view(P1, 0, 4 * N * N))
+nsame = 0
+
+
+def nhc_run(r, qq, v, mnt):
+    f.nhc_rows = r
+    for i in range(N * N):
+        f.P[i] = P0[i]
+    for i in range(N):
+        f.x[i] = 0.0
+    for i in range(4):
+        f.nav.q[i] = qq[i]
+    for i in range(3):
+        f.nav.v[i] = v[i]
+    for i in range(N - IE):
+        f.est[i] = E0[i]
+    f.mount[0], f.mount[1] = mnt
+    return f.update_nhc(0.12, 0.05)
+
+
+def state_words():
+    return struct.pack("%df" % (N - IE + 7), *(list(f.est) + list(f.nav.q) + list(f.nav.v)))
+
+
+for r in range(20):
+    qq = qnormalize(quat_from_euler(random.uniform(-0.1, 0.1), random.uniform(-0.1, 0.1), random.uniform(-3.1, 3.1)))
+    v = (random.uniform(-20, 20), random.uniform(-20, 20), random.uniform(-0.5, 0.5))
+    mnt = (random.uniform(-0.02, 0.02), random.uniform(-0.02, 0.02))
+    ok1 = nhc_run(rows, qq, v, mnt)
+    for i in range(N * N):
+        P1[i] = f.P[i]
+    w1 = state_words()
+    ok2 = nhc_run(None, qq, v, mnt)
+    nsame += ok1 == ok2 and views[0] == views[1] and w1 == state_words()
+nheap = []
+for r_ in (rows, None):
+    f.nhc_rows = r_
+    gc.collect(); a0 = gc.mem_alloc()
+    for r in range(5):
+        f.update_nhc(0.12, 0.05)
+    nheap.append((gc.mem_alloc() - a0) // 5)
+f.nhc_rows = rows
+print("nhc", rows is not None, nsame, "bytes", nheap[0], "bytecode", nheap[1])

@@ -26,6 +26,7 @@ import micropython  # noqa: E402
 (W_M, W_DECL, W_TS, W_TN, W_SIG2, W_AGE, W_HDG, W_C, W_SC, W_U, W_MN, W_LEN) = (0, 3, 4, 5, 6, 7, 8, 9, 18, 24, 27, 30)
 MODE_HEADING = 1        # r3 of ``angles``: the magnetic heading for the output
 MODE_ROW = 2            # the heading update's row
+MODE_DCM = 3            # C_nb from q into the work array only (``measurements_thumb.nhc_row``'s)
 
 
 @micropython.asm_thumb
@@ -48,7 +49,8 @@ def angles(r0, r1, r2, r3):
     ``MagAiding``'s output heading.  ``MODE_ROW``: the heading update's innovation, variance and H
     (``measurements.mag_heading`` and ``MagAiding.fuse``'s yaw-rate terms) into u: z (less the
     magnetometer's error state, wrapped to +-pi before it), r (the variance + the jitter's), H on
-    the attitude's three and 1 on the magnetometer's state."""
+    the attitude's three and 1 on the magnetometer's state.  ``MODE_DCM``: C_nb into w[W_C..] only
+    (of r0's addresses only q's read), the bytecode's ``quat_to_dcm`` word for word."""
     mov(r4, 3)
     and_(r4, r3)
     cmp(r4, 0)
@@ -153,6 +155,8 @@ def angles(r0, r1, r2, r3):
     vadd(s0, s22, s23)
     vmul(s0, s21, s0)
     vstr(s0, [r1, 64])          # c21 = 2 (y z + w x)
+    cmp(r3, 3)
+    beq_w(END)                  # MODE_DCM: C_nb only
     # sin and cos of pitch (= -asin(c20), c20 clamped to [-1, 1]) and of roll (= atan2(c21, c22))
     vldr(s0, [r1, 60])
     vcmp(s0, s20)

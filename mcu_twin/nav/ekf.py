@@ -161,6 +161,7 @@ class Ekf:
         self.noise = process_noise.StepNoise()
         self.im = cov.interval_array(params.gps_tc_slow, params.mag_tc)
         self.en = float_array(ET_N)           # the Earth's terms at a covariance step (``Mechanisation.earth_terms``)
+        self.nhc_rows = meas.nhc_rows(self)     # a board's car-constraint rows on its FPU, or None
         n = self.nav                            # a board: the sums on its FPU (covariance_thumb.accumulate)
         self.acc_table = None if n.kt is None else cov.thumb_table(self.acc, n.c, n.fn, self.rot, n.w_in, n.st)
 
@@ -235,9 +236,8 @@ class Ekf:
         noise.decay(self.est)
 
     def at_step(self):
-        """The covariance was just propagated to now: the aiding fuses here (10 Hz), so no update
-        needs a propagation of its own (fused whenever they came, ~27 Hz of propagations made the
-        covariance most of the JN's time)."""
+        """The covariance was just propagated to now: the aiding fuses here (10 Hz) with no
+        propagation of its own (fused whenever they came, ~27 Hz of them took most of the JN's time)."""
         return self.acc_n == 0
 
     def in_slot(self, k):
@@ -332,8 +332,7 @@ class Ekf:
         return self._heading(self._scalar(z0 - self.est[E_MAG], H_MAG, (h[0], h[1], h[2], 1.0), sigma * sigma, SRC_MAG))
 
     def update_mag_staged(self):
-        """``update_mag`` on a board, its z, r and H's values in ``covariance.staged_row()``: written
-        after ``flush`` by ``angles_thumb.angles`` (``aiding.mag``), no float object (issue 17)."""
+        """``update_mag`` on a board: z, r, H in ``covariance.staged_row()`` (``aiding.mag``'s kernel, after ``flush``)."""
         return self._heading(self._counted(cov.scalar_update_staged(self.P, self.x, self.ph, self.k, H_MAG, self.p.gate2), SRC_MAG))
 
     def _heading(self, ok):
@@ -343,14 +342,17 @@ class Ekf:
         return ok
 
     def update_nhc(self, sigma_lat, sigma_vert):
-        """The car's non-holonomic constraint: no velocity across or up in the vehicle frame,
-        the IMU-to-vehicle mounting (pitch, yaw) estimated (``measurements.nhc``)."""
+        """The car's constraint: no velocity across or up in the vehicle frame, the mounting estimated (``measurements.nhc``)."""
         self.flush()
         ok = 0
-        for k, sig in ((1, sigma_lat), (2, sigma_vert)):
-            z, hidx, hval = meas.nhc(self.nav, self.mount, k)
-            if self._scalar(z, hidx, hval, sig * sig, SRC_NHC):
-                ok += 1
+        for k in (1, 2):
+            if self.nhc_rows is not None:       # a board: the row staged on its FPU (the same words)
+                self.nhc_rows.stage(k, sigma_lat, sigma_vert)
+                ok += self._counted(cov.scalar_update_staged(self.P, self.x, self.ph, self.k, meas.NHC_H, self.p.gate2), SRC_NHC)
+            else:
+                z, hidx, hval = meas.nhc(self.nav, self.mount, k)
+                sig = sigma_lat if k == 1 else sigma_vert
+                ok += self._scalar(z, hidx, hval, sig * sig, SRC_NHC)
         self._inject()
         if ok:
             self.nhc_updates += 1

@@ -5,10 +5,22 @@ the sparse row of H (indices into the error state of ``nav.covariance``, values)
 (``nav.ekf``) does the update.
 """
 import math
+from array import array
 
+from mcu_twin.nav import covariance
 from mcu_twin.nav.attitude import level, quat_to_dcm
 from mcu_twin.nav.covariance import IBM
 from mcu_twin.nav.mechanisation import IA, IV
+
+try:                                    # a Cortex-M4F board: the rows on its FPU (measurements_thumb)
+    from mcu_twin.nav.measurements_thumb import nhc_row as _nhc_row
+    from mcu_twin.nav.angles_thumb import MODE_DCM, W_LEN, angles as _angles
+    from mcu_twin.dsp.scale_thumb import table as _table
+    from mcu_twin.nav.output import EULER_K
+except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
+    _nhc_row = None
+
+NHC_H = (IV, IV + 1, IV + 2, IA, IA + 1, IA + 2, IBM, IBM + 1)     # the car's constraint's row: dv, phi, the mounting
 
 
 def mag_heading(nav, m_b, declination):
@@ -71,5 +83,27 @@ def nhc(nav, mount, k):
         hm = (0.0, -vb[0])
     else:                                       # row 2 = (-v_b2, v_b1, 0): pitch mounting
         hm = (vb[0], 0.0)
-    return (-pred, (IV, IV + 1, IV + 2, IA, IA + 1, IA + 2, IBM, IBM + 1),
-            (cb[0], cb[1], cb[2], hphi[0], hphi[1], hphi[2], hm[0], hm[1]))
+    return -pred, NHC_H, (cb[0], cb[1], cb[2], hphi[0], hphi[1], hphi[2], hm[0], hm[1])
+
+
+class NhcRows:
+    """A board's ``nhc`` rows with their variances into ``covariance.staged_row()`` for
+    ``scalar_update_staged`` (``Ekf.update_nhc``): C_nb from the attitude by ``angles_thumb``
+    (MODE_DCM, ``quat_to_dcm``'s words), the row by ``measurements_thumb.nhc_row`` (``nhc``'s) --
+    the bytecode's numbers, no float object.  ``rows(ekf)``: one for the filter ``ekf``, or None
+    where there is no such kernel."""
+
+    def __init__(self, ekf):
+        self.w, self.k, self.sig = array("f", [0.0] * W_LEN), array("f", EULER_K), array("f", [0.0, 0.0])
+        self.tab = _table(ekf.nav.q, covariance.staged_row(), ekf.nav.v, ekf.est)
+
+    def stage(self, k, sig_lat, sig_vert):
+        """Row ``k`` (1 across, 2 up) staged, its noise ``sig_lat`` / ``sig_vert`` [m/s]."""
+        if k == 1:
+            self.sig[0], self.sig[1] = sig_lat, sig_vert
+            _angles(self.tab, self.w, self.k, MODE_DCM)
+        _nhc_row(self.tab, self.w, self.sig, k)
+
+
+def nhc_rows(ekf):
+    return NhcRows(ekf) if _nhc_row is not None and covariance.staged_row() is not None else None
