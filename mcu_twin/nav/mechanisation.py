@@ -274,7 +274,8 @@ class Mechanisation:
         if r is None:
             return twofloat.diff(self.plat, lat_hi, lat_lo) * -1.0, twofloat.diff(self.plon, lon_hi, lon_lo) * -1.0
         j, k, a = r
-        hl, hll, ho, hol = self.h_lat, self.h_lat_lo, self.h_lon, self.h_lon_lo
+        hl, hll = self.h_lat, self.h_lat_lo         # (pairs: no tuple on MicroPython)
+        ho, hol = self.h_lon, self.h_lon_lo
         dla = (lat_hi - hl[j]) + (lat_lo - hll[j]) - a * ((hl[k] - hl[j]) + (hll[k] - hll[j]))
         dlo = (lon_hi - ho[j]) + (lon_lo - hol[j]) - a * ((ho[k] - ho[j]) + (hol[k] - hol[j]))
         return dla, dlo

@@ -50,7 +50,8 @@ class ZuptAiding:
         """One IMU sample: ``w_b`` the body rate less the bias [rad/s], ``d.acc`` [g]."""
         if not self.on:
             return
-        w, ff, fs, a = self.w, self.f_fast, self.f_slow, d.acc
+        w, a = self.w, d.acc            # (pairs: a 4-name assignment builds a tuple on MicroPython)
+        ff, fs = self.f_fast, self.f_slow
         if _smooth is not None and isinstance(w_b, array):     # a board: the same operations, no float object
             if self.tab_of is not w_b or self.tab_a is not a:
                 self.tab, self.tab_of, self.tab_a = _table(w, ff, fs, w_b, a, self.k), w_b, a
