@@ -149,3 +149,33 @@ for r_ in (rows, None):
     nheap.append((gc.mem_alloc() - a0) // 5)
 f.nhc_rows = rows
 print("nhc", rows is not None, nsame, "bytes", nheap[0], "bytecode", nheap[1])
+# the misalignment's turn and compensation (``covariance_thumb.turn``) against the bytecode
+from mcu_twin.nav import turn_misalignment as TM
+from mcu_twin.nav.covariance import M_WZ
+mis = f.mis
+tk = TM._turn
+tsame = 0
+for r in range(40):
+    rz, z0 = random.uniform(-3.0, 3.0), random.uniform(-3.0, 3.0)
+    mm = (0.0, -0.0) if r % 5 == 0 else (random.uniform(-1e-3, 1e-3), random.uniform(-1e-3, 1e-3))
+    c9 = [random.uniform(-1.0, 1.0) for _ in range(9)]
+    words = []
+    for t in (tk, None):
+        mis.tab = None if t is None else TM._table(mis.rot, mis.im, mis.z, mis.x, mis.m)
+        f.rot[2], mis.z[0], mis.m[0], mis.m[1], mis.pending = rz, z0, mm[0], mm[1], False
+        for i in range(9):
+            f.im[i] = c9[i]
+        for i in range(N):
+            f.x[i] = 0.0
+        mis.turn()
+        f.rot[2] = rz + 0.25
+        mis.compensate()
+        words.append((struct.pack("5f", f.x[6], f.x[7], f.x[8], mis.z[0], mis.z[1]) + struct.pack("f", f.im[M_WZ]), mis.pending))
+    tsame += words[0] == words[1]
+mis.tab = TM._table(mis.rot, mis.im, mis.z, mis.x, mis.m)
+mis.m[0] = 1e-4
+gc.collect(); a0 = gc.mem_alloc()
+for r in range(5):
+    mis.turn()
+    mis.compensate()
+print("turn", tk is not None, tsame, "bytes", (gc.mem_alloc() - a0) // 5)

@@ -392,21 +392,24 @@ def test_the_slow_states_injection_and_decay_are_their_bytecodes_sums_without_a_
     and the output's interval (``output_thumb.interval``) likewise; the car's constraint's rows
     staged on the FPU (``measurements.NhcRows``) as the bytecode's."""
     out = qemu.run(open(os.path.join(os.path.dirname(__file__), "m4_ekf_check.py")).read())
-    d = out[-4].split()
+    d = out[-5].split()
     assert d[:3] == ["inject", "True", "True"] and d[4] == "0" and d[8] == "True", out
     assert int(d[6]) > 300, out                                 # the bytecode made float objects
     # the Gauss-Markov states' decay (``StepNoise.decay``) likewise, on 40 random steps
-    d = out[-3].split()
+    d = out[-4].split()
     assert d[:3] == ["decay", "True", "True"] and d[4] == "0" and int(d[6]) > 50, out
     # the output's extrapolation interval (``output_thumb.interval``): the bytecode's word on 200
     # random times and ages (the tick counter's wrap among them), no float object
-    assert out[-2].split() == ["interval", "True", "200", "bytes", "0"], out
+    assert out[-3].split() == ["interval", "True", "200", "bytes", "0"], out
     # the car's constraint (``Ekf.update_nhc``) with its rows staged by ``measurements.NhcRows``
     # (``angles_thumb`` MODE_DCM, ``measurements_thumb.nhc_row``): every word of P, the slow states
     # and the state as the bytecode's rows give them, on 20 random states; only the correction's
     # read-backs left of the bytecode's ~4.5 KB a call
-    d = out[-1].split()
+    d = out[-2].split()
     assert d[:3] == ["nhc", "True", "20"] and int(d[4]) <= 64 and int(d[6]) > 3000, out
+    # the misalignment's turn and compensation (``covariance_thumb.turn``): 40 random intervals
+    # (zero estimates of either sign among them), every word and the pending flag, no float object
+    assert out[-1].split() == ["turn", "True", "40", "bytes", "0"], out
 
 
 def _mag_errors(lines):

@@ -35,15 +35,14 @@ JN_FUNCTIONS = (
     ("mcu_twin.link.jsd_data", "JsdData", "serve", 0),
     ("mcu_twin.link.jsd_data", "JsdData", "imu_time", 1),
     # inside Ekf.propagate (the covariance step): what its heap goes to
-    ("mcu_twin.nav.earth", None, "transport_rate_n", 4),
     ("mcu_twin.nav.covariance", None, "interval_means", 2),
     ("mcu_twin.nav.covariance", None, "error_dynamics", 2),
     ("mcu_twin.nav.covariance", None, "propagate", 6),
     ("mcu_twin.nav.process_noise", "StepNoise", "add", 5),
     ("mcu_twin.nav.process_noise", "StepNoise", "_decays", 2),
     ("mcu_twin.nav.process_noise", None, "thermal_steps", 4),
-    ("mcu_twin.nav.turn_misalignment", "TurnMisalignment", "turn", 1),
-    ("mcu_twin.nav.turn_misalignment", "TurnMisalignment", "compensate", 4),
+    ("mcu_twin.nav.turn_misalignment", "TurnMisalignment", "turn", 0),
+    ("mcu_twin.nav.turn_misalignment", "TurnMisalignment", "compensate", 0),
 )
 
 

@@ -539,3 +539,63 @@ def dynamics(r0, r1, r2):
     sub(r3, 1)
     b(LOOP)
     label(DONE)
+
+
+@micropython.asm_thumb
+def turn(r0, r1):
+    """``TurnMisalignment``'s float32 arithmetic, its bytecode's operations, no float object.
+    r0: the addresses (``scale_thumb.table``) of rot (the body's summed rotation, float32 4), m
+    (``covariance.interval_array``), z (float32: the sum at the last covariance step, the interval's
+    turn [rad]), x (the error state) and the misalignment's estimate (2: the filter's slow states).
+    r1 0: z[1] = rot[2] - z[0], m[M_WZ] = z[1] m[M_INV].  r1 1: z[0] = rot[2]; if the estimate is not
+    zero, x[IA + i] = -(c[3 i] m_x + c[3 i + 1] m_y) z[1] for i < 3 (c: m's mean C_nb) and 1 returned."""
+    ldr(r2, [r0, 0])
+    vldr(s0, [r2, 8])           # rot[2]
+    ldr(r3, [r0, 8])            # z
+    cmp(r1, 0)
+    bne(COMPENSATE)
+    vldr(s1, [r3, 0])
+    vsub(s1, s0, s1)
+    vstr(s1, [r3, 4])           # the turn
+    ldr(r2, [r0, 4])
+    vldr(s2, [r2, 76])          # 1 / T
+    vmul(s1, s1, s2)
+    vstr(s1, [r2, 72])          # its rate
+    mov(r0, 0)
+    b(END)
+    label(COMPENSATE)
+    vstr(s0, [r3, 0])
+    ldr(r4, [r0, 16])
+    vldr(s1, [r4, 0])           # m_x
+    vldr(s2, [r4, 4])           # m_y
+    mov(r5, 0)
+    vmov(s3, r5)
+    vcmp(s1, s3)
+    vmrs(APSR_nzcv, FPSCR)
+    bne(ESTIMATE)
+    vcmp(s2, s3)
+    vmrs(APSR_nzcv, FPSCR)
+    bne(ESTIMATE)
+    mov(r0, 0)
+    b(END)
+    label(ESTIMATE)
+    vldr(s4, [r3, 4])           # the turn
+    ldr(r2, [r0, 4])            # c = m[0..8]
+    ldr(r4, [r0, 12])
+    add(r4, 24)                 # &x[IA]
+    mov(r5, 3)
+    label(ROW)
+    vldr(s5, [r2, 0])
+    vmul(s5, s5, s1)
+    vldr(s6, [r2, 4])
+    vmul(s6, s6, s2)
+    vadd(s5, s5, s6)
+    vneg(s5, s5)
+    vmul(s5, s5, s4)
+    vstr(s5, [r4, 0])
+    add(r2, 12)
+    add(r4, 4)
+    sub(r5, 1)
+    bne(ROW)
+    mov(r0, 1)
+    label(END)

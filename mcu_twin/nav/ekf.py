@@ -153,13 +153,13 @@ class Ekf:
         self.gps_updates = self.heading_updates = self.speed_updates = 0
         self.zupt_updates = self.nhc_updates = self.rejected = 0
         self.rejected_by = [0, 0, 0, 0, 0]      # gps, velocity, mag, zupt, nhc
-        self.mis = TurnMisalignment(v[IMS - IE:])   # the x, y gyros' misalignment to z (error states IMS)
         self.rot = float_array(4)               # body rotation per axis (signed) [rad] over the window (process_noise.StepNoise counts its steps)
         self.lever_n = [0.0, 0.0, 0.0]          # the antenna lever arm in NED now [m]
         self.sig_ba = [0.0, 0.0, 0.0]           # the accelerometer bias sigmas at the start [m/s^2]
         self.thermal = process_noise.TemperatureSteps()
         self.noise = process_noise.StepNoise()
         self.im = cov.interval_array(params.gps_tc_slow, params.mag_tc)
+        self.mis = TurnMisalignment(v[IMS - IE:], self.x, self.rot, self.im)   # the gyros' misalignment to z (IMS)
         self.en = float_array(ET_N)           # the Earth's terms at a covariance step (``Mechanisation.earth_terms``)
         self.nhc_rows = meas.nhc_rows(self)     # a board's car-constraint rows on its FPU, or None
         n = self.nav                            # a board: the sums on its FPU (covariance_thumb.accumulate)
@@ -225,13 +225,12 @@ class Ekf:
         cov.interval_rates(m, self.en)
         p = self.p
         rot = self.rot
-        dz = self.mis.turn(rot[2])      # the turn about body z over the interval [rad]
-        m[cov.M_WZ] = dz * m[cov.M_INV]
+        self.mis.turn()                 # the turn about body z over the interval, its rate into m
         cov.error_dynamics(self.F, m)
         P = self.P
         cov.propagate(P, self.F, self.A2, self.M, self.nzr, T)
         noise = self.noise.add(P, p, T, rot, self.thermal)
-        self.mis.compensate(self.x, m, dz, rot[2])
+        self.mis.compensate()
         process_noise.thermal_steps(P, self.thermal, nav.ba, self.slope)
         noise.decay(self.est)
 
