@@ -102,7 +102,7 @@ for t in (kern, None):
         th_.seen = 0 if k < 30 else (1 if k < 45 else 7)
         T = 0.1 if k % 25 != 24 else 0.09999
         sn.add(P, pp, T, rot, th_)
-        words.append(struct.pack("22f", *([P[j] for j in diag] + [sn.phi_e, sn.phi_m])))
+        words.append(struct.pack("22f", *([P[j] for j in diag] + [sn.phis[0], sn.phis[3]])))
     gc.collect(); a0 = gc.mem_alloc()
     for k in range(5):
         sn.add(P, pp, 0.1, rot, th_)

@@ -57,7 +57,7 @@ def test_the_cached_increments_give_the_same_sums():
         windows += rot_b[3] + 1 >= pn.ROT_WINDOW_STEPS
         phi = _every_step(b, p, T, rot_b, th)
         assert sn.add(a, p, T, rot_a, th) is sn
-        assert (sn.phi_e, sn.phi_m) == phi
+        assert (sn.phis[0], sn.phis[1], sn.phis[2], sn.phis[3]) == (phi[0], phi[0], phi[0], phi[1])
         assert a.tobytes() == b.tobytes(), k
         assert list(rot_a[:3]) == list(rot_b[:3])
     assert windows == 6 and a.tobytes() != P0.tobytes()

@@ -324,11 +324,11 @@ def block_variances(P, sigmas):
 def staged_row():
     """A board's row of the scalar update (float32; None elsewhere), where a kernel that computes a
     measurement's z, r and H's values writes them (``U_Z``, ``U_R``, ``U_H`` + m) for
-    ``scalar_update_staged``: no float object between them (issue 17; ``angles_thumb``'s heading)."""
+    ``scalar_update`` with ``hval`` None: no float object between them (issue 17)."""
     return _uctl if _thumb is not None else None
 
 
-def scalar_update_staged(P, x, ph, k, hidx, gate2):
+def _staged_update(P, x, ph, k, hidx, gate2):
     """``scalar_update`` on a board with z, r and H's values (on ``hidx``, at most ``MAX_H``) in
     ``staged_row()``."""
     u = _uctl
@@ -350,16 +350,18 @@ def scalar_update(P, x, ph, k, z, hidx, hval, r, gate2):
     """One scalar measurement z = H x + noise (variance ``r``; H sparse: indices ``hidx``, values
     ``hval``) into state ``x`` and covariance ``P`` (Joseph form; ``ph``, ``k``: scratch of n).
     Returns False, changing nothing, when it is gated out (innovation^2 > ``gate2`` times its
-    variance: ``gate2`` the gate's standard deviations squared)."""
+    variance: ``gate2`` the gate's standard deviations squared).  On a board ``hval`` None (z, r
+    unread): the row a kernel wrote into ``staged_row()``."""
     n = N
     nh = len(hidx)
     if _thumb is not None and nh <= MAX_H:      # the same sums on the FPU, and no float object made
-        u = _uctl
-        for m in range(nh):
-            u[U_H + m] = hval[m]
-        u[U_Z] = z
-        u[U_R] = r
-        return scalar_update_staged(P, x, ph, k, hidx, gate2)
+        if hval is not None:                    # (None: a kernel staged z, r and the values)
+            u = _uctl
+            for m in range(nh):
+                u[U_H + m] = hval[m]
+            u[U_Z] = z
+            u[U_R] = r
+        return _staged_update(P, x, ph, k, hidx, gate2)
     if _vec is not None:
         _vec.p_ht(P, hidx, hval, ph, n)
     else:

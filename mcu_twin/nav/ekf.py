@@ -250,14 +250,13 @@ class Ekf:
 
     # ------------------------------------------------------------------ updates
     def _scalar(self, z, hidx, hval, r, src):
-        """One scalar update z = H x + noise; False (counted, per source ``src``) if gated out."""
-        return self._counted(cov.scalar_update(self.P, self.x, self.ph, self.k, z, hidx, hval, r, self.p.gate2), src)
-
-    def _counted(self, ok, src):
-        if not ok:
-            self.rejected += 1
-            self.rejected_by[src] += 1
-        return ok
+        """One scalar update z = H x + noise; False (counted, per source ``src``) if gated out.  On a
+        board ``hval`` None: the row staged by a kernel (``covariance.staged_row``)."""
+        if cov.scalar_update(self.P, self.x, self.ph, self.k, z, hidx, hval, r, self.p.gate2):
+            return True
+        self.rejected += 1
+        self.rejected_by[src] += 1
+        return False
 
     def update_gps(self, t_fix, lat, lon, h, dt_fix=0.2):
         """GPS position fix of time ``t_fix`` (lat/lon [rad], h ellipsoidal [m]): ``update_gps_deg``
@@ -332,7 +331,7 @@ class Ekf:
 
     def update_mag_staged(self):
         """``update_mag`` on a board: z, r, H in ``covariance.staged_row()`` (``aiding.mag``'s kernel, after ``flush``)."""
-        return self._heading(self._counted(cov.scalar_update_staged(self.P, self.x, self.ph, self.k, H_MAG, self.p.gate2), SRC_MAG))
+        return self._heading(self._scalar(None, H_MAG, None, None, SRC_MAG))
 
     def _heading(self, ok):
         self._inject()
@@ -347,7 +346,7 @@ class Ekf:
         for k in (1, 2):
             if self.nhc_rows is not None:       # a board: the row staged on its FPU (the same words)
                 self.nhc_rows.stage(k, sigma_lat, sigma_vert)
-                ok += self._counted(cov.scalar_update_staged(self.P, self.x, self.ph, self.k, meas.NHC_H, self.p.gate2), SRC_NHC)
+                ok += self._scalar(None, meas.NHC_H, None, None, SRC_NHC)
             else:
                 z, hidx, hval = meas.nhc(self.nav, self.mount, k)
                 sig = sigma_lat if k == 1 else sigma_vert

@@ -16,7 +16,7 @@ try:                                    # a Cortex-M4F board: the rows on its FP
     from mcu_twin.nav.measurements_thumb import nhc_row as _nhc_row
     from mcu_twin.nav.angles_thumb import MODE_DCM, W_LEN, angles as _angles
     from mcu_twin.dsp.scale_thumb import table as _table
-    from mcu_twin.nav.output import EULER_K
+    from mcu_twin.nav.output import EULER_K_WORDS
 except (ImportError, SyntaxError, ValueError):      # CPython; a MicroPython without the Thumb assembler
     _nhc_row = None
 
@@ -88,13 +88,13 @@ def nhc(nav, mount, k):
 
 class NhcRows:
     """A board's ``nhc`` rows with their variances into ``covariance.staged_row()`` for
-    ``scalar_update_staged`` (``Ekf.update_nhc``): C_nb from the attitude by ``angles_thumb``
+    ``scalar_update`` (``Ekf.update_nhc``): C_nb from the attitude by ``angles_thumb``
     (MODE_DCM, ``quat_to_dcm``'s words), the row by ``measurements_thumb.nhc_row`` (``nhc``'s) --
-    the bytecode's numbers, no float object.  ``rows(ekf)``: one for the filter ``ekf``, or None
-    where there is no such kernel."""
+    the bytecode's numbers, no float object.  ``nhc_rows(ekf)``: one for the filter ``ekf``, or
+    None where there is no such kernel."""
 
     def __init__(self, ekf):
-        self.w, self.k, self.sig = array("f", [0.0] * W_LEN), array("f", EULER_K), array("f", [0.0, 0.0])
+        self.w, self.k, self.sig = array("f", [0.0] * W_LEN), EULER_K_WORDS, array("f", [0.0, 0.0])
         self.tab = _table(ekf.nav.q, covariance.staged_row(), ekf.nav.v, ekf.est)
 
     def stage(self, k, sig_lat, sig_vert):

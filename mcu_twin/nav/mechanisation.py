@@ -357,9 +357,7 @@ def board_tables(m):
     m.kt = _thumb.table(m.st, m.w_in, m.f_in, m.w_prev, m.f_prev, m.bg, m.ba, m.v, m.q, m.c, m.fn, m.plat, m.plon,
                         m.et, m.h_t, m.h_lat, m.h_lon, m.h_lat_lo, m.h_lon_lo, m.h_h, m.h_vn, m.h_ve,
                         _thumb.DCM_PROGRAM, m.kt_src)
-    m.ein, m.ek = float_array(2), float_array(len(earth.THUMB_K))
-    for i in range(len(earth.THUMB_K)):
-        m.ek[i] = earth.THUMB_K[i]
+    m.ein, m.ek = float_array(2), array("f", earth.THUMB_K)
     m.etab = _thumb.table(m.ein, m.v, m.ek)
     m.st_cr = byte_view(m.st, ST_CR * 4, 12)
 

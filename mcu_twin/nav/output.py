@@ -46,6 +46,7 @@ PAIRS_VEL = bytes((3, 13, 0, 14, 1, 15, 2))
 _EK = struct.unpack("<14f", bytes.fromhex("000000000000803fcd13d43edb0f493fdb0fc93fdb0f4940d1f0a43d851b0ebe"
                                           "5f924c3e2aaaaabe0000b4432ebdbbb22ebd3bb32ebdbbb3"))
 EULER_K = _EK[:10] + (DEG,) + _EK[10:]
+EULER_K_WORDS = array("f", EULER_K)     # the kernel's constants as it reads them (read only: shared)
 
 
 class NavOutput:
@@ -64,7 +65,7 @@ class NavOutput:
         # the covariance's words of the nine sigmas (position, velocity, attitude) and the kernel's 0, DEG
         self.sig_src = array("H", [(b + i) * N1 for b in (IP, IV, IA) for i in range(3)])
         self.sig_k = array("f", [0.0, DEG])
-        self.euler_k = array("f", EULER_K)
+        self.euler_k = EULER_K_WORDS
         self.time_k = array("f", [0.0, IMU_DELAY_S, TIME_FRAME_DELAY_S, 1000.0, 1e6])   # ``output_thumb.interval``'s
 
     def fill(self, up, epoch_ms, filt, d, mag_heading_deg):

@@ -72,15 +72,14 @@ class StepNoise:
     once per thermal state, the Gauss-Markov states' increments once per step length (the step's
     float32 length changes in its last bits) -- the same floats, so the same sums as computing all
     at every step (on a board ``covariance_thumb.add_scaled``, elsewhere the loops).
-    ``phi_e``, ``phi_m``: the Gauss-Markov states' one-step decays exp(-T / tau) for the step last
-    added (``phis``: per state, the GPS error's three and the magnetometer's, for ``decay``)."""
+    ``phis``: the Gauss-Markov states' one-step decays exp(-T / tau) for the step last added, per
+    state (the GPS error's three, the magnetometer's: ``decay``)."""
 
     def __init__(self):
         self.T = -1.0
         self.seen = -1
         self.p = None
         self.steps = 0                     # the covariance steps since the rotation window was taken
-        self.phi_e = self.phi_m = 1.0
         self.phis = float_array(4)
         self.rate = float_array(16)        # the walks' variance rates [unit^2/s], ``WALKS``' order
         self.markov = float_array(4)       # the Gauss-Markov states' increments, ``MARKOV``'s order
@@ -102,8 +101,8 @@ class StepNoise:
 
     def _decays(self, p, T):
         self.T = T
-        phi_e = self.phi_e = math.exp(-T / p.gps_tc_slow)
-        phi_m = self.phi_m = math.exp(-T / p.mag_tc)
+        phi_e = math.exp(-T / p.gps_tc_slow)
+        phi_m = math.exp(-T / p.mag_tc)
         ph = self.phis
         ph[0] = ph[1] = ph[2] = phi_e
         ph[3] = phi_m
@@ -125,7 +124,7 @@ class StepNoise:
 
     def add(self, P, p, T, rot, thermal):
         """One covariance step of ``T`` [s]: the white noises and walks, the Gauss-Markov states'
-        driving noise (their decays ``phi_e``, ``phi_m``), and the gyros' scale-factor and
+        driving noise (their decays ``phis``), and the gyros' scale-factor and
         misalignment residuals -- an attitude error that grows with the net angle turned (``rot``:
         the body's signed rotation per axis [rad], taken and reset every ``ROT_WINDOW_STEPS``
         steps: ``rotation_noise``), scale factor on the axis turned about,

@@ -18,7 +18,7 @@ from mcu_twin.link.jsd_data import IMU_DELAY_S
 from mcu_twin.nav import covariance
 from mcu_twin.nav.attitude import heading_of
 from mcu_twin.nav.ekf import SLOT_MAG
-from mcu_twin.nav.output import EULER_K
+from mcu_twin.nav.output import EULER_K_WORDS
 
 try:                                    # a Cortex-M4F board: the heading and its update's row on its FPU
     from mcu_twin.nav.angles_thumb import MODE_HEADING, MODE_ROW, W_AGE, W_DECL, W_HDG, W_LEN, W_SIG2, W_TN, W_TS
@@ -49,7 +49,7 @@ class MagAiding:
         if _angles is not None:
             self.w = array("f", [0.0] * W_LEN)
             self.w[W_DECL], self.w[W_SIG2], self.w[W_AGE] = self.declination, self.sigma * self.sigma, AGE_JITTER_S
-            self.k = array("f", EULER_K)
+            self.k = EULER_K_WORDS
 
     def rebase(self, shift_s):
         self.t -= shift_s
